@@ -1,0 +1,81 @@
+"""Where a result came from: commit, preset, package versions, device, wall time."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import importlib.metadata
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+PACKAGES = (
+    "hr", "jax", "jaxlib", "flax", "optax", "numpy", "mujoco", "ogbench", "papermill",
+    "pandas", "matplotlib", "seaborn",
+)
+
+
+def repo_root() -> Path:
+    return Path(__file__).resolve().parent.parent
+
+
+def git_commit(root: Path | None = None) -> dict:
+    root = root or repo_root()
+
+    def git(*args):
+        return subprocess.run(
+            ["git", *args], cwd=root, capture_output=True, text=True, check=False
+        ).stdout.strip()
+
+    commit = git("rev-parse", "HEAD") or "unknown"
+    dirty = bool(git("status", "--porcelain", "--untracked-files=no", "--", "hr", "notebooks",
+                     "papermill_params", "pyproject.toml"))
+    return {"commit": commit, "dirty": dirty}
+
+
+def package_versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def device_info() -> dict:
+    import jax
+
+    devs = jax.devices()
+    return {
+        "platform": devs[0].platform,
+        "device_kind": devs[0].device_kind,
+        "device_count": len(devs),
+        "cpu": cpu_model(),
+        "cpu_cores": os.cpu_count(),
+        "host": platform.node(),
+    }
+
+
+def collect(preset: str, wall_time_s: float, parameters: dict | None = None, **extra) -> dict:
+    """The provenance record written next to every committed result."""
+    return {
+        **git_commit(),
+        "preset": preset,
+        "parameters": parameters or {},
+        "versions": package_versions(),
+        "device": device_info(),
+        "wall_time_s": round(float(wall_time_s), 2),
+        "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        **extra,
+    }

@@ -1,0 +1,166 @@
+"""Run the notebooks with their presets and write their results atomically.
+
+``python -m hr.workbook toy_horizon`` runs ``notebooks/toy_horizon.ipynb`` with
+``papermill_params/toy_horizon/cpu.yaml`` (``--preset`` picks another), and leaves the figures,
+tables, executed notebook and provenance under ``results/toy_horizon/<preset>/``. A run that
+fails leaves what was there before untouched: everything is written to a temporary folder
+that replaces the old one only at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from hr import provenance
+from hr.config import ConfigError, build
+
+ROOT = provenance.repo_root()
+
+
+def preset_path(notebook: str, preset: str) -> Path:
+    return ROOT / "papermill_params" / notebook / f"{preset}.yaml"
+
+
+def load_preset(notebook: str, preset: str) -> dict:
+    path = preset_path(notebook, preset)
+    if not path.exists():
+        known = sorted(p.stem for p in path.parent.glob("*.yaml"))
+        raise ConfigError(f"no preset '{preset}' for {notebook} (known: {', '.join(known)})")
+    values = yaml.safe_load(path.read_text()) or {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"{path} must hold a mapping of parameter: value")
+    values.setdefault("preset", preset)
+    return values
+
+
+def notebook_parameters(nb_path: Path) -> set[str]:
+    import papermill
+
+    return set(papermill.inspect_notebook(str(nb_path)))
+
+
+def check_keys(nb_path: Path, params: dict) -> None:
+    """Fail before any work when a parameter is not in the notebook's parameters cell."""
+    import difflib
+
+    known = notebook_parameters(nb_path)
+    for key in params:
+        if key not in known:
+            close = difflib.get_close_matches(key, sorted(known), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(
+                f"unknown parameter '{key}'{hint} for {nb_path.name}; known: {', '.join(sorted(known))}"
+            )
+
+
+def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
+        kernel: str | None = None, progress: bool = True) -> Path:
+    """Execute a notebook with a preset; returns its results folder."""
+    import papermill as pm
+
+    nb_path = ROOT / "notebooks" / f"{notebook}.ipynb"
+    if not nb_path.exists():
+        raise ConfigError(f"no notebook {nb_path}")
+    params = load_preset(notebook, preset)
+    params.update(overrides or {})
+    check_keys(nb_path, params)
+    out_dir = results_dir(notebook, params["preset"])
+    with tempfile.TemporaryDirectory() as tmp:
+        executed = Path(tmp) / f"{notebook}.ipynb"
+        pm.execute_notebook(
+            str(nb_path), str(executed), parameters=params, kernel_name=kernel,
+            progress_bar=progress, cwd=str(ROOT / "notebooks"),
+        )
+        # The notebook moved its results into place as its last step; add the executed copy.
+        out_dir.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
+        os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
+    return out_dir
+
+
+def results_dir(notebook: str, preset: str) -> Path:
+    return ROOT / "results" / notebook / preset
+
+
+def notebook_config(cls, namespace: dict, before: set[str]):
+    """Build the study config from the names the parameters cell (and papermill) defined.
+
+    ``before`` is the set of global names that existed before the parameters cell ran, so a
+    mistyped papermill parameter (a name the config does not know) is caught here too.
+    """
+    names = {k: v for k, v in namespace.items()
+             if k not in before and not k.startswith("_") and k != "before"}
+    names = {k: v for k, v in names.items() if not callable(v) and not hasattr(v, "__file__")}
+    return build(cls, names)
+
+
+class ResultsWriter:
+    """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``."""
+
+    def __init__(self, notebook: str, preset: str, parameters: dict | None = None):
+        self.notebook, self.preset = notebook, preset
+        self.final = results_dir(notebook, preset)
+        self.final.parent.mkdir(parents=True, exist_ok=True)
+        self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
+        self.parameters = parameters or {}
+        self.t0 = time.time()
+
+    def path(self, name: str) -> Path:
+        return self.dir / name
+
+    def savefig(self, fig, name: str) -> None:
+        for ext in ("png", "pdf"):
+            fig.savefig(self.dir / f"{name}.{ext}", bbox_inches="tight", dpi=150)
+
+    def commit(self, **extra) -> Path:
+        prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
+        (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
+        old = None
+        if self.final.exists():
+            old = self.final.with_name(f".old-{self.preset}-{os.getpid()}")
+            os.replace(self.final, old)
+        os.replace(self.dir, self.final)
+        if old is not None:
+            # Keep the executed notebook of the previous run only until the runner writes the new one.
+            shutil.rmtree(old, ignore_errors=True)
+        return self.final
+
+    def abort(self) -> None:
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def asdict(cfg) -> dict:
+    return dataclasses.asdict(cfg)
+
+
+def main(argv=None) -> int:
+    from hr.config import parse_override
+
+    ap = argparse.ArgumentParser(prog="python -m hr.workbook", description=__doc__.split("\n")[0])
+    ap.add_argument("notebook", help="notebook name in notebooks/ (e.g. toy_horizon)")
+    ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
+    ap.add_argument("--kernel", default=None, help="Jupyter kernel (default: the notebook's)")
+    ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
+    args = ap.parse_args(argv)
+    try:
+        overrides = dict(parse_override(o) for o in args.overrides)
+        out = run(args.notebook, args.preset, overrides, kernel=args.kernel)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"results written to {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
