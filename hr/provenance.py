@@ -16,7 +16,9 @@ PACKAGES = (
 
 
 def repo_root() -> Path:
-    return Path(__file__).resolve().parent.parent
+    """The checkout holding this package (editable install), else the working directory."""
+    here = Path(__file__).resolve().parent.parent
+    return here if (here / "pyproject.toml").exists() else Path.cwd()
 
 
 def git_commit(root: Path | None = None) -> dict:

@@ -74,7 +74,7 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     params = load_preset(notebook, preset)
     params.update(overrides or {})
     check_keys(nb_path, params)
-    out_dir = results_dir(notebook, params["preset"])
+    out_dir = results_dir(notebook, params["preset"], params.get("results_root", "results"))
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         pm.execute_notebook(
@@ -88,8 +88,14 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     return out_dir
 
 
-def results_dir(notebook: str, preset: str) -> Path:
-    return ROOT / "results" / notebook / preset
+def resolve(path: str | Path) -> Path:
+    """A path from a parameter: absolute as given, relative to the repository otherwise."""
+    path = Path(path)
+    return path if path.is_absolute() else ROOT / path
+
+
+def results_dir(notebook: str, preset: str, root: str | Path = "results") -> Path:
+    return resolve(root) / notebook / preset
 
 
 def notebook_config(cls, namespace: dict, before: set[str]):
@@ -107,9 +113,10 @@ def notebook_config(cls, namespace: dict, before: set[str]):
 class ResultsWriter:
     """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``."""
 
-    def __init__(self, notebook: str, preset: str, parameters: dict | None = None):
+    def __init__(self, notebook: str, preset: str, parameters: dict | None = None,
+                 root: str | Path = "results"):
         self.notebook, self.preset = notebook, preset
-        self.final = results_dir(notebook, preset)
+        self.final = results_dir(notebook, preset, root)
         self.final.parent.mkdir(parents=True, exist_ok=True)
         self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
         self.parameters = parameters or {}

@@ -1,0 +1,102 @@
+"""1-step and n-step DQN for the combination lock (appendix E.1, equations 1dqn / ndqn).
+
+    L(theta) = E[(Q_theta(s_h, a_h) - sum_{i<n} r_{h+i} - mask * Q_target(s_{h+n}, a'))^2],
+    a' = argmax_a Q_theta(s_{h+n}, a)                      (double Q-learning)
+
+with ``gamma = 1``, the sum truncated at the goal (``mask = 0`` there), and ``Q_target`` a
+Polyak average of ``Q_theta`` with rate ``tau``. ``n = 1`` gives 1-step DQN. The learning
+rate and ``tau`` live in the state as arrays, so runs that differ only in them are batched
+with ``jax.vmap``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import flax
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+import optax
+
+from hr.config import require
+from hr.networks import MLP
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    n_step: int = 64
+    width: int = 512
+    depth: int = 3
+    batch_size: int = 512
+    lr: float = 3e-4
+    tau: float = 0.005
+    double_q: bool = True
+
+    def validate(self):
+        require(self.n_step >= 1, "n_step", f"must be at least 1, got {self.n_step}")
+        require(self.width >= 1, "width", f"must be positive, got {self.width}")
+        require(self.depth >= 1, "depth", f"must be positive, got {self.depth}")
+        require(self.batch_size >= 1, "batch_size", f"must be positive, got {self.batch_size}")
+        require(self.lr > 0, "lr", f"must be positive, got {self.lr}")
+        require(0 < self.tau <= 1, "tau", f"must be in (0, 1], got {self.tau}")
+
+
+def q_network(cfg: DQNConfig) -> nn.Module:
+    return MLP(hidden=(cfg.width,) * cfg.depth, out=2)
+
+
+def polyak(target, online, tau):
+    """``target <- (1 - tau) * target + tau * online``."""
+    return jax.tree_util.tree_map(lambda t, o: (1 - tau) * t + tau * o, target, online)
+
+
+def dqn_target(ret, mask, q_next_online, q_next_target, double_q: bool = True):
+    """``y = ret + mask * Q_target(s', a')``, ``a' = argmax Q_online(s')`` (double) or of
+    ``Q_target`` (plain DQN); ``ret`` is the summed reward of the window (``gamma = 1``)."""
+    chooser = q_next_online if double_q else q_next_target
+    a_next = jnp.argmax(chooser, axis=-1)
+    bootstrap = jnp.take_along_axis(q_next_target, a_next[..., None], axis=-1)[..., 0]
+    return ret + mask * bootstrap
+
+
+class DQNState(flax.struct.PyTreeNode):
+    params: dict
+    target_params: dict
+    opt_state: optax.OptState
+    tau: jnp.ndarray
+    step: jnp.ndarray
+    cfg: DQNConfig = flax.struct.field(pytree_node=False)
+
+    @classmethod
+    def create(cls, key, obs_dim: int, cfg: DQNConfig, lr=None, tau=None):
+        params = q_network(cfg).init(key, jnp.zeros((1, obs_dim)))
+        opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.lr if lr is None else lr)
+        return cls(
+            params=params, target_params=params, opt_state=opt.init(params),
+            tau=jnp.asarray(cfg.tau if tau is None else tau, jnp.float32),
+            step=jnp.zeros((), jnp.int32), cfg=cfg,
+        )
+
+    def q_values(self, obs, params=None):
+        return q_network(self.cfg).apply(self.params if params is None else params, obs)
+
+    def loss(self, params, batch):
+        """Squared TD error on a batch of windows (fields of ``combination_lock.Segments``)."""
+        q = self.q_values(batch.obs, params)
+        q_sa = jnp.take_along_axis(q, batch.action[:, None], axis=-1)[:, 0]
+        y = dqn_target(
+            batch.ret, batch.mask, self.q_values(batch.next_obs), self.q_values(batch.next_obs, self.target_params),
+            self.cfg.double_q,
+        )
+        return jnp.mean((q_sa - jax.lax.stop_gradient(y)) ** 2)
+
+    def update(self, batch):
+        loss, grads = jax.value_and_grad(self.loss)(self.params, batch)
+        opt = optax.inject_hyperparams(optax.adam)(learning_rate=self.cfg.lr)
+        updates, opt_state = opt.update(grads, self.opt_state, self.params)
+        params = optax.apply_updates(self.params, updates)
+        return self.replace(
+            params=params, opt_state=opt_state,
+            target_params=polyak(self.target_params, params, self.tau), step=self.step + 1,
+        ), loss

@@ -1,0 +1,312 @@
+"""The combination-lock study of section 4.1: 1-step vs n-step DQN across horizons.
+
+One *run* is (method, horizon, dataset, width, depth, lr, tau, seed). Runs that share every
+shape-determining setting (method, horizon, dataset, width, depth) form a *group* that trains
+as one program: ``jax.lax.scan`` over steps inside ``jax.jit``, ``jax.vmap`` over the runs'
+(lr, tau, seed). The host only collects metrics between chunks of ``eval_interval`` steps,
+checkpoints the group, and resumes it from the checkpoint when started again.
+
+Metrics (appendix E.1): success of the greedy policy averaged over evaluations; TD error
+(the critic loss averaged over the last 20% of steps); Q error ``|Q(s, a*) - Q*(s, a*)|`` at
+the correct action of every position before the goal, at the end, averaged over positions and
+kept per position.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pandas as pd
+
+from hr.agents.dqn import DQNConfig, DQNState
+from hr.config import ConfigError, require
+from hr.envs import combination_lock as cl
+
+METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
+
+
+@dataclass(frozen=True)
+class ToyStudyConfig:
+    """Parameters of ``notebooks/toy_horizon.ipynb``. Defaults are the ``cpu`` preset."""
+
+    preset: str = "cpu"
+    horizons: tuple[int, ...] = (64, 256, 1024)
+    n_step: int = 16
+    width: int = 128
+    depth: int = 3
+    batch_size: int = 256
+    lr: float = 3e-4
+    tau: float = 0.005
+    steps: int = 20_000
+    eval_interval: int = 1_000
+    seeds: int = 2
+    lock_seed: int = 0
+    # Figure toy_abl: 1-step DQN with larger models, smaller lr, smaller tau (+ n-step default).
+    ablation_horizons: tuple[int, ...] = (256,)
+    ablation_widths: tuple[int, ...] = (256,)
+    ablation_lrs: tuple[float, ...] = (1e-4,)
+    ablation_taus: tuple[float, ...] = (0.001,)
+    # Figure toy_data_abl: 1-step DQN on the 1-step vs the n-step dataset.
+    dataset_horizons: tuple[int, ...] = (256,)
+    # Figure toy_env: the drawing of the lock.
+    env_horizon: int = 512
+    cache_dir: str = "cache/toy_horizon"
+    results_root: str = "results"
+    checkpoint_every: int = 10
+
+    def validate(self):
+        every_h = [("horizons", h) for h in self.horizons]
+        every_h += [("ablation_horizons", h) for h in self.ablation_horizons]
+        every_h += [("dataset_horizons", h) for h in self.dataset_horizons]
+        require(len(self.horizons) > 0, "horizons", "must list at least one horizon")
+        for name, h in every_h:
+            require(h >= 2, name, f"must hold horizons of at least 2 states, got {h}")
+            require(self.n_step < h, "n_step",
+                    f"must be smaller than every horizon (n_step={self.n_step}, {name} has {h})")
+        require(self.n_step >= 1, "n_step", f"must be at least 1, got {self.n_step}")
+        require(self.steps > 0, "steps", f"must be positive, got {self.steps}")
+        require(self.eval_interval > 0, "eval_interval", f"must be positive, got {self.eval_interval}")
+        require(self.steps % self.eval_interval == 0, "steps",
+                f"must be a multiple of eval_interval ({self.steps} vs {self.eval_interval})")
+        require(self.seeds >= 1, "seeds", f"must be at least 1, got {self.seeds}")
+        require(self.env_horizon >= 2, "env_horizon", f"must be at least 2, got {self.env_horizon}")
+        require(self.checkpoint_every >= 1, "checkpoint_every", "must be at least 1")
+        for w in self.ablation_widths:
+            require(w >= 1, "ablation_widths", f"must be positive, got {w}")
+        for v in self.ablation_lrs:
+            require(v > 0, "ablation_lrs", f"must be positive, got {v}")
+        for v in self.ablation_taus:
+            require(0 < v <= 1, "ablation_taus", f"must be in (0, 1], got {v}")
+        DQNConfig(n_step=self.n_step, width=self.width, depth=self.depth,
+                  batch_size=self.batch_size, lr=self.lr, tau=self.tau).validate()
+
+
+@dataclass(frozen=True)
+class Run:
+    method: str
+    n_step: int
+    horizon: int
+    dataset: str
+    width: int
+    depth: int
+    lr: float
+    tau: float
+    seed: int
+    studies: tuple[str, ...] = field(default=(), compare=False)
+
+    @property
+    def group_key(self):
+        return (self.method, self.n_step, self.horizon, self.dataset, self.width, self.depth)
+
+
+def expand_runs(cfg: ToyStudyConfig) -> list[Run]:
+    """Every run the three studies need; a run shared by several studies appears once."""
+    runs: dict[Run, set] = {}
+    n = cfg.n_step
+    ndata = "nstep"
+
+    def add(study, method, h, dataset, width=cfg.width, lr=cfg.lr, tau=cfg.tau):
+        ns = 1 if method == "1-step DQN" else n
+        for seed in range(cfg.seeds):
+            r = Run(method, ns, h, dataset, width, cfg.depth, lr, tau, seed)
+            runs.setdefault(r, set()).add(study)
+
+    for h in cfg.horizons:
+        add("horizon", "1-step DQN", h, "1step")
+        add("horizon", "n-step DQN", h, ndata)
+    for h in cfg.ablation_horizons:
+        add("ablation", "1-step DQN", h, "1step")
+        add("ablation", "n-step DQN", h, ndata)
+        for w in cfg.ablation_widths:
+            add("ablation", "1-step DQN", h, "1step", width=w)
+        for v in cfg.ablation_lrs:
+            add("ablation", "1-step DQN", h, "1step", lr=v)
+        for v in cfg.ablation_taus:
+            add("ablation", "1-step DQN", h, "1step", tau=v)
+    for h in cfg.dataset_horizons:
+        add("dataset", "1-step DQN", h, "1step")
+        add("dataset", "1-step DQN", h, ndata)
+    return [Run(**{**asdict(r), "studies": tuple(sorted(s))}) for r, s in runs.items()]
+
+
+def _group_id(cfg: ToyStudyConfig, key, members) -> str:
+    blob = json.dumps({
+        "key": list(key), "members": [(r.lr, r.tau, r.seed) for r in members],
+        "batch_size": cfg.batch_size, "steps": cfg.steps, "eval_interval": cfg.eval_interval,
+        "lock_seed": cfg.lock_seed, "n_data": cfg.n_step, "version": 1,
+    }, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def make_chunk_fn(lock: cl.Lock, dqn: DQNConfig, dataset: str, n_data: int, chunk: int):
+    """A jitted, vmapped function running ``chunk`` updates for every run of a group.
+
+    Batches are sampled inside the scan from the dataset distribution; returns the new states,
+    the mean loss of the chunk, and the Q values at every position after the chunk.
+    """
+
+    def one(state: DQNState, key):
+        def body(st, k):
+            batch = cl.sample(lock, k, dqn.batch_size, dataset, dqn.n_step, n_data)
+            return st.update(batch)
+
+        state, losses = jax.lax.scan(body, state, jax.random.split(key, chunk))
+        return state, losses.mean(), state.q_values(lock.codes)
+
+    return jax.jit(jax.vmap(one), donate_argnums=0)
+
+
+def init_states(lock, dqn: DQNConfig, members):
+    keys = jnp.stack([jax.random.key_data(jax.random.key(r.seed)) for r in members])
+    lrs = jnp.asarray([r.lr for r in members], jnp.float32)
+    taus = jnp.asarray([r.tau for r in members], jnp.float32)
+
+    def init(k, lr, tau):
+        return DQNState.create(jax.random.wrap_key_data(k), lock.bits, dqn, lr=lr, tau=tau)
+
+    return jax.jit(jax.vmap(init))(keys, lrs, taus)
+
+
+def _atomic_pickle(obj, path: Path):
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump(obj, f)
+    os.replace(tmp, path)
+
+
+def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | None = None,
+                progress=None) -> dict:
+    """Train one group; returns per-run curves (loss, success, Q error per evaluation) and
+    the final Q values. Resumes from ``cache_dir`` if a checkpoint of this group is there."""
+    method, n_step, horizon, dataset, width, depth = key
+    lock = cl.make_lock(horizon, cfg.lock_seed)
+    dqn = DQNConfig(n_step=n_step, width=width, depth=depth, batch_size=cfg.batch_size,
+                    lr=cfg.lr, tau=cfg.tau)
+    gid = _group_id(cfg, key, members)
+    done_path = ckpt_path = None
+    if cache_dir is not None:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        done_path, ckpt_path = cache_dir / f"{gid}.done.pkl", cache_dir / f"{gid}.ckpt.pkl"
+        if done_path.exists():
+            with open(done_path, "rb") as f:
+                return pickle.load(f)
+
+    n_chunks = cfg.steps // cfg.eval_interval
+    chunk_fn = make_chunk_fn(lock, dqn, dataset, cfg.n_step, cfg.eval_interval)
+    states = init_states(lock, dqn, members)
+    hist = {"loss": [], "q": []}
+    start = 0
+    if ckpt_path is not None and ckpt_path.exists():
+        with open(ckpt_path, "rb") as f:
+            saved = pickle.load(f)
+        states = jax.tree_util.tree_map(jnp.asarray, saved["states"])
+        hist, start = saved["hist"], saved["chunk"]
+        if progress is not None:
+            progress.update(start * cfg.eval_interval)
+
+    train_keys = jnp.stack([jax.random.key_data(jax.random.fold_in(jax.random.key(r.seed), 1))
+                            for r in members])
+    fold = jax.jit(jax.vmap(lambda k, c: jax.random.fold_in(jax.random.wrap_key_data(k), c), in_axes=(0, None)))
+    for c in range(start, n_chunks):
+        states, loss, q = chunk_fn(states, fold(train_keys, c))
+        hist["loss"].append(np.asarray(loss))
+        hist["q"].append(np.asarray(q))
+        if not np.all(np.isfinite(hist["loss"][-1])):
+            raise FloatingPointError(f"non-finite TD loss in group {key} at step {(c + 1) * cfg.eval_interval}")
+        if progress is not None:
+            progress.update(cfg.eval_interval)
+        if ckpt_path is not None and ((c + 1) % cfg.checkpoint_every == 0) and c + 1 < n_chunks:
+            _atomic_pickle({"states": jax.device_get(states), "hist": hist, "chunk": c + 1}, ckpt_path)
+
+    out = summarize_group(cfg, lock, members, np.stack(hist["loss"], 1), np.stack(hist["q"], 1))
+    if done_path is not None:
+        _atomic_pickle(out, done_path)
+        ckpt_path.unlink(missing_ok=True)
+    return out
+
+
+def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
+    """Metrics from per-chunk losses ``[R, C]`` and Q values ``[R, C, H, 2]``."""
+    qstar = np.asarray(cl.q_star(lock))
+    answers = np.asarray(lock.answers)
+    H = lock.horizon
+    pos = np.arange(H - 1)
+    eval_steps = cfg.eval_interval * np.arange(1, losses.shape[1] + 1)
+    late = eval_steps > 0.8 * cfg.steps
+    rows, per_pos, curves = [], [], []
+    for r in range(len(members)):
+        succ = np.array([float(cl.greedy_success(lock, jnp.asarray(q))) for q in qs[r]])
+        q_at = qs[r][:, pos, answers[:-1]]                       # [C, H-1]
+        err = np.abs(q_at - qstar[pos, answers[:-1]][None])      # [C, H-1]
+        rows.append({
+            "success": float(succ.mean()), "final_success": float(succ[-1]),
+            "td_error": float(losses[r][late].mean()), "q_error": float(err[-1].mean()),
+        })
+        per_pos.append(err[-1])
+        curves.append({"step": eval_steps, "success": succ, "loss": losses[r],
+                       "q_error": err.mean(axis=1)})
+    return {"members": members, "rows": rows, "per_position": per_pos, "curves": curves}
+
+
+def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress: bool = True):
+    """Train every run of the study (groups one at a time) and return three tables:
+    ``summary`` (one row per run and study), ``positions`` (Q error per position),
+    ``curves`` (per evaluation)."""
+    from tqdm.auto import tqdm
+
+    runs = expand_runs(cfg)
+    groups: dict[tuple, list[Run]] = {}
+    for r in runs:
+        groups.setdefault(r.group_key, []).append(r)
+    cache = Path(cache_dir) if cache_dir is not None else None
+    bar = tqdm(total=cfg.steps * len(groups), unit="step", desc="toy_horizon groups",
+               disable=not progress, smoothing=0.05)
+    summary, positions, curves = [], [], []
+    for key, members in groups.items():
+        bar.set_postfix_str(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)}")
+        out = train_group(cfg, key, members, cache, progress=bar)
+        for run, row, err, cur in zip(out["members"], out["rows"], out["per_position"], out["curves"]):
+            base = {"method": run.method, "n_step": run.n_step, "horizon": run.horizon,
+                    "seed": run.seed, "width": run.width, "depth": run.depth, "lr": run.lr,
+                    "tau": run.tau, "dataset": run.dataset, "steps": cfg.steps,
+                    "batch_size": cfg.batch_size}
+            for study in run.studies:
+                summary.append({"study": study, **base, **row})
+            positions.append(pd.DataFrame({**base, "position": np.arange(len(err)),
+                                           "steps_to_goal": len(err) - np.arange(len(err)),
+                                           "q_error": err}))
+            curves.append(pd.DataFrame({**base, "step": cur["step"], "success": cur["success"],
+                                        "td_loss": cur["loss"], "q_error": cur["q_error"]}))
+    bar.close()
+    summary = pd.DataFrame(summary)
+    summary["variant"] = summary.apply(lambda r: variant_label(cfg, r), axis=1)
+    return summary, pd.concat(positions, ignore_index=True), pd.concat(curves, ignore_index=True)
+
+
+def variant_label(cfg: ToyStudyConfig, row) -> str:
+    """Name of a run's configuration for the ablation figure ("default", "width 1024", ...)."""
+    if row["method"] != "1-step DQN":
+        return f"{cfg.n_step}-step DQN"
+    parts = []
+    if row["width"] != cfg.width:
+        parts.append(f"width {row['width']}")
+    if row["lr"] != cfg.lr:
+        parts.append(f"lr {row['lr']:g}")
+    if row["tau"] != cfg.tau:
+        parts.append(f"tau {row['tau']:g}")
+    if row["dataset"] != "1step":
+        parts.append(f"{cfg.n_step}-step data")
+    return "1-step DQN" + (f" ({', '.join(parts)})" if parts else "")
+
+
+def check_cfg(cfg) -> None:
+    if not isinstance(cfg, ToyStudyConfig):
+        raise ConfigError("expected a ToyStudyConfig")
