@@ -1,0 +1,642 @@
+"""Generate OGBench play / navigate datasets with OGBench's scripted oracles (semantics.md §7).
+
+The files are OGBench's own format (semantics.md §1): each shard ``<dataset>-NNNN.npz`` holds
+``episodes_per_shard`` episodes and its twin ``<dataset>-NNNN-val.npz`` holds
+``val_episodes`` more, written with ``numpy.savez_compressed``; ``ogbench.load_dataset`` and
+``ogbench.make_env_and_datasets(..., dataset_path=...)`` read them unchanged.
+
+- Manipulation (``cube-*``, ``puzzle-*``): ``gymnasium.make(env, terminate_at_goal=False,
+  mode='data_collection', max_episode_steps=L)``; plan oracles with ``noise=0.1``,
+  ``noise_smoothing=0.5`` (``gripper_always_closed=True`` for buttons); a new random target
+  when the oracle is done; per-episode ``p_stack`` ranges of §7.
+- Navigation (``pointmaze-*``, ``navigate``): random free start cell, random vertex goal cell; the
+  action is the unit vector towards ``get_oracle_subgoal`` plus Gaussian noise 0.2; a new vertex
+  goal on success. Ant and humanoid mazes need OGBench's learned expert and are refused.
+
+Shard ``i`` is seeded from ``SeedSequence([seed, i])`` (both the env's generator and NumPy's
+global one, which OGBench's oracles draw from), so a shard is the same array wherever and
+whenever it is made. Files appear atomically (temporary file, then ``os.replace``); a rerun skips
+shards whose two files exist and redoes the rest.
+
+Usage::
+
+    python -m hr.envs.generate cube-double --out cache/datasets/cube-double-play-v0 \\
+        --shards 10 --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "GENERATOR_VERSION",
+    "GenerationError",
+    "ShardJob",
+    "ShardResult",
+    "GenerationReport",
+    "normalize_task",
+    "dataset_name_for",
+    "shard_paths",
+    "make_shard",
+    "generate",
+    "main",
+]
+
+GENERATOR_VERSION = 1
+MANIFEST = "hr_generation.json"
+
+# p_stack ranges per episode (semantics.md §7); single cube never stacks.
+_P_STACK = {
+    "single": (0.0, 0.0),
+    "double": (0.0, 0.25),
+    "triple": (0.05, 0.35),
+    "quadruple": (0.1, 0.5),
+    "octuple": (0.0, 0.35),
+}
+_PUZZLES = ("3x3", "4x4", "4x5", "4x6")
+_MAZES = ("medium", "large", "giant", "teleport", "arena")
+PLAN_NOISE = 0.1
+PLAN_NOISE_SMOOTHING = 0.5
+NAVIGATE_NOISE = 0.2
+
+
+class GenerationError(ValueError):
+    """The requested generation cannot be done (unknown task, learned expert needed, ...)."""
+
+
+def _expert_message(task: str) -> str:
+    return (
+        f"cannot generate '{task}' data here: OGBench's '{task.split('-')[0]}' datasets are "
+        "collected by a learned SAC expert controller (semantics.md section 7), which is not "
+        "available in this project. Use downloaded OGBench files instead: "
+        f"`ogbench.download_datasets(['{task}-navigate-v0'], dataset_dir=...)` (or the paper's "
+        "1B shards), then point `hr.data.shard_paths(<that folder>)` / "
+        "`ogbench.make_env_and_datasets(..., dataset_path=<file>)` at them. "
+        "For a navigation task that can be generated locally, use 'pointmaze-*'."
+    )
+
+
+def normalize_task(task: str) -> str:
+    """``'cube-double'``, ``'cube-double-v0'`` or ``'cube-double-play-v0'`` -> ``'cube-double'``.
+
+    Raises :class:`GenerationError` for tasks this module cannot generate, saying why.
+    """
+    parts = [p for p in task.strip().split("-") if p]
+    if parts and parts[-1].startswith("v") and parts[-1][1:].isdigit():
+        parts = parts[:-1]
+    for suffix in ("oraclerep",):
+        if parts and parts[-1] == suffix:
+            parts = parts[:-1]
+    if parts and parts[-1] in ("play", "navigate", "noisy", "stitch", "explore"):
+        dtype = parts[-1]
+        parts = parts[:-1]
+        if dtype not in ("play", "navigate"):
+            raise GenerationError(
+                f"task {task!r}: only 'play' (cube, puzzle) and 'navigate' (pointmaze) data "
+                f"can be generated, not {dtype!r}"
+            )
+    name = "-".join(parts)
+    domain = parts[0] if parts else ""
+    if domain in ("antmaze", "humanoidmaze", "antsoccer"):
+        raise GenerationError(_expert_message(name))
+    ok = (
+        (domain == "cube" and len(parts) == 2 and parts[1] in _P_STACK)
+        or (domain == "puzzle" and len(parts) == 2 and parts[1] in _PUZZLES)
+        or (domain == "pointmaze" and len(parts) == 2 and parts[1] in _MAZES)
+    )
+    if not ok:
+        raise GenerationError(
+            f"unknown task {task!r}; expected cube-{{{','.join(_P_STACK)}}}, "
+            f"puzzle-{{{','.join(_PUZZLES)}}} or pointmaze-{{medium,large,giant,teleport}}"
+        )
+    return name
+
+
+def dataset_name_for(task: str) -> str:
+    """OGBench's dataset name for the generated data: ``cube-double-play-v0``, ..."""
+    task = normalize_task(task)
+    kind = "navigate" if task.startswith("pointmaze") else "play"
+    return f"{task}-{kind}-v0"
+
+
+def shard_paths(out_dir: str | os.PathLike, task: str, index: int) -> tuple[Path, Path]:
+    """``(train file, val file)`` of shard ``index``."""
+    stem = f"{dataset_name_for(task)}-{index:04d}"
+    out = Path(out_dir)
+    return out / f"{stem}.npz", out / f"{stem}-val.npz"
+
+
+@dataclasses.dataclass(frozen=True)
+class ShardJob:
+    """What one worker needs to make one shard; plain data so it pickles to any backend."""
+
+    task: str
+    index: int
+    seed: int
+    out_dir: str
+    episodes: int
+    val_episodes: int
+    episode_length: int
+
+
+@dataclasses.dataclass(frozen=True)
+class ShardResult:
+    index: int
+    transitions: int
+    seconds: float
+    skipped: bool = False
+
+
+@dataclasses.dataclass
+class GenerationReport:
+    dataset_name: str
+    out_dir: Path
+    shards: list[int]
+    made: list[ShardResult]
+    skipped: list[int]
+    wall_seconds: float
+
+    @property
+    def transitions_made(self) -> int:
+        return sum(r.transitions for r in self.made)
+
+    @property
+    def transitions_per_second_per_worker(self) -> float:
+        """Transitions over the summed busy time of the shards (one worker each)."""
+        busy = sum(r.seconds for r in self.made)
+        return self.transitions_made / busy if busy > 0 else float("nan")
+
+
+def shard_seeds(seed: int, index: int) -> tuple[int, int]:
+    """``(env seed, numpy global seed)`` of shard ``index``: a pure function of (seed, index)."""
+    state = np.random.SeedSequence([int(seed), int(index)]).generate_state(2)
+    return int(state[0]), int(state[1])
+
+
+class _Buffers:
+    """Preallocated rows for one split; a list-append loop costs more than the oracle saves."""
+
+    def __init__(self, rows: int, obs_dim: int, act_dim: int, nq: int, nv: int, n_buttons: int):
+        self.observations = np.empty((rows, obs_dim), np.float32)
+        self.actions = np.empty((rows, act_dim), np.float32)
+        self.terminals = np.zeros((rows,), bool)
+        self.qpos = np.empty((rows, nq), np.float32)
+        self.qvel = np.empty((rows, nv), np.float32)
+        self.button_states = np.empty((rows, n_buttons), np.int64) if n_buttons else None
+        self.n = 0
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {
+            "observations": self.observations[: self.n],
+            "actions": self.actions[: self.n],
+            "terminals": self.terminals[: self.n],
+            "qpos": self.qpos[: self.n],
+            "qvel": self.qvel[: self.n],
+        }
+        if self.button_states is not None:
+            out["button_states"] = self.button_states[: self.n]
+        return out
+
+
+class _ManipulationRollout:
+    """Play episodes of ``cube-*`` / ``puzzle-*`` with the plan oracles (semantics.md §7)."""
+
+    def __init__(self, task: str, episode_length: int):
+        import gymnasium
+        import ogbench  # noqa: F401  (registers the environments)
+        from ogbench.manipspace.oracles.plan.button_plan import ButtonPlanOracle
+        from ogbench.manipspace.oracles.plan.cube_plan import CubePlanOracle
+
+        self.task = task
+        self.env = gymnasium.make(
+            f"{task}-v0",
+            terminate_at_goal=False,
+            mode="data_collection",
+            max_episode_steps=episode_length,
+        )
+        kw = dict(env=self.env, noise=PLAN_NOISE, noise_smoothing=PLAN_NOISE_SMOOTHING)
+        if task.startswith("cube"):
+            self.oracles = {"cube": CubePlanOracle(**kw)}
+            self.p_stack = _P_STACK[task.split("-")[1]]
+        else:
+            self.oracles = {"button": ButtonPlanOracle(gripper_always_closed=True, **kw)}
+            self.p_stack = None  # unused by the puzzle env
+        self.has_buttons = task.startswith("puzzle")
+
+    def dims(self, seed: int) -> tuple[int, int, int, int, int]:
+        ob, _ = self.env.reset(seed=seed)
+        model = self.env.unwrapped._model
+        n_buttons = self.env.unwrapped._num_buttons if self.has_buttons else 0
+        return ob.shape[0], self.env.action_space.shape[0], model.nq, model.nv, n_buttons
+
+    def episode(self, buf: _Buffers) -> int:
+        env = self.env
+        ob, info = env.reset()
+        # Drawn after the reset, as OGBench's script does, so the global stream matches.
+        if self.p_stack is None:
+            p_stack = 0.5
+        else:
+            lo, hi = self.p_stack
+            p_stack = 0.0 if hi == 0.0 else np.random.uniform(lo, hi)
+        agent = self.oracles[info["privileged/target_task"]]
+        agent.reset(ob, info)
+        start = buf.n
+        done = False
+        while not done:
+            action = np.clip(agent.select_action(ob, info), -1, 1)
+            next_ob, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            if agent.done:
+                agent_ob, agent_info = env.unwrapped.set_new_target(p_stack=p_stack)
+                agent = self.oracles[agent_info["privileged/target_task"]]
+                agent.reset(agent_ob, agent_info)
+            k = buf.n
+            buf.observations[k] = ob
+            buf.actions[k] = action
+            buf.terminals[k] = done
+            buf.qpos[k] = info["prev_qpos"]
+            buf.qvel[k] = info["prev_qvel"]
+            if buf.button_states is not None:
+                buf.button_states[k] = info["prev_button_states"]
+            buf.n = k + 1
+            ob = next_ob
+        return buf.n - start
+
+
+class _NavigationRollout:
+    """Navigate episodes of ``pointmaze-*`` with the BFS subgoal oracle (semantics.md §7)."""
+
+    def __init__(self, task: str, episode_length: int):
+        import gymnasium
+        import ogbench  # noqa: F401
+
+        self.task = task
+        self.env = gymnasium.make(
+            f"{task}-v0", terminate_at_goal=False, max_episode_steps=episode_length
+        )
+        maze = self.env.unwrapped.maze_map
+        self.all_cells, self.vertex_cells = [], []
+        for i in range(maze.shape[0]):
+            for j in range(maze.shape[1]):
+                if maze[i, j] != 0:
+                    continue
+                self.all_cells.append((i, j))
+                # Straight hallway cells are not vertices: free on two opposite sides, walls on
+                # the other two.
+                vertical = maze[i - 1, j] == 0 and maze[i + 1, j] == 0 and (
+                    maze[i, j - 1] == 1 and maze[i, j + 1] == 1
+                )
+                horizontal = maze[i, j - 1] == 0 and maze[i, j + 1] == 0 and (
+                    maze[i - 1, j] == 1 and maze[i + 1, j] == 1
+                )
+                if not (vertical or horizontal):
+                    self.vertex_cells.append((i, j))
+
+    def dims(self, seed: int) -> tuple[int, int, int, int, int]:
+        ob, _ = self.env.reset(
+            seed=seed, options=dict(task_info=dict(init_ij=self.all_cells[0],
+                                                   goal_ij=self.vertex_cells[0]))
+        )
+        model = self.env.unwrapped.model
+        return ob.shape[0], self.env.action_space.shape[0], model.nq, model.nv, 0
+
+    def episode(self, buf: _Buffers) -> int:
+        env, u = self.env, self.env.unwrapped
+        init_ij = self.all_cells[np.random.randint(len(self.all_cells))]
+        goal_ij = self.vertex_cells[np.random.randint(len(self.vertex_cells))]
+        ob, _ = env.reset(options=dict(task_info=dict(init_ij=init_ij, goal_ij=goal_ij)))
+        start = buf.n
+        done = False
+        while not done:
+            xy = u.get_xy()
+            subgoal_xy, _ = u.get_oracle_subgoal(xy, u.cur_goal_xy)
+            direction = subgoal_xy - xy
+            direction = direction / (np.linalg.norm(direction) + 1e-6)
+            action = np.clip(direction + np.random.normal(0, NAVIGATE_NOISE, direction.shape), -1, 1)
+            next_ob, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            if info["success"]:
+                goal_ij = self.vertex_cells[np.random.randint(len(self.vertex_cells))]
+                u.set_goal(goal_ij)
+            k = buf.n
+            buf.observations[k] = ob
+            buf.actions[k] = action
+            buf.terminals[k] = done
+            buf.qpos[k] = info["prev_qpos"]
+            buf.qvel[k] = info["prev_qvel"]
+            buf.n = k + 1
+            ob = next_ob
+        return buf.n - start
+
+
+def _rollout(task: str, episode_length: int):
+    if task.startswith("pointmaze"):
+        return _NavigationRollout(task, episode_length)
+    return _ManipulationRollout(task, episode_length)
+
+
+def atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """``savez_compressed`` to a temporary file in the same folder, then rename over ``path``.
+
+    A reader (or a rerun) never sees a half-written shard: the name exists only when complete.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:  # a file object keeps numpy from appending '.npz'
+            np.savez_compressed(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def shard_complete(job: ShardJob) -> bool:
+    train, val = shard_paths(job.out_dir, job.task, job.index)
+    return train.is_file() and val.is_file()
+
+
+_PROGRESS_QUEUE = None  # set in worker processes; receives transition counts per episode
+
+
+def _set_progress_queue(queue) -> None:
+    global _PROGRESS_QUEUE
+    _PROGRESS_QUEUE = queue
+
+
+@contextlib.contextmanager
+def _own_global_numpy_rng():
+    """OGBench's oracles draw from NumPy's global generator; leave the caller's one as it was."""
+    state = np.random.get_state()
+    try:
+        yield
+    finally:
+        np.random.set_state(state)
+
+
+def make_shard(job: ShardJob, progress=None) -> ShardResult:
+    """Make shard ``job.index`` (train + val files) unless both files already exist.
+
+    ``progress`` (optional) is called with the number of transitions after every episode.
+    The val file is written first, the train file last, so the train file's presence marks a
+    finished shard even for readers that look at it alone.
+    """
+    if shard_complete(job):
+        return ShardResult(job.index, 0, 0.0, skipped=True)
+    if progress is None and _PROGRESS_QUEUE is not None:
+        progress = _PROGRESS_QUEUE.put
+    t0 = time.perf_counter()
+    env_seed, np_seed = shard_seeds(job.seed, job.index)
+    with _own_global_numpy_rng():
+        np.random.seed(np_seed)
+        rollout = _rollout(job.task, job.episode_length)
+        dims = rollout.dims(env_seed)  # the seeded reset; later resets continue its stream
+        splits = []
+        for n_eps in (job.episodes, job.val_episodes):
+            buf = _Buffers(n_eps * job.episode_length, *dims)
+            for _ in range(n_eps):
+                steps = rollout.episode(buf)
+                if progress is not None:
+                    progress(steps)
+            splits.append(buf.arrays())
+        rollout.env.close()
+    train_path, val_path = shard_paths(job.out_dir, job.task, job.index)
+    atomic_savez(val_path, splits[1])
+    atomic_savez(train_path, splits[0])
+    n = sum(len(s["terminals"]) for s in splits)
+    return ShardResult(job.index, n, time.perf_counter() - t0)
+
+
+def _check_manifest(out_dir: Path, manifest: dict) -> None:
+    """Refuse to mix shards made with different settings in one folder."""
+    path = out_dir / MANIFEST
+    if path.exists():
+        try:
+            old = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise GenerationError(f"{path}: unreadable generation manifest ({e})") from e
+        keys = [k for k in manifest if k != "ogbench_version"]
+        diff = {k: (old.get(k), manifest[k]) for k in keys if old.get(k) != manifest[k]}
+        if diff:
+            desc = ", ".join(f"{k}: {a!r} in the folder, {b!r} requested" for k, (a, b) in diff.items())
+            raise GenerationError(
+                f"{out_dir} already holds shards made with other settings ({desc}); "
+                "use another folder or the same settings"
+            )
+        return
+    tmp = path.with_name(f".{MANIFEST}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(manifest, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _run_local(jobs: list[ShardJob], workers: int, bar) -> list[ShardResult]:
+    if workers <= 1:
+        return [make_shard(job, progress=bar.update) for job in jobs]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn")  # MuJoCo / JAX state must not be forked
+    queue = ctx.Queue()
+    results = []
+    with ProcessPoolExecutor(
+        max_workers=min(workers, len(jobs)), mp_context=ctx,
+        initializer=_set_progress_queue, initargs=(queue,),
+    ) as pool:
+        futures = [pool.submit(make_shard, job) for job in jobs]
+        pending = set(futures)
+        while pending:
+            while not queue.empty():
+                bar.update(queue.get_nowait())
+            done = [f for f in pending if f.done()]
+            for f in done:
+                pending.discard(f)
+                results.append(f.result())  # re-raises a worker's error here
+            if pending:
+                with contextlib.suppress(TimeoutError):
+                    next(as_completed(pending, timeout=0.5))
+        while not queue.empty():
+            bar.update(queue.get_nowait())
+    return sorted(results, key=lambda r: r.index)
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError as e:
+        raise GenerationError(
+            "--backend ray needs Ray, an optional extra: pip install 'hr[ray]' "
+            "(or pip install 'ray[default]')"
+        ) from e
+    return ray
+
+
+def _run_ray(jobs: list[ShardJob], address: str | None, bar) -> list[ShardResult]:
+    """Run shards as Ray tasks (one CPU each). Workers write into ``out_dir`` themselves, so on a
+    multi-node cluster it must be a shared filesystem path."""
+    ray = _import_ray()
+    if not ray.is_initialized():
+        # address=None: connect to RAY_ADDRESS if set, else start a local cluster.
+        ray.init(address=address)
+    task = ray.remote(num_cpus=1)(make_shard)
+    refs = [task.remote(job) for job in jobs]
+    results = []
+    while refs:
+        done, refs = ray.wait(refs, num_returns=1)
+        res = ray.get(done[0])
+        bar.update(res.transitions)
+        results.append(res)
+    return sorted(results, key=lambda r: r.index)
+
+
+def generate(
+    task: str,
+    out_dir: str | os.PathLike,
+    *,
+    num_shards: int | None = None,
+    num_transitions: int | None = None,
+    first_shard: int = 0,
+    episodes_per_shard: int = 1000,
+    val_episodes: int | None = None,
+    episode_length: int = 1001,
+    seed: int = 0,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = True,
+) -> GenerationReport:
+    """Make shards ``first_shard .. first_shard + num_shards - 1`` of ``task``'s play data.
+
+    Give the size as ``num_shards`` or as ``num_transitions`` (rounded up to whole shards of
+    ``episodes_per_shard * episode_length`` training rows). ``val_episodes`` defaults to a tenth
+    of ``episodes_per_shard`` (OGBench: 1000 + 100). ``workers`` local processes (spawned), or
+    Ray tasks with ``backend='ray'``. Returns what was made and skipped, and the speed.
+    """
+    task = normalize_task(task)
+    if (num_shards is None) == (num_transitions is None):
+        raise GenerationError("give exactly one of num_shards and num_transitions")
+    for name, value, low in (
+        ("episodes_per_shard", episodes_per_shard, 1), ("episode_length", episode_length, 2),
+        ("workers", workers, 1), ("first_shard", first_shard, 0),
+    ):
+        if int(value) < low:
+            raise GenerationError(f"{name} must be at least {low}, got {value}")
+    if num_transitions is not None:
+        if num_transitions < 1:
+            raise GenerationError(f"num_transitions must be positive, got {num_transitions}")
+        num_shards = math.ceil(num_transitions / (episodes_per_shard * episode_length))
+    if num_shards < 1:
+        raise GenerationError(f"num_shards must be positive, got {num_shards}")
+    if val_episodes is None:
+        val_episodes = max(1, episodes_per_shard // 10)
+    if backend not in ("local", "ray"):
+        raise GenerationError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if backend == "ray":
+        _import_ray()  # fail before touching the folder
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    import importlib.metadata
+
+    _check_manifest(out, {
+        "generator_version": GENERATOR_VERSION,
+        "task": task,
+        "dataset_name": dataset_name_for(task),
+        "seed": int(seed),
+        "episodes_per_shard": int(episodes_per_shard),
+        "val_episodes": int(val_episodes),
+        "episode_length": int(episode_length),
+        "ogbench_version": importlib.metadata.version("ogbench"),
+    })
+    for stale in out.glob(".*.tmp"):  # left by a killed run; its shard is redone below
+        with contextlib.suppress(FileNotFoundError):
+            stale.unlink()
+
+    indices = list(range(first_shard, first_shard + num_shards))
+    jobs = [
+        ShardJob(task, i, int(seed), str(out), int(episodes_per_shard), int(val_episodes),
+                 int(episode_length))
+        for i in indices
+    ]
+    todo = [j for j in jobs if not shard_complete(j)]
+    skipped = [j.index for j in jobs if shard_complete(j)]
+
+    from tqdm.auto import tqdm
+
+    total = len(todo) * (episodes_per_shard + val_episodes) * episode_length
+    t0 = time.perf_counter()
+    with tqdm(total=total, unit="tr", unit_scale=True, disable=not progress or not todo,
+              desc=f"{dataset_name_for(task)} ({len(todo)} shards, {len(skipped)} done)") as bar:
+        if not todo:
+            made = []
+        elif backend == "ray":
+            made = _run_ray(todo, ray_address, bar)
+        else:
+            made = _run_local(todo, workers, bar)
+    return GenerationReport(
+        dataset_name=dataset_name_for(task), out_dir=out, shards=indices, made=made,
+        skipped=skipped, wall_seconds=time.perf_counter() - t0,
+    )
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m hr.envs.generate",
+        description="Generate OGBench play/navigate data shards with OGBench's scripted oracles.",
+    )
+    p.add_argument("task", help="cube-{single,double,triple,quadruple,octuple}, "
+                   "puzzle-{3x3,4x4,4x5,4x6} or pointmaze-{medium,large,giant,teleport}")
+    p.add_argument("--out", required=True, help="output folder (one folder per dataset)")
+    size = p.add_mutually_exclusive_group(required=True)
+    size.add_argument("--shards", type=int, help="number of shards to make")
+    size.add_argument("--transitions", type=int, help="training transitions (rounded up to shards)")
+    p.add_argument("--first-shard", type=int, default=0,
+                   help="index of the first shard (to split one dataset over machines)")
+    p.add_argument("--episodes", type=int, default=1000, help="training episodes per shard")
+    p.add_argument("--val-episodes", type=int, default=None,
+                   help="validation episodes per shard (default: episodes // 10)")
+    p.add_argument("--length", type=int, default=1001, help="rows per episode (max_episode_steps)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="local worker processes")
+    p.add_argument("--backend", choices=("local", "ray"), default="local")
+    p.add_argument("--ray-address", default=None,
+                   help="address of an existing Ray cluster (default: RAY_ADDRESS or a local one)")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        report = generate(
+            args.task, args.out, num_shards=args.shards, num_transitions=args.transitions,
+            first_shard=args.first_shard, episodes_per_shard=args.episodes,
+            val_episodes=args.val_episodes, episode_length=args.length, seed=args.seed,
+            workers=args.workers, backend=args.backend, ray_address=args.ray_address,
+            progress=not args.no_progress,
+        )
+    except GenerationError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    rate = report.transitions_per_second_per_worker
+    print(
+        f"{report.dataset_name}: made {len(report.made)} shard(s), skipped {len(report.skipped)} "
+        f"complete one(s) in {report.out_dir}; {report.transitions_made} transitions in "
+        f"{report.wall_seconds:.1f} s ({rate:.0f} transitions/s per worker)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

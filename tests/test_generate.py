@@ -1,0 +1,210 @@
+"""Play-data generation (issue 3, part 2; semantics.md sections 1 and 7), on tiny shards."""
+
+from __future__ import annotations
+
+import hashlib
+
+import numpy as np
+import ogbench
+import pytest
+
+from hr import data
+from hr.envs import generate as gen
+
+EPISODES, VAL_EPISODES, LENGTH = 2, 1, 25
+
+
+def _make(task, out, shards=2, seed=0, **kw):
+    return gen.generate(task, out, num_shards=shards, episodes_per_shard=EPISODES,
+                        val_episodes=VAL_EPISODES, episode_length=LENGTH, seed=seed,
+                        progress=False, **kw)
+
+
+def _digest(path):
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _arrays(path):
+    with np.load(path) as f:
+        return {k: f[k] for k in f.files}
+
+
+@pytest.fixture(scope="module")
+def cube(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cube-double")
+    report = _make("cube-double", out)
+    return out, report
+
+
+def test_shards_have_ogbench_layout(cube):
+    out, report = cube
+    assert report.dataset_name == "cube-double-play-v0"
+    assert [r.index for r in report.made] == [0, 1] and report.skipped == []
+    for i in (0, 1):
+        train, val = gen.shard_paths(out, "cube-double", i)
+        for path, eps in ((train, EPISODES), (val, VAL_EPISODES)):
+            a = _arrays(path)
+            assert set(a) == {"observations", "actions", "terminals", "qpos", "qvel"}
+            assert a["observations"].dtype == np.float32 and a["terminals"].dtype == bool
+            assert len(a["terminals"]) == eps * LENGTH
+            # Exactly one terminal per episode, on its last row (max_episode_steps rows).
+            assert np.flatnonzero(a["terminals"]).tolist() == [
+                (e + 1) * LENGTH - 1 for e in range(eps)
+            ]
+            assert np.abs(a["actions"]).max() <= 1.0
+            # qpos is the state *before* the step: its cube xyz must be the cube xyz inside the
+            # same row's observation (cube 0 sits at observation columns 19:22, scaled).
+            rep = (a["qpos"][:, 14:17] - np.array([0.425, 0.0, 0.0])) * 10.0
+            np.testing.assert_allclose(rep, a["observations"][:, 19:22], atol=1e-5)
+    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+def test_ogbench_loads_generated_shard_unchanged(cube):
+    out, _ = cube
+    train, _ = gen.shard_paths(out, "cube-double", 0)
+    raw = ogbench.load_dataset(str(train), compact_dataset=True)
+    assert raw["observations"].shape == (EPISODES * LENGTH, 37)
+    env, tr, va = ogbench.make_env_and_datasets(
+        "cube-double-play-oraclerep-v0", dataset_path=str(train), compact_dataset=True
+    )
+    assert va["observations"].shape == (VAL_EPISODES * LENGTH, 37)
+    assert tr["oracle_reps"].shape == (EPISODES * LENGTH, 6)
+    # hr's loader gives the same arrays (actions additionally clipped to 1 - 1e-5).
+    mine = data.load_shard(train, "cube-double-play-oraclerep-v0")
+    for k in ("observations", "terminals", "valids", "oracle_reps"):
+        np.testing.assert_array_equal(mine[k], tr[k])
+    np.testing.assert_array_equal(mine["actions"], np.clip(tr["actions"], -1 + 1e-5, 1 - 1e-5))
+    assert env.observation_space.shape == (37,)
+
+
+def test_same_seed_same_arrays_other_seed_differs(cube, tmp_path):
+    out, _ = cube
+    _make("cube-double", tmp_path / "again", shards=1)
+    _make("cube-double", tmp_path / "seed1", shards=1, seed=1)
+    a = _arrays(gen.shard_paths(out, "cube-double", 0)[0])
+    b = _arrays(gen.shard_paths(tmp_path / "again", "cube-double", 0)[0])
+    c = _arrays(gen.shard_paths(tmp_path / "seed1", "cube-double", 0)[0])
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    assert not np.array_equal(a["observations"], c["observations"])
+    # Shards of one dataset differ from each other (seeded from (seed, i)).
+    d = _arrays(gen.shard_paths(out, "cube-double", 1)[0])
+    assert not np.array_equal(a["observations"], d["observations"])
+
+
+def test_shard_seed_depends_only_on_seed_and_index(tmp_path):
+    # Shard 1 made alone (as on another machine) equals shard 1 made after shard 0.
+    assert gen.shard_seeds(0, 1) == gen.shard_seeds(0, 1) != gen.shard_seeds(0, 2)
+    assert gen.shard_seeds(0, 1) != gen.shard_seeds(1, 0)
+
+
+def test_rerun_rebuilds_only_the_deleted_shard(cube):
+    out, _ = cube
+    t0, v0 = gen.shard_paths(out, "cube-double", 0)
+    t1, v1 = gen.shard_paths(out, "cube-double", 1)
+    before = {p: (_digest(p), p.stat().st_mtime_ns) for p in (t0, v0, t1, v1)}
+    t1.unlink()
+    report = _make("cube-double", out)
+    assert [r.index for r in report.made] == [1] and report.skipped == [0]
+    for p in (t0, v0):  # untouched: same bytes, same modification time
+        assert (_digest(p), p.stat().st_mtime_ns) == before[p]
+    assert _digest(t1) == before[t1][0]  # rebuilt identically
+    # A partial shard (val twin only, plus a stale temporary file) is redone.
+    t1.unlink()
+    (out / f".{t1.name}.999.tmp").write_bytes(b"half a file")
+    report = _make("cube-double", out)
+    assert [r.index for r in report.made] == [1]
+    assert _digest(t1) == before[t1][0] and not list(out.glob(".*.tmp"))
+    # Nothing to do on a complete folder.
+    assert _make("cube-double", out).made == []
+
+
+def test_folder_refuses_other_settings(cube):
+    out, _ = cube
+    with pytest.raises(gen.GenerationError, match="other settings.*seed"):
+        _make("cube-double", out, seed=5)
+
+
+def test_workers_give_the_same_shards(cube, tmp_path):
+    out, _ = cube
+    report = _make("cube-double", tmp_path / "w2", shards=2, workers=2)
+    assert sorted(r.index for r in report.made) == [0, 1]
+    for i in (0, 1):
+        for a, b in zip(gen.shard_paths(out, "cube-double", i),
+                        gen.shard_paths(tmp_path / "w2", "cube-double", i)):
+            assert _digest(a) == _digest(b)
+
+
+def test_puzzle_stores_button_states(tmp_path):
+    _make("puzzle-3x3", tmp_path, shards=1)
+    train, _ = gen.shard_paths(tmp_path, "puzzle-3x3", 0)
+    a = _arrays(train)
+    assert a["button_states"].dtype == np.int64 and a["button_states"].shape == (
+        EPISODES * LENGTH, 9)
+    env, tr, _ = ogbench.make_env_and_datasets(
+        "puzzle-3x3-play-oraclerep-v0", dataset_path=str(train), compact_dataset=True
+    )
+    mine = data.load_shard(train, "puzzle-3x3-play-oraclerep-v0")
+    np.testing.assert_array_equal(mine["oracle_reps"], tr["oracle_reps"])
+
+
+def test_pointmaze_navigate(tmp_path):
+    report = _make("pointmaze-medium", tmp_path, shards=1)
+    assert report.dataset_name == "pointmaze-medium-navigate-v0"
+    train, _ = gen.shard_paths(tmp_path, "pointmaze-medium", 0)
+    a = _arrays(train)
+    # The point's observation is its x-y, and qpos is the state before the step.
+    np.testing.assert_allclose(a["observations"], a["qpos"], atol=1e-6)
+    # Each step moves by 0.2 * action (the point env's dynamics), within an episode.
+    step = np.diff(a["observations"][:LENGTH], axis=0)
+    np.testing.assert_allclose(step, 0.2 * a["actions"][: LENGTH - 1], atol=1e-4)
+    _, tr, _ = ogbench.make_env_and_datasets(
+        "pointmaze-medium-navigate-oraclerep-v0", dataset_path=str(train), compact_dataset=True
+    )
+    np.testing.assert_array_equal(tr["oracle_reps"], a["qpos"][:, :2])
+
+
+@pytest.mark.parametrize("task", ["humanoidmaze-giant", "antmaze-large-navigate-v0"])
+def test_learned_expert_tasks_are_refused(task, tmp_path):
+    with pytest.raises(gen.GenerationError, match="learned SAC expert.*download"):
+        _make(task, tmp_path)
+    assert not any(tmp_path.iterdir())
+
+
+def test_unknown_tasks_and_sizes(tmp_path):
+    with pytest.raises(gen.GenerationError, match="unknown task"):
+        gen.normalize_task("cube-nonuple")
+    with pytest.raises(gen.GenerationError, match="only 'play'"):
+        gen.normalize_task("cube-double-noisy-v0")
+    assert gen.normalize_task("cube-double-play-oraclerep-v0") == "cube-double"
+    with pytest.raises(gen.GenerationError, match="exactly one"):
+        gen.generate("cube-double", tmp_path, progress=False)
+
+
+def test_transitions_round_up_to_shards(tmp_path):
+    report = gen.generate("pointmaze-medium", tmp_path, num_transitions=EPISODES * LENGTH + 1,
+                          episodes_per_shard=EPISODES, val_episodes=1, episode_length=LENGTH,
+                          progress=False)
+    assert report.shards == [0, 1]
+
+
+def test_ray_backend_needs_ray(tmp_path):
+    try:
+        import ray  # noqa: F401
+
+        pytest.skip("ray is installed")
+    except ImportError:
+        pass
+    with pytest.raises(gen.GenerationError, match="pip install"):
+        _make("cube-double", tmp_path, backend="ray")
+    assert not any(tmp_path.iterdir())  # refused before touching the folder
+
+
+def test_cli(tmp_path, capsys):
+    rc = gen.main(["pointmaze-medium", "--out", str(tmp_path), "--shards", "1", "--episodes",
+                   "1", "--val-episodes", "1", "--length", "10", "--no-progress"])
+    assert rc == 0
+    assert "made 1 shard(s)" in capsys.readouterr().out
+    assert data.shard_paths(tmp_path) == [tmp_path / "pointmaze-medium-navigate-v0-0000.npz"]
+    assert gen.main(["humanoidmaze-giant", "--out", str(tmp_path / "h"), "--shards", "1"]) == 2
+    assert "expert" in capsys.readouterr().err
