@@ -1,0 +1,743 @@
+"""Sweeps: a grid of training runs, cached by identity, run locally or on a Ray cluster.
+
+A *run* is one (agent, task, number of shards, seed, config variant). :func:`expand` turns a grid
+into runs with their **fully resolved** configs (the agent's paper config for the task with the
+overrides applied, the training-loop settings, the dataset's generation settings); the run's
+identity is a hash of all of it (:attr:`Run.id`), so changing any setting makes a new run and
+nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
+
+``run.json``
+    the run's spec (written before it starts);
+``train.csv``, ``eval.csv``, ``checkpoints/``
+    written by the training function (``eval.csv`` has one row per evaluation with ``step``
+    and ``success``); the training function resumes from ``checkpoints/`` when called again;
+``done.json``, ``provenance.json``
+    written when the run has finished; a run folder with ``done.json`` is never run again;
+``error.txt``
+    the traceback of the latest failure (removed when the run finishes).
+
+:func:`run_sweep` (i) skips finished runs, (ii) generates the datasets the other runs need and
+that do not exist yet, once per dataset folder (:func:`ensure_datasets`, through
+:func:`hr.envs.generate.generate`), (iii) runs what is left on a backend:
+
+- ``local``: one run at a time in this process (``workers=1``, the default), or ``workers=N``
+  spawned worker processes;
+- ``ray``: each run is a Ray task with its resource request (``resources``, e.g.
+  ``{"num_cpus": 1, "num_gpus": 1}``), on ``ray.init(address=ray_address)``; with no address,
+  ``RAY_ADDRESS`` or else a local Ray instance. On a multi-node cluster ``root`` and the dataset
+  folders must be on a filesystem every node sees.
+
+A run that raises is reported with its error and the sweep goes on; the returned
+:class:`SweepReport` says which runs failed and why. :func:`load_evals` / :func:`load_train`
+read whatever has finished into one frame for the tables and figures.
+
+This module imports JAX lazily, so spawned workers can set threading flags before JAX starts.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import datetime as _dt
+import hashlib
+import importlib
+import json
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from hr.config import ConfigError
+
+__all__ = [
+    "SWEEP_VERSION",
+    "DataSpec",
+    "Run",
+    "RunResult",
+    "SweepReport",
+    "dataset_for_task",
+    "expand",
+    "run_dir",
+    "run_status",
+    "execute_run",
+    "ensure_datasets",
+    "run_sweep",
+    "load_evals",
+    "load_train",
+    "hyperparameter_table",
+]
+
+# Bump when the meaning of a run folder changes (what the training function writes): every run
+# then gets a new identity instead of silently reusing folders of the old meaning.
+SWEEP_VERSION = 1
+DONE = "done.json"
+SPEC = "run.json"
+ERROR = "error.txt"
+LOCK = ".lock"
+
+RunFn = Callable[["Run", Path], Any]
+
+
+# --------------------------------------------------------------------------------------------
+# What a run is
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class DataSpec:
+    """Where a run's dataset lives and how it is made.
+
+    ``generate=True``: shards are made by :func:`hr.envs.generate.generate` with these settings
+    (``task`` is the generator's task name, ``cube-double``, ``pointmaze-medium``, ...);
+    ``generate=False``: user-provided OGBench files (e.g. ``humanoidmaze``, whose data needs a
+    learned expert) that must already be in ``folder``. A shard holds
+    ``episodes_per_shard * episode_length`` training transitions.
+    """
+
+    task: str
+    dataset_name: str
+    folder: str
+    episodes_per_shard: int = 1000
+    episode_length: int = 1001
+    seed: int = 0
+    generate: bool = True
+
+    @property
+    def shard_transitions(self) -> int:
+        return int(self.episodes_per_shard) * int(self.episode_length)
+
+    def identity(self) -> dict:
+        """What decides the data's content (not where it is stored)."""
+        if not self.generate:
+            return {"dataset_name": self.dataset_name, "files": Path(self.folder).name}
+        from hr.envs.generate import GENERATOR_VERSION
+
+        return {"dataset_name": self.dataset_name, "task": self.task,
+                "episodes_per_shard": int(self.episodes_per_shard),
+                "episode_length": int(self.episode_length), "seed": int(self.seed),
+                "generator_version": GENERATOR_VERSION}
+
+
+def _jsonable(x):
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return _jsonable(dataclasses.asdict(x))
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if hasattr(x, "item") and callable(x.item):  # numpy scalars
+        return x.item()
+    return x
+
+
+def _digest(obj) -> str:
+    text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One training run with its fully resolved settings. ``id`` hashes all of them."""
+
+    agent: str
+    task: str
+    num_shards: int
+    seed: int
+    agent_config: Mapping[str, Any]
+    train: Mapping[str, Any]
+    data: DataSpec
+    variant: str = ""
+
+    def identity(self) -> dict:
+        return {"sweep_version": SWEEP_VERSION, "agent": self.agent, "task": self.task,
+                "num_shards": int(self.num_shards), "seed": int(self.seed),
+                "agent_config": _jsonable(self.agent_config), "train": _jsonable(self.train),
+                "data": self.data.identity()}
+
+    @property
+    def id(self) -> str:
+        return _digest(self.identity())
+
+    @property
+    def size(self) -> int:
+        """Training transitions of the dataset this run trains on."""
+        return int(self.num_shards) * self.data.shard_transitions
+
+    @property
+    def label(self) -> str:
+        v = f" [{self.variant}]" if self.variant else ""
+        return f"{self.agent}{v} {self.task} {self.num_shards} shard(s) seed {self.seed}"
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "label": self.label, "variant": self.variant, "size": self.size,
+                **self.identity(), "data": dataclasses.asdict(self.data)}
+
+    @classmethod
+    def from_json(cls, d: Mapping) -> Run:
+        return cls(agent=d["agent"], task=d["task"], num_shards=int(d["num_shards"]),
+                   seed=int(d["seed"]), agent_config=d["agent_config"], train=d["train"],
+                   data=DataSpec(**d["data"]), variant=d.get("variant", ""))
+
+
+# --------------------------------------------------------------------------------------------
+# Grid expansion
+# --------------------------------------------------------------------------------------------
+
+_GOAL_CONDITIONED_TYPE = {"cube": "play", "puzzle": "play", "pointmaze": "navigate",
+                          "antmaze": "navigate", "humanoidmaze": "navigate"}
+
+
+def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/datasets",
+                     episodes_per_shard: int = 1000, episode_length: int = 1001, seed: int = 0,
+                     folder: str | os.PathLike | None = None) -> DataSpec:
+    """The dataset of ``task`` (``'puzzle-3x3'``): OGBench's oraclerep dataset name, and its
+    folder ``<dataset_root>/<task>-<type>-v0`` (a suffix names non-default generation settings
+    so that different settings never share a folder). ``humanoidmaze`` / ``antmaze`` cannot be
+    generated here: give ``folder`` holding OGBench's files."""
+    domain = task.split("-")[0]
+    if domain not in _GOAL_CONDITIONED_TYPE:
+        raise ConfigError(f"task '{task}': unknown domain '{domain}' "
+                          f"(known: {', '.join(_GOAL_CONDITIONED_TYPE)})")
+    kind = _GOAL_CONDITIONED_TYPE[domain]
+    dataset_name = f"{task}-{kind}-oraclerep-v0"
+    generate = domain not in ("antmaze", "humanoidmaze")
+    if not generate and folder is None:
+        from hr.envs.generate import GenerationError, normalize_task
+
+        try:
+            normalize_task(task)
+        except GenerationError as e:
+            raise ConfigError(f"task '{task}': {e}") from e
+    if folder is None:
+        from hr.workbook import resolve
+
+        suffix = ""
+        if (episodes_per_shard, episode_length, seed) != (1000, 1001, 0):
+            suffix = f"-e{episodes_per_shard}-l{episode_length}-s{seed}"
+        folder = resolve(dataset_root) / f"{task}-{kind}-v0{suffix}"
+    return DataSpec(task=task, dataset_name=dataset_name, folder=str(folder),
+                    episodes_per_shard=int(episodes_per_shard), episode_length=int(episode_length),
+                    seed=int(seed), generate=generate)
+
+
+def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) -> dict:
+    """The training-loop settings of ``agent`` on ``task`` with ``overrides``, fully resolved by
+    the training module's own config (so its defaults are part of the run's identity)."""
+    from hr import train
+
+    return _jsonable(train.resolve_train_config(task, agent, dict(overrides)))
+
+
+def expand(
+    agents: Sequence[str],
+    tasks: Sequence[str],
+    num_shards: Sequence[int],
+    seeds: Sequence[int],
+    *,
+    variants: Mapping[str, Mapping[str, Any]] | None = None,
+    agent_overrides: Mapping[str, Mapping[str, Any]] | None = None,
+    common_overrides: Mapping[str, Any] | None = None,
+    train: Mapping[str, Any] | None = None,
+    data: Mapping[str, Any] | None = None,
+    data_folders: Mapping[str, str] | None = None,
+    dataset_root: str | os.PathLike = "cache/datasets",
+    train_config: Callable[[str, str, Mapping[str, Any]], dict] | None = None,
+) -> list[Run]:
+    """Every combination of ``agents x tasks x num_shards x seeds x variants``, resolved.
+
+    - the agent config is :func:`hr.agents.agent_config` ``(agent, task, **overrides)``, the
+      overrides being ``common_overrides``, then ``agent_overrides[agent]``, then the variant's
+      (``variants`` maps a label to overrides; default: one unnamed variant with none). A key
+      an agent's config does not have is an error naming it;
+    - the training settings are ``train`` resolved by ``train_config`` (default: the training
+      module's config for the task);
+    - the dataset is :func:`dataset_for_task` with ``data`` (``episodes_per_shard``,
+      ``episode_length``, ``seed``) or the folder ``data_folders[task]``.
+    """
+    from hr.agents import AGENTS, agent_config
+
+    for name, values in (("agents", agents), ("tasks", tasks), ("num_shards", num_shards),
+                         ("seeds", seeds)):
+        if isinstance(values, str | int) or not len(values):
+            raise ConfigError(f"parameter '{name}' must be a non-empty list, got {values!r}")
+    unknown = [a for a in agents if a not in AGENTS]
+    if unknown:
+        raise ConfigError(f"unknown agent(s) {unknown} in 'agents'; known: {', '.join(AGENTS)}")
+    bad = [k for k in num_shards if int(k) < 1]
+    if bad:
+        raise ConfigError(f"parameter 'num_shards' must be >= 1, got {list(num_shards)}")
+    for a in agent_overrides or {}:
+        if a not in AGENTS:
+            raise ConfigError(f"agent_overrides: unknown agent '{a}'; known: {', '.join(AGENTS)}")
+    data = dict(data or {})
+    unknown = set(data) - {"episodes_per_shard", "episode_length", "seed"}
+    if unknown:
+        raise ConfigError(f"unknown data setting(s) {sorted(unknown)}; "
+                          "known: episodes_per_shard, episode_length, seed")
+    variants = dict(variants) if variants else {"": {}}
+    train_config = train_config or default_train_config
+    runs = []
+    for task in tasks:
+        spec = dataset_for_task(task, dataset_root, folder=(data_folders or {}).get(task), **data)
+        for agent in agents:
+            for vname, vover in variants.items():
+                over = {**(common_overrides or {}), **(agent_overrides or {}).get(agent, {}), **vover}
+                try:
+                    cfg = agent_config(agent, task, **over)
+                except ConfigError as e:
+                    raise ConfigError(f"{agent} on {task}{f' [{vname}]' if vname else ''}: {e}") from e
+                tcfg = train_config(task, agent, dict(train or {}))
+                for k in num_shards:
+                    for seed in seeds:
+                        runs.append(Run(agent=agent, task=task, num_shards=int(k), seed=int(seed),
+                                        agent_config=_jsonable(cfg), train=tcfg, data=spec,
+                                        variant=vname))
+    ids = [r.id for r in runs]
+    if len(set(ids)) != len(ids):
+        raise ConfigError("the grid has duplicate runs (two variants with the same settings?)")
+    return runs
+
+
+# --------------------------------------------------------------------------------------------
+# Run folders
+# --------------------------------------------------------------------------------------------
+
+
+def run_dir(root: str | os.PathLike, run: Run) -> Path:
+    return Path(root) / run.id
+
+
+def run_status(root: str | os.PathLike, run: Run) -> str:
+    """``'finished'`` (has ``done.json``), ``'partial'`` (started: its folder exists) or
+    ``'new'``."""
+    d = run_dir(root, run)
+    if (d / DONE).is_file():
+        return "finished"
+    return "partial" if d.exists() else "new"
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(_jsonable(obj), indent=2, default=str) + "\n")
+    os.replace(tmp, path)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@contextlib.contextmanager
+def _run_lock(d: Path):
+    """Keep two sweeps from training the same run at once. A lock left by a dead process on
+    this host is taken over; a lock from another host is taken over too (a crashed node would
+    otherwise block the run forever), so do not start two sweeps of one grid on two nodes."""
+    path = d / LOCK
+    me = {"host": socket.gethostname(), "pid": os.getpid()}
+    for _ in range(2):
+        try:
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+        except FileExistsError:
+            try:
+                other = json.loads(path.read_text())
+            except (OSError, json.JSONDecodeError):
+                other = {}
+            if other.get("host") == me["host"] and other.get("pid") != me["pid"] \
+                    and _pid_alive(int(other.get("pid", -1))):
+                raise _Busy(f"run folder {d} is being trained by process {other['pid']}") from None
+            with contextlib.suppress(FileNotFoundError):
+                path.unlink()
+            continue
+        with os.fdopen(fd, "w") as f:
+            json.dump(me, f)
+        break
+    try:
+        yield
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            path.unlink()
+
+
+class _Busy(RuntimeError):
+    pass
+
+
+@dataclasses.dataclass
+class RunResult:
+    """What happened to one run in a sweep."""
+
+    run_id: str
+    label: str
+    status: str  # "finished" (ran now), "skipped" (already finished), "failed", "busy"
+    seconds: float = 0.0
+    error: str | None = None
+    traceback: str | None = None
+    summary: dict | None = None
+
+
+def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
+    if run_fn is None:
+        run_fn = "hr.train:train_run"
+    if isinstance(run_fn, str):
+        module, _, attr = run_fn.partition(":")
+        try:
+            return getattr(importlib.import_module(module), attr)
+        except (ImportError, AttributeError) as e:
+            raise ConfigError(f"run function '{run_fn}' cannot be imported: {e}") from e
+    return run_fn
+
+
+def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = None,
+                env: Mapping[str, str] | None = None) -> RunResult:
+    """Train (or resume) one run in its folder and mark it finished; never raises for a
+    failure of the run itself: it is returned (and written to ``error.txt``).
+
+    ``run_fn(run, run_dir)`` does the work: it writes ``train.csv`` / ``eval.csv`` and keeps
+    checkpoints in ``run_dir``, resuming from them, and returns a small dict of summary values.
+    """
+    for k, v in (env or {}).items():
+        os.environ.setdefault(k, v)
+    d = run_dir(root, run)
+    if (d / DONE).is_file():
+        return RunResult(run.id, run.label, "skipped")
+    t0 = time.time()
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        with _run_lock(d):
+            if (d / DONE).is_file():  # finished by another sweep while we waited
+                return RunResult(run.id, run.label, "skipped")
+            _write_json(d / SPEC, run.to_json())
+            fn = _resolve_fn(run_fn)
+            summary = fn(run, d) or {}
+            from hr import provenance
+
+            seconds = time.time() - t0
+            _write_json(d / "provenance.json", {
+                **provenance.git_commit(), "run": run.id, "versions": provenance.package_versions(),
+                "device": provenance.device_info(), "wall_time_s": round(seconds, 2),
+                "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")})
+            _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
+                                   "wall_time_s": round(seconds, 2)})
+            with contextlib.suppress(FileNotFoundError):
+                (d / ERROR).unlink()
+            return RunResult(run.id, run.label, "finished", seconds, summary=_jsonable(summary))
+    except _Busy as e:
+        return RunResult(run.id, run.label, "busy", time.time() - t0, error=str(e))
+    except Exception as e:  # noqa: BLE001 - a failed run is reported, the sweep goes on
+        tb = traceback.format_exc()
+        with contextlib.suppress(OSError):
+            (d / ERROR).write_text(tb)
+        return RunResult(run.id, run.label, "failed", time.time() - t0,
+                         error=f"{type(e).__name__}: {e}", traceback=tb)
+
+
+# --------------------------------------------------------------------------------------------
+# Datasets
+# --------------------------------------------------------------------------------------------
+
+
+def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local",
+                    ray_address: str | None = None, progress: bool = True) -> dict[str, str]:
+    """Make the shards the runs need that do not exist yet: once per dataset folder, up to the
+    largest number of shards any run asks of it. Returns ``{folder: error}`` for the folders
+    that could not be made or found (their runs cannot run); empty when all is well."""
+    from hr import data as hr_data
+
+    need: dict[str, tuple[DataSpec, int]] = {}
+    for r in runs:
+        spec, k = need.get(r.data.folder, (r.data, 0))
+        if spec != r.data:
+            raise ConfigError(f"dataset folder {r.data.folder} is used with two different "
+                              f"settings: {spec} and {r.data}")
+        need[r.data.folder] = (spec, max(k, int(r.num_shards)))
+    errors = {}
+    for folder, (spec, k) in need.items():
+        try:
+            if spec.generate:
+                from hr.envs.generate import generate
+
+                generate(spec.task, folder, num_shards=k, episodes_per_shard=spec.episodes_per_shard,
+                         episode_length=spec.episode_length, seed=spec.seed, workers=workers,
+                         backend=backend, ray_address=ray_address, progress=progress)
+            hr_data.shard_paths(folder, k)
+            hr_data.shard_paths(folder, k, split="val")
+        except Exception as e:  # noqa: BLE001 - reported per dependent run
+            errors[folder] = f"dataset {spec.dataset_name} in {folder}: {type(e).__name__}: {e}"
+    return errors
+
+
+# --------------------------------------------------------------------------------------------
+# Backends
+# --------------------------------------------------------------------------------------------
+
+
+def _thread_env(threads: int | None) -> dict[str, str]:
+    """Environment that limits one run's JAX/XLA CPU threads (for several runs per machine)."""
+    if not threads:
+        return {}
+    flags = os.environ.get("XLA_FLAGS", "")
+    flags += f" --xla_cpu_multi_thread_eigen={'true' if threads > 1 else 'false'}"
+    flags += f" intra_op_parallelism_threads={threads}"
+    return {"XLA_FLAGS": flags.strip(), "OMP_NUM_THREADS": str(threads),
+            "OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
+
+
+def _init_worker(env: Mapping[str, str]) -> None:
+    os.environ.update(env)
+
+
+def _run_local(runs, root, run_fn, workers, env, on_result):
+    if workers <= 1:
+        for r in runs:
+            on_result(execute_run(r, root, run_fn))
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    ctx = mp.get_context("spawn")  # JAX and MuJoCo must not be forked
+    with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx,
+                             initializer=_init_worker, initargs=(dict(env),)) as pool:
+        futures = {pool.submit(execute_run, r, str(root), run_fn): r for r in runs}
+        for f in as_completed(futures):
+            r = futures[f]
+            try:
+                on_result(f.result())
+            except Exception as e:  # noqa: BLE001 - a worker died (killed, out of memory)
+                on_result(RunResult(r.id, r.label, "failed", error=f"worker died: {type(e).__name__}: {e}",
+                                    traceback=traceback.format_exc()))
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError as e:
+        raise ConfigError("backend 'ray' needs Ray, an optional extra: pip install -e '.[ray]' "
+                          "(or pip install 'ray[default]')") from e
+    return ray
+
+
+def _ensure_ray(ray_address: str | None):
+    ray = _import_ray()
+    if not ray.is_initialized():
+        # address=None: RAY_ADDRESS if set, else a local instance (stopped at exit).
+        ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
+    return ray
+
+
+def _run_ray(runs, root, run_fn, resources, env, ray_address, on_result):
+    ray = _ensure_ray(ray_address)
+    resources = dict(resources or {"num_cpus": 1})
+    opts = {k: v for k, v in resources.items() if k in ("num_cpus", "num_gpus", "memory", "resources")}
+    extra = set(resources) - set(opts)
+    if extra:
+        raise ConfigError(f"unknown Ray resource key(s) {sorted(extra)}; "
+                          "known: num_cpus, num_gpus, memory, resources")
+    if env:
+        opts["runtime_env"] = {"env_vars": dict(env)}
+    task = ray.remote(max_retries=0)(execute_run).options(**opts)
+    refs = {task.remote(r, str(root), run_fn): r for r in runs}
+    pending = list(refs)
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        r = refs[done[0]]
+        try:
+            on_result(ray.get(done[0]))
+        except Exception as e:  # noqa: BLE001 - the task's worker died, or Ray lost it
+            on_result(RunResult(r.id, r.label, "failed", error=f"ray task failed: {type(e).__name__}: {e}",
+                                traceback=traceback.format_exc()))
+
+
+@dataclasses.dataclass
+class SweepReport:
+    """The outcome of :func:`run_sweep`, one :class:`RunResult` per run of the grid."""
+
+    results: list[RunResult]
+    wall_seconds: float = 0.0
+
+    def by_status(self, status: str) -> list[RunResult]:
+        return [r for r in self.results if r.status == status]
+
+    @property
+    def failed(self) -> list[RunResult]:
+        return self.by_status("failed")
+
+    @property
+    def ran(self) -> list[RunResult]:
+        return self.by_status("finished")
+
+    @property
+    def skipped(self) -> list[RunResult]:
+        return self.by_status("skipped")
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed and not self.by_status("busy")
+
+    def frame(self):
+        import pandas as pd
+
+        return pd.DataFrame([{"run": r.run_id, "label": r.label, "status": r.status,
+                              "seconds": round(r.seconds, 1), "error": r.error or ""}
+                             for r in self.results])
+
+    def __str__(self) -> str:
+        counts = {s: len(self.by_status(s)) for s in ("finished", "skipped", "failed", "busy")}
+        lines = [f"{len(self.results)} run(s): {counts['finished']} ran, {counts['skipped']} already "
+                 f"finished, {counts['failed']} failed, {counts['busy']} busy elsewhere "
+                 f"({self.wall_seconds:.0f} s)"]
+        for r in self.failed + self.by_status("busy"):
+            lines.append(f"  {r.status.upper()} {r.run_id} {r.label}: {r.error}")
+        return "\n".join(lines)
+
+
+def run_sweep(
+    runs: Sequence[Run],
+    root: str | os.PathLike = "cache/runs",
+    *,
+    backend: str = "local",
+    workers: int = 1,
+    ray_address: str | None = None,
+    resources: Mapping[str, Any] | None = None,
+    threads_per_run: int | None = None,
+    run_fn: RunFn | str | None = None,
+    generate_workers: int | None = None,
+    max_runs: int | None = None,
+    progress: bool = True,
+) -> SweepReport:
+    """Run every unfinished run of ``runs`` (see the module docstring); returns the report.
+
+    ``max_runs`` caps how many unfinished runs this call starts (the rest stay for the next
+    call), so a long sweep can be spread over sessions; finished runs are never redone.
+    ``run_fn`` is the per-run training function (default ``hr.train.train_run``), a callable or
+    ``'module:function'``; it must be importable by the workers for ``workers > 1`` or Ray.
+    """
+    if backend not in ("local", "ray"):
+        raise ConfigError(f"parameter 'backend' must be 'local' or 'ray', got {backend!r}")
+    if int(workers) < 1:
+        raise ConfigError(f"parameter 'workers' must be >= 1, got {workers}")
+    if backend == "ray":
+        _import_ray()  # fail before any work
+    if isinstance(run_fn, str) or run_fn is None:
+        _resolve_fn(run_fn)  # an unimportable function fails here, not once per run
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    results: dict[str, RunResult] = {}
+    todo = []
+    for r in runs:
+        if run_status(root, r) == "finished":
+            results[r.id] = RunResult(r.id, r.label, "skipped")
+        else:
+            todo.append(r)
+    if max_runs is not None:
+        todo = todo[: max(0, int(max_runs))]
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(todo), desc=f"sweep ({len(results)} of {len(runs)} done)", unit="run",
+               disable=not progress or not todo)
+
+    def on_result(res: RunResult):
+        results[res.run_id] = res
+        bar.update(1)
+        if res.status != "finished":
+            bar.write(f"{res.status}: {res.label} ({res.run_id}): {res.error}")
+
+    if todo:
+        errors = ensure_datasets(todo, workers=generate_workers or workers, backend=backend,
+                                 ray_address=ray_address, progress=progress)
+        ready = []
+        for r in todo:
+            if r.data.folder in errors:
+                on_result(RunResult(r.id, r.label, "failed", error=errors[r.data.folder]))
+            else:
+                ready.append(r)
+        env = _thread_env(threads_per_run)
+        if ready and backend == "ray":
+            _run_ray(ready, root, run_fn, resources, env, ray_address, on_result)
+        elif ready:
+            if workers <= 1 and env:
+                os.environ.update(env)
+            _run_local(ready, root, run_fn, int(workers), env, on_result)
+    bar.close()
+    order = [r.id for r in runs]
+    listed = [results[i] for i in order if i in results]
+    return SweepReport(listed, time.time() - t0)
+
+
+# --------------------------------------------------------------------------------------------
+# Reading results back
+# --------------------------------------------------------------------------------------------
+
+
+def _key_columns(run: Run) -> dict:
+    return {"run": run.id, "method": run.agent, "variant": run.variant, "task": run.task,
+            "dataset": run.data.dataset_name, "num_shards": run.num_shards, "size": run.size,
+            "seed": run.seed}
+
+
+def _load(runs: Iterable[Run], root, name: str, finished_only: bool):
+    import pandas as pd
+
+    frames = []
+    for r in runs:
+        d = run_dir(root, r)
+        if finished_only and not (d / DONE).is_file():
+            continue
+        path = d / name
+        if not path.is_file():
+            continue
+        df = pd.read_csv(path)
+        for k, v in _key_columns(r).items():
+            df[k] = v
+        frames.append(df)
+    if not frames:
+        return pd.DataFrame(columns=list(_key_columns(runs[0]) if runs else []))
+    df = pd.concat(frames, ignore_index=True)
+    keys = list(_key_columns(runs[0]))
+    return df[keys + [c for c in df.columns if c not in keys]]
+
+
+def load_evals(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
+               finished_only: bool = True):
+    """The ``eval.csv`` rows of the runs (finished ones by default), with the run's keys
+    (``run, method, variant, task, dataset, num_shards, size, seed``) as columns."""
+    return _load(runs, root, "eval.csv", finished_only)
+
+
+def load_train(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
+               finished_only: bool = True):
+    """The ``train.csv`` rows of the runs, with the run's keys as columns."""
+    return _load(runs, root, "train.csv", finished_only)
+
+
+def hyperparameter_table(runs: Sequence[Run]):
+    """The settings of the runs as the paper's tables show them, from the resolved configs:
+    ``(common, per_method)`` frames; ``common`` holds the settings with one value across every
+    run (one column), ``per_method`` those that differ, one column per ``(task, method)``."""
+    import pandas as pd
+
+    cols = {}
+    for r in runs:
+        name = f"{r.task} / {r.agent}{f' [{r.variant}]' if r.variant else ''}"
+        flat = {**{f"agent.{k}": v for k, v in r.agent_config.items()},
+                **{f"train.{k}": v for k, v in r.train.items()},
+                "data.episodes_per_shard": r.data.episodes_per_shard,
+                "data.episode_length": r.data.episode_length}
+        cols.setdefault(name, {k: str(v) if isinstance(v, list | tuple) else v for k, v in flat.items()})
+    df = pd.DataFrame(cols)
+    sizes = sorted({r.size for r in runs})
+    one = df.apply(lambda row: row.dropna().astype(str).nunique() <= 1 and row.notna().all(), axis=1)
+    common = df[one].iloc[:, :1].rename(columns={df.columns[0]: "value"}) if len(df.columns) else df
+    per = df[~one].fillna("-")
+    common = pd.concat([common, pd.DataFrame({"value": [", ".join(str(s) for s in sizes),
+                                                        len({r.seed for r in runs})]},
+                                             index=["dataset sizes (transitions)", "seeds"])])
+    return common, per

@@ -1,0 +1,291 @@
+"""The sweep runner: identity, skipping, resuming after a kill, failures, datasets, backends.
+
+Most tests use ``toy_train``, a stand-in for the training function with the same contract
+(CSV logs, a checkpoint it resumes from, deterministic numbers), so that the sweep's own logic is
+tested in seconds. ``test_real_*`` run the real training loop (``hr.train``) on a tiny
+generated dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from hr import sweep
+from hr.config import ConfigError
+
+HERE = Path(__file__).resolve().parent
+TINY_DATA = dict(episodes_per_shard=2, episode_length=40, seed=0)
+
+
+# --------------------------------------------------------------------------------------------
+# A stand-in training function with the real one's contract
+
+
+def toy_train(run: sweep.Run, d: Path) -> dict:
+    """Counts to ``steps``; the 'model' is a number updated deterministically each step.
+    Checkpoints every ``checkpoint_every`` steps and resumes from the latest checkpoint,
+    dropping log rows written after it (as a killed real run would have)."""
+    steps, every = int(run.train["steps"]), int(run.train["checkpoint_every"])
+    if run.train.get("fail"):
+        raise RuntimeError(f"planned failure of {run.agent}")
+    ck = d / "checkpoints" / "state.json"
+    state = json.loads(ck.read_text()) if ck.exists() else {"step": 0, "x": float(run.seed)}
+    with open(d / "starts.txt", "a") as f:
+        f.write(f"{state['step']}\n")
+    (d / "pid.txt").write_text(str(os.getpid()))
+    rows = pd.read_csv(d / "train.csv") if (d / "train.csv").exists() else pd.DataFrame()
+    rows = rows[rows.step <= state["step"]] if len(rows) else rows
+    evals = pd.read_csv(d / "eval.csv") if (d / "eval.csv").exists() else pd.DataFrame()
+    evals = evals[evals.step <= state["step"]] if len(evals) else evals
+    new_rows, new_evals = [], []
+    for step in range(state["step"] + 1, steps + 1):
+        state["x"] = state["x"] * 0.9 + 0.1 * step
+        new_rows.append({"step": step, "loss": 1.0 / step})
+        time.sleep(float(run.train.get("sleep", 0.0)))
+        if step % every == 0:
+            new_evals.append({"step": step, "success": min(1.0, state["x"] / steps)})
+            state["step"] = step
+            pd.concat([rows, pd.DataFrame(new_rows)]).to_csv(d / "train.csv", index=False)
+            pd.concat([evals, pd.DataFrame(new_evals)]).to_csv(d / "eval.csv", index=False)
+            ck.parent.mkdir(exist_ok=True)
+            tmp = ck.with_suffix(".tmp")
+            tmp.write_text(json.dumps(state))
+            os.replace(tmp, ck)
+    return {"x": state["x"]}
+
+
+def toy_config(task, agent, overrides):
+    return {"steps": 40, "checkpoint_every": 10, **overrides}
+
+
+def toy_runs(tmp_path, agents=("fbc", "sacbc"), **train):
+    return sweep.expand(agents, ["puzzle-3x3"], [1], [0], train=train, data=TINY_DATA,
+                        dataset_root=tmp_path / "datasets", train_config=toy_config)
+
+
+def starts(root, run):
+    return [int(s) for s in (sweep.run_dir(root, run) / "starts.txt").read_text().split()]
+
+
+# --------------------------------------------------------------------------------------------
+# Identity and grid expansion
+
+
+def test_run_identity_is_a_hash_of_the_full_resolved_config(tmp_path):
+    a, b = toy_runs(tmp_path)
+    assert a.id != b.id and len(a.id) == 16
+    assert toy_runs(tmp_path)[0].id == a.id  # stable
+    # Any setting changes the identity: a training setting, a config value, the seed, the data.
+    assert toy_runs(tmp_path, steps=41)[0].id != a.id
+    lr = sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], common_overrides={"lr": 1e-4}, data=TINY_DATA,
+                      dataset_root=tmp_path / "datasets", train_config=toy_config)[0]
+    assert lr.id != a.id and lr.agent_config["lr"] == 1e-4
+    seed1 = sweep.expand(["fbc"], ["puzzle-3x3"], [1], [1], data=TINY_DATA,
+                         dataset_root=tmp_path / "datasets", train_config=toy_config)[0]
+    assert seed1.id != a.id
+    other = sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], data={**TINY_DATA, "seed": 1},
+                         dataset_root=tmp_path / "datasets", train_config=toy_config)[0]
+    assert other.id != a.id and other.data.folder != a.data.folder
+    # ... but not where the data is stored.
+    moved = sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], data=TINY_DATA,
+                         dataset_root=tmp_path / "elsewhere", train_config=toy_config)[0]
+    assert moved.id == a.id
+    # The resolved config holds the paper's per-task values, not only the overrides.
+    assert a.agent_config["discount"] == 0.99 and b.agent_config["alpha"] == 0.3
+    assert sweep.Run.from_json(json.loads(json.dumps(a.to_json()))).id == a.id
+
+
+def test_expand_is_the_full_product_and_names_bad_input(tmp_path):
+    runs = sweep.expand(["fbc", "sharsa"], ["puzzle-3x3", "cube-single"], [1, 3], [0, 1, 2],
+                        variants={"": {}, "small lr": {"lr": 1e-4}}, data=TINY_DATA,
+                        dataset_root=tmp_path, train_config=toy_config)
+    assert len(runs) == 2 * 2 * 2 * 3 * 2 and len({r.id for r in runs}) == len(runs)
+    assert {r.size for r in runs} == {80, 240}
+    assert {r.data.dataset_name for r in runs} == {"puzzle-3x3-play-oraclerep-v0",
+                                                   "cube-single-play-oraclerep-v0"}
+    with pytest.raises(ConfigError, match="unknown agent.*'sharssa'"):
+        sweep.expand(["sharssa"], ["puzzle-3x3"], [1], [0], train_config=toy_config)
+    with pytest.raises(ConfigError, match="fbc on puzzle-3x3.*'subgoal_steps'"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], common_overrides={"subgoal_steps": 5},
+                     train_config=toy_config)
+    with pytest.raises(ConfigError, match="'num_shards' must be >= 1"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [0], [0], train_config=toy_config)
+    with pytest.raises(ConfigError, match="'seeds' must be a non-empty list"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [1], [], train_config=toy_config)
+    with pytest.raises(ConfigError, match="unknown domain 'cheese'"):
+        sweep.expand(["fbc"], ["cheese-3x3"], [1], [0], train_config=toy_config)
+    with pytest.raises(ConfigError, match="learned"):
+        sweep.expand(["fbc"], ["humanoidmaze-giant"], [1], [0], train_config=toy_config)
+    with pytest.raises(ConfigError, match="unknown data setting"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], data={"episodes": 3}, train_config=toy_config)
+
+
+# --------------------------------------------------------------------------------------------
+# The local backend
+
+
+def test_two_run_sweep_local_then_nothing_to_do(tmp_path):
+    runs = toy_runs(tmp_path)
+    root = tmp_path / "runs"
+    report = sweep.run_sweep(runs, root, run_fn=toy_train, progress=False)
+    assert report.ok and len(report.ran) == 2 and not report.skipped
+    for r in runs:
+        d = sweep.run_dir(root, r)
+        assert {"run.json", "train.csv", "eval.csv", "done.json", "provenance.json"} <= {
+            p.name for p in d.iterdir()}
+        assert json.loads((d / "run.json").read_text())["id"] == r.id
+        assert starts(root, r) == [0]
+    # The dataset both runs need was generated once, into one folder, with the shard they need.
+    folder = Path(runs[0].data.folder)
+    assert sorted(p.name for p in folder.glob("*.npz")) == [
+        "puzzle-3x3-play-v0-0000-val.npz", "puzzle-3x3-play-v0-0000.npz"]
+    mtime = (folder / "puzzle-3x3-play-v0-0000.npz").stat().st_mtime_ns
+    # Second call: nothing runs, nothing is regenerated.
+    again = sweep.run_sweep(runs, root, run_fn=toy_train, progress=False)
+    assert len(again.skipped) == 2 and not again.ran
+    assert all(starts(root, r) == [0] for r in runs)
+    assert (folder / "puzzle-3x3-play-v0-0000.npz").stat().st_mtime_ns == mtime
+    evals = sweep.load_evals(runs, root)
+    assert len(evals) == 2 * 4 and set(evals.method) == {"fbc", "sacbc"}
+    assert {"run", "method", "task", "size", "seed", "step", "success"} <= set(evals.columns)
+
+
+def test_a_failed_run_is_reported_and_the_sweep_goes_on(tmp_path):
+    good, bad = toy_runs(tmp_path)
+    bad = sweep.Run(**{**bad.__dict__, "train": {**bad.train, "fail": True}})
+    root = tmp_path / "runs"
+    report = sweep.run_sweep([bad, good], root, run_fn=toy_train, progress=False)
+    assert not report.ok
+    assert [r.run_id for r in report.failed] == [bad.id] and [r.run_id for r in report.ran] == [good.id]
+    assert "planned failure of sacbc" in report.failed[0].error
+    assert "FAILED" in str(report) and bad.label in str(report) and "1 failed" in str(report)
+    assert "planned failure" in (sweep.run_dir(root, bad) / "error.txt").read_text()
+    assert sweep.run_status(root, bad) == "partial" and sweep.run_status(root, good) == "finished"
+    # Finished runs only are loaded.
+    assert set(sweep.load_evals([bad, good], root).run) == {good.id}
+
+
+def test_missing_dataset_fails_its_runs_only(tmp_path):
+    runs = toy_runs(tmp_path, agents=("fbc",))
+    missing = sweep.Run(**{**runs[0].__dict__, "task": "humanoidmaze-giant", "data": sweep.DataSpec(
+        "humanoidmaze-giant", "humanoidmaze-giant-navigate-oraclerep-v0", str(tmp_path / "nope"),
+        generate=False)})
+    report = sweep.run_sweep([missing, *runs], tmp_path / "runs", run_fn=toy_train, progress=False)
+    assert [r.run_id for r in report.failed] == [missing.id]
+    assert "does not exist" in report.failed[0].error and len(report.ran) == 1
+
+
+def test_max_runs_spreads_a_sweep_over_calls(tmp_path):
+    runs = toy_runs(tmp_path)
+    root = tmp_path / "runs"
+    first = sweep.run_sweep(runs, root, run_fn=toy_train, max_runs=1, progress=False)
+    assert len(first.ran) == 1 and len(first.results) == 1
+    second = sweep.run_sweep(runs, root, run_fn=toy_train, max_runs=1, progress=False)
+    assert len(second.ran) == 1 and len(second.skipped) == 1
+    assert second.ran[0].run_id != first.ran[0].run_id
+
+
+def test_bad_backend_settings_fail_before_any_work(tmp_path):
+    runs = toy_runs(tmp_path)
+    with pytest.raises(ConfigError, match="'backend'"):
+        sweep.run_sweep(runs, tmp_path / "runs", backend="slurm", run_fn=toy_train)
+    with pytest.raises(ConfigError, match="'workers'"):
+        sweep.run_sweep(runs, tmp_path / "runs", workers=0, run_fn=toy_train)
+    with pytest.raises(ConfigError, match="cannot be imported"):
+        sweep.run_sweep(runs, tmp_path / "runs", run_fn="hr.nope:train")
+    assert not (tmp_path / "datasets").exists()
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {here!r})
+    import test_sweep as t
+    from pathlib import Path
+    from hr import sweep
+    runs = t.toy_runs(Path({tmp!r}), agents=("fbc",), sleep=0.05)
+    sweep.run_sweep(runs, Path({tmp!r}) / "runs", run_fn=t.toy_train, progress=False)
+""")
+
+
+def test_a_run_killed_midway_is_resumed_not_restarted(tmp_path):
+    (run,) = toy_runs(tmp_path, agents=("fbc",), sleep=0.05)
+    root = tmp_path / "runs"
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT.format(here=str(HERE), tmp=str(tmp_path))])
+    ck = sweep.run_dir(root, run) / "checkpoints" / "state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline and not (ck.exists() and json.loads(ck.read_text())["step"] >= 20):
+        time.sleep(0.02)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert sweep.run_status(root, run) == "partial"
+    killed_at = json.loads(ck.read_text())["step"]
+    assert 20 <= killed_at < 40
+    report = sweep.run_sweep([run], root, run_fn=toy_train, progress=False)
+    assert len(report.ran) == 1
+    assert starts(root, run) == [0, killed_at]  # resumed from the checkpoint, not from 0
+    log = pd.read_csv(sweep.run_dir(root, run) / "train.csv")
+    assert log.step.tolist() == list(range(1, 41))  # no step lost or logged twice
+    # The same numbers as a run that was never interrupted.
+    clean = tmp_path / "clean"
+    sweep.run_sweep([run], clean, run_fn=toy_train, progress=False)
+    a = json.loads((sweep.run_dir(root, run) / "done.json").read_text())["summary"]
+    b = json.loads((sweep.run_dir(clean, run) / "done.json").read_text())["summary"]
+    assert a == b
+
+
+def test_local_worker_processes(tmp_path):
+    runs = toy_runs(tmp_path)
+    report = sweep.run_sweep(runs, tmp_path / "runs", workers=2, run_fn=toy_train, progress=False)
+    assert report.ok and len(report.ran) == 2
+    pids = {int((sweep.run_dir(tmp_path / "runs", r) / "pid.txt").read_text()) for r in runs}
+    assert os.getpid() not in pids  # ran in worker processes
+
+
+# --------------------------------------------------------------------------------------------
+# The Ray backend
+
+
+@pytest.fixture
+def local_ray():
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    import ray.cloudpickle
+
+    # The test module is not importable from Ray's workers: send the toy function by value.
+    ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    yield ray
+    ray.shutdown()
+
+
+def test_two_run_sweep_on_a_local_ray_instance(tmp_path, local_ray):
+    runs = toy_runs(tmp_path)
+    root = tmp_path / "runs"
+    report = sweep.run_sweep(runs, root, backend="ray", resources={"num_cpus": 1}, run_fn=toy_train,
+                             progress=False)
+    assert report.ok and len(report.ran) == 2, str(report)
+    assert all(sweep.run_status(root, r) == "finished" for r in runs)
+    again = sweep.run_sweep(runs, root, backend="ray", run_fn=toy_train, progress=False)
+    assert len(again.skipped) == 2
+    assert all(starts(root, r) == [0] for r in runs)
+    with pytest.raises(ConfigError, match="unknown Ray resource"):
+        sweep.run_sweep(toy_runs(tmp_path, steps=20), root, backend="ray", resources={"gpus": 1},
+                        run_fn=toy_train, progress=False)
+
+
+def test_hyperparameter_table_from_the_configs(tmp_path):
+    runs = toy_runs(tmp_path)
+    common, per = sweep.hyperparameter_table(runs)
+    assert common.loc["agent.lr", "value"] == 3e-4
+    assert "agent.alpha" in per.index  # SAC+BC has one, flow BC does not
+    assert per.loc["agent.alpha", "puzzle-3x3 / sacbc"] == 0.3
+    assert per.loc["agent.alpha", "puzzle-3x3 / fbc"] == "-"
