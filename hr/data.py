@@ -447,6 +447,7 @@ class ShardRotator:
         self._rotates = self.replace_interval > 0 and len(self.paths) > 1
         self._pool = ThreadPoolExecutor(1, thread_name_prefix="hr-shard") if self._rotates else None
         self._next: Future | None = self._submit(self.index + 1)
+        self._period = 0  # index of the replace interval the current shard belongs to
 
     @property
     def current_path(self) -> Path:
@@ -458,9 +459,19 @@ class ShardRotator:
         return self._pool.submit(self._prepare, self.paths[index % len(self.paths)])
 
     def maybe_swap(self, step: int):
-        """The dataset for gradient step ``step`` (0-based); swaps at multiples of the interval."""
-        if not self._rotates or step == 0 or step % self.replace_interval:
+        """The dataset for gradient step ``step`` (0-based, steps done so far).
+
+        Swaps once when ``step`` enters a new multiple of ``replace_interval`` (step ``k *
+        interval`` for a per-step loop). A fused loop that runs ``K`` steps per call passes the
+        step count at each call; the swap then lands on the first call at or after each
+        multiple. Calling again with the same step does not swap twice.
+        """
+        if not self._rotates:
             return self.current
+        period = step // self.replace_interval
+        if period <= self._period:
+            return self.current
+        self._period = period
         return self.swap()
 
     def swap(self):

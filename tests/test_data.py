@@ -244,6 +244,15 @@ def test_rotation_cycles_in_sorted_order(tmp_path):
     assert seen == [0, 0, 1, 1, 2, 2, 0, 0, 1, 1, 2, 2, 0]
 
 
+def test_rotation_with_fused_chunks_swaps_once_per_interval(tmp_path):
+    # A loop running 3 steps per call asks at steps 0, 3, 6, ...; interval 4: the swaps land
+    # on the first call at or after 4, 8, 12 (steps 6, 9, 12), one each; repeats do not swap.
+    paths = _shard_folder(tmp_path, 3)
+    with data.ShardRotator(paths, replace_interval=4) as rot:
+        seen = [int(rot.maybe_swap(s).observations[0, 0]) for s in (0, 3, 3, 6, 6, 9, 12, 15)]
+    assert seen == [0, 0, 0, 1, 1, 2, 0, 0]
+
+
 def test_rotation_prefetches_in_a_background_thread(tmp_path):
     paths = _shard_folder(tmp_path, 2)
     calls, ready = [], threading.Event()
