@@ -154,8 +154,9 @@ class ShardJob:
 class ShardResult:
     index: int
     transitions: int
-    seconds: float
+    seconds: float  # wall time of the worker, env construction and file writes included
     skipped: bool = False
+    cpu_seconds: float = 0.0  # CPU time of the worker process over the same span
 
 
 @dataclasses.dataclass
@@ -397,7 +398,7 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
         return ShardResult(job.index, 0, 0.0, skipped=True)
     if progress is None and _PROGRESS_QUEUE is not None:
         progress = _PROGRESS_QUEUE.put
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     env_seed, np_seed = shard_seeds(job.seed, job.index)
     with _own_global_numpy_rng():
         np.random.seed(np_seed)
@@ -416,7 +417,8 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
     atomic_savez(val_path, splits[1])
     atomic_savez(train_path, splits[0])
     n = sum(len(s["terminals"]) for s in splits)
-    return ShardResult(job.index, n, time.perf_counter() - t0)
+    return ShardResult(job.index, n, time.perf_counter() - t0,
+                       cpu_seconds=time.process_time() - c0)
 
 
 def _check_manifest(out_dir: Path, manifest: dict) -> None:
