@@ -1,0 +1,86 @@
+"""Agent checkpoints with ``orbax-checkpoint``.
+
+A checkpoint holds the agent's leaves (:meth:`hr.agents.base.Agent.state`: parameters,
+target parameters, optimizer state, random key, step) plus a small JSON of loop state. The
+static part of an agent (networks, config) is rebuilt from the config, so restoring needs a
+*template* agent made with the same config and example batch; the arrays then replace its
+leaves exactly (bit for bit).
+
+Orbax writes each step to a temporary folder and renames it when complete, so a run killed
+while saving leaves the previous checkpoint intact.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import jax
+import numpy as np
+import orbax.checkpoint as ocp
+
+
+def _abstract(tree):
+    return jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, tree)
+
+
+def save_agent(directory: str | os.PathLike, agent) -> Path:
+    """Write ``agent``'s state to ``directory`` (which must not exist yet)."""
+    directory = Path(directory).absolute()
+    with ocp.StandardCheckpointer() as ckpt:
+        ckpt.save(directory, agent.state())
+        ckpt.wait_until_finished()
+    return directory
+
+
+def restore_agent(directory: str | os.PathLike, template):
+    """``template`` with its state replaced by the one saved in ``directory``."""
+    directory = Path(directory).absolute()
+    with ocp.StandardCheckpointer() as ckpt:
+        state = ckpt.restore(directory, _abstract(template.state()))
+    return template.with_state(state)
+
+
+class Manager:
+    """Step-numbered checkpoints of a training run: agent state + loop state (JSON).
+
+    ``save(step, agent, loop_state)`` keeps the newest ``max_to_keep``; ``latest_step()`` is
+    the newest *complete* checkpoint (None when there is none); ``restore(step, template)``
+    returns ``(agent, loop_state)``.
+    """
+
+    def __init__(self, directory: str | os.PathLike, max_to_keep: int = 2):
+        self.directory = Path(directory).absolute()
+        options = ocp.CheckpointManagerOptions(max_to_keep=max_to_keep, create=True,
+                                               enable_async_checkpointing=False)
+        self._mgr = ocp.CheckpointManager(self.directory, options=options,
+                                          item_names=("agent", "loop"))
+
+    def latest_step(self) -> int | None:
+        self._mgr.reload()
+        return self._mgr.latest_step()
+
+    def save(self, step: int, agent, loop_state: dict) -> None:
+        self._mgr.save(step, args=ocp.args.Composite(
+            agent=ocp.args.StandardSave(agent.state()),
+            loop=ocp.args.JsonSave(loop_state),
+        ))
+        self._mgr.wait_until_finished()
+
+    def restore(self, step: int, template):
+        out = self._mgr.restore(step, args=ocp.args.Composite(
+            agent=ocp.args.StandardRestore(_abstract(template.state())),
+            loop=ocp.args.JsonRestore(),
+        ))
+        return template.with_state(out["agent"]), dict(out["loop"])
+
+    def close(self) -> None:
+        self._mgr.close()
+
+
+def same_state(a, b) -> bool:
+    """Whether two agents' states are bitwise equal (for tests and resume checks)."""
+    la, lb = jax.tree_util.tree_leaves(a.state()), jax.tree_util.tree_leaves(b.state())
+    return len(la) == len(lb) and all(
+        np.array_equal(np.asarray(x), np.asarray(y)) for x, y in zip(la, lb)
+    )

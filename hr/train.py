@@ -1,0 +1,561 @@
+"""One training loop for every agent: ``python -m hr.train`` or :func:`train`.
+
+- ``K`` gradient steps per host round trip: sampling (:mod:`hr.sampling`, on the device) and
+  the update are fused in one jitted loop (``jax.lax.fori_loop`` with a traced trip count,
+  which XLA runs as the same loop ``lax.scan`` lowers to, but one compilation serves every
+  chunk length, so logging, evaluation, checkpoints and shard swaps can fall on any step);
+- shard rotation from the data layer (:class:`hr.data.ShardRotator`), each shard paired with
+  its ``-val`` twin, on which the validation losses are computed at every logging step;
+- metrics to ``train.csv`` (one row per logging step) and ``eval.csv`` (step 1 and every
+  ``eval_interval``), checkpoints with orbax (:mod:`hr.checkpoints`), and resume: started again
+  with the same command, a run continues from its newest checkpoint, the CSV rows written
+  after that checkpoint are dropped and rewritten, so the files have neither gaps nor
+  duplicates, and the numbers equal an uninterrupted run's (the batch of step ``i`` is drawn
+  with ``fold_in(key, i)``, every other random number lives in the checkpointed agent);
+- a non-finite loss stops the run with :class:`NonFiniteLossError` naming the loss and step;
+- a progress bar with steps per second.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hr.agents import AGENTS, agent_config, task_of, task_settings
+from hr.agents.base import AgentConfig, HierarchicalConfig
+from hr.config import ConfigError, build, parse_override, require, to_dict
+
+# --------------------------------------------------------------------------------------------
+# Config
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """A training run. ``env`` is the OGBench dataset name (it picks the evaluation env and
+    the task's paper settings), ``data`` the folder of shards, ``shards`` how many of them
+    (1, 10, 100, 1000 = 1M .. 1B transitions; None: all)."""
+
+    env: str = "puzzle-3x3-play-oraclerep-v0"
+    data: str = "cache/data/puzzle-3x3-play-oraclerep-v0"
+    agent: str = "sharsa"
+    shards: int | None = None
+    out: str = "cache/runs/default"
+    seed: int = 0
+    steps: int = 1_000_000
+    batch_size: int = 1024
+    log_interval: int = 10_000
+    eval_interval: int = 250_000  # 0: no evaluation
+    save_interval: int = 250_000
+    replace_interval: int | None = None  # None: the task's (1000, 4000 for humanoidmaze)
+    steps_per_call: int = 1000  # K: gradient steps fused in one jitted call (at most)
+    eval_episodes: int = 15
+    eval_temperature: float = 0.0
+    eval_workers: int = 0
+    eval_max_steps: int | None = None  # None: the registered episode length
+    progress: bool = True
+
+    def validate(self) -> None:
+        require(self.agent in AGENTS, "agent",
+                f"is unknown: '{self.agent}' (known: {', '.join(AGENTS)})")
+        _check_env(self.env)
+        for name in ("steps", "batch_size", "log_interval", "save_interval", "steps_per_call",
+                     "eval_episodes"):
+            require(getattr(self, name) >= 1, name, f"must be >= 1, got {getattr(self, name)}")
+        require(self.eval_interval >= 0, "eval_interval", "must be >= 0")
+        require(self.eval_workers >= 0, "eval_workers", "must be >= 0")
+        require(self.replace_interval is None or self.replace_interval >= 0, "replace_interval",
+                "must be >= 0")
+        require(self.shards is None or self.shards >= 1, "shards", "must be >= 1")
+
+    @property
+    def rotation_interval(self) -> int:
+        if self.replace_interval is not None:
+            return self.replace_interval
+        return task_settings(self.env)["replace_interval"]
+
+
+def _check_env(name: str) -> None:
+    from hr.envs.ogbench_envs import parse_dataset_name
+
+    try:
+        parsed = parse_dataset_name(name)
+    except ValueError as e:
+        raise ConfigError(f"parameter 'env': {e}") from None
+    import gymnasium
+    import ogbench  # noqa: F401  (registers the environments)
+
+    if parsed.env_name not in gymnasium.registry:
+        raise ConfigError(f"parameter 'env': unknown environment '{name}' "
+                          f"(no registered environment '{parsed.env_name}')")
+    try:
+        task_settings(parsed.task)
+    except ConfigError as e:
+        raise ConfigError(f"parameter 'env': {e}") from None
+
+
+def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = ()):
+    """``(TrainConfig, agent config)`` from a mapping (a YAML file's content) and
+    ``key=value`` overrides. Train keys are :class:`TrainConfig` fields; agent keys go under
+    ``agent_config:`` in the mapping, or as ``agent.key=value`` / bare ``key=value``
+    overrides. Anything unknown or mistyped raises :class:`ConfigError` naming it."""
+    values = dict(values or {})
+    agent_values = dict(values.pop("agent_config", None) or {})
+    train_fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    train_values = dict(values)
+    pending = []
+    for text in overrides:
+        key, value = parse_override(text)
+        if key.startswith("agent."):
+            agent_values[key[len("agent."):]] = value
+        elif key in train_fields:
+            train_values[key] = value
+        else:
+            pending.append((key, value))
+    cfg = build(TrainConfig, train_values)
+    agent_fields = {f.name for f in dataclasses.fields(AGENTS[cfg.agent].Config)}
+    for key, value in pending:
+        if key not in agent_fields:
+            import difflib
+
+            close = difflib.get_close_matches(key, sorted(train_fields | agent_fields), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(f"unknown parameter '{key}'{hint} for the run or agent "
+                              f"'{cfg.agent}'")
+        agent_values[key] = value
+    return cfg, agent_config(cfg.agent, task_of(cfg.env), **agent_values)
+
+
+# --------------------------------------------------------------------------------------------
+# Batches on the device
+# --------------------------------------------------------------------------------------------
+
+
+def sampling_config(cfg: AgentConfig):
+    """The data layer's :class:`hr.sampling.SamplingConfig` for an agent config: the paper's
+    ``(cur, geom, traj, rand)`` ratios become ``(p_cur, p_traj, p_rand, geom_sample)``."""
+    from hr.sampling import SamplingConfig
+
+    def ratios(r):
+        cur, geom, traj, rand = r
+        return cur, geom + traj, rand, geom > 0
+
+    vc, vt, vr, vg = ratios(cfg.value_goals)
+    ac, at, ar, ag = ratios(cfg.actor_goals)
+    kwargs = dict(discount=cfg.discount, value_p_curgoal=vc, value_p_trajgoal=vt,
+                  value_p_randomgoal=vr, value_geom_sample=vg, actor_p_curgoal=ac,
+                  actor_p_trajgoal=at, actor_p_randomgoal=ar, actor_geom_sample=ag,
+                  gc_negative=cfg.gc_negative)
+    if isinstance(cfg, HierarchicalConfig):
+        kwargs.update(subgoal_steps=cfg.subgoal_steps, actor_subgoal_steps=cfg.actor_subgoal_steps)
+    return SamplingConfig(**kwargs)
+
+
+def make_sampler(agent_cls, cfg: AgentConfig, batch_size: int) -> Callable:
+    """``sample(key, data) -> batch``: the data layer's flat or hierarchical sampler with the
+    agent's goal ratios; pure and jittable."""
+    from hr import sampling
+
+    scfg = sampling_config(cfg)
+    fn = sampling.sample_hierarchical if agent_cls.HIERARCHICAL else sampling.sample_flat
+    needs_actor_next = getattr(agent_cls, "NEEDS_ACTOR_NEXT_OBSERVATIONS", False)
+
+    def sample(key, data):
+        batch = fn(key, data, scfg, batch_size)
+        if needs_actor_next and "high_actor_next_observations" not in batch:
+            batch["high_actor_next_observations"] = _actor_next_observations(key, data, scfg,
+                                                                             batch_size)
+        return batch
+
+    return sample
+
+
+def _actor_next_observations(key, data, scfg, batch_size):
+    """``s_{h+n_a}`` of the high-level actor target (HIQL's ``V(s_{h+n}, g)``).
+
+    ``hr.sampling.sample_hierarchical`` returns only the goal rep of that row
+    (``high_actor_targets``); this redraws the same rows and actor goals with the sampler's
+    own public functions and key order to get the observation. Checked against
+    ``high_actor_targets`` in tests/test_train.py; goes away once the sampler returns the key.
+    """
+    from hr import sampling
+
+    k_flat, _ = jax.random.split(key)
+    k_idx, _, k_actor = jax.random.split(k_flat, 3)
+    idx = sampling.sample_rows(k_idx, data, batch_size)
+    goal = sampling.sample_goal_indices(
+        k_actor, data, idx, scfg.actor_p_curgoal, scfg.actor_p_trajgoal,
+        scfg.actor_p_randomgoal, scfg.discount, scfg.actor_geom_sample)
+    _, nxt, _, _ = sampling.n_step_targets(idx, goal, data.final_idx[idx], scfg.actor_steps,
+                                           scfg.discount, scfg.gc_negative,
+                                           scfg.bootstrap_at_episode_end)
+    return data.observations[nxt]
+
+
+def step_key(base_key, step):
+    """The batch key of gradient step ``step`` (1-based): ``fold_in(base, step)``."""
+    return jax.random.fold_in(base_key, step)
+
+
+def make_chunk(sample: Callable):
+    """``run(agent, data, base_key, start, num) -> (agent, info, bad_step, bad_info)``.
+
+    Runs gradient steps ``start + 1 .. start + num`` in one jitted loop; ``info`` is the last
+    step's metrics, ``bad_step`` the first step with a non-finite metric (-1: none) and
+    ``bad_info`` its metrics. ``num`` is traced, so one compilation serves every length.
+    """
+
+    def one(agent, data, key):
+        return agent.update(sample(key, data))
+
+    def run(agent, data, base_key, start, num):
+        info0 = jax.tree_util.tree_map(
+            lambda s: jnp.zeros(s.shape, s.dtype),
+            jax.eval_shape(one, agent, data, base_key)[1])
+
+        def body(i, carry):
+            agent, info, bad_step, bad_info = carry
+            step = start + i + 1
+            agent, info = one(agent, data, step_key(base_key, step))
+            finite = jnp.all(jnp.stack([jnp.all(jnp.isfinite(v)) for v in info.values()]))
+            first_bad = (bad_step < 0) & ~finite
+            bad_step = jnp.where(first_bad, step, bad_step)
+            bad_info = jax.tree_util.tree_map(lambda b, v: jnp.where(first_bad, v, b),
+                                              bad_info, info)
+            return agent, info, bad_step, bad_info
+
+        carry = (agent, info0, jnp.int32(-1), info0)
+        return jax.lax.fori_loop(0, num, body, carry)
+
+    donate = (0,) if jax.default_backend() != "cpu" else ()
+    return jax.jit(run, donate_argnums=donate)
+
+
+def make_validation(sample: Callable):
+    """``val(agent, val_data, key) -> info``: the losses on a batch of the ``-val`` shard."""
+
+    def val(agent, data, key):
+        batch_key, loss_key = jax.random.split(key)
+        _, info = agent.total_loss(agent.params, sample(batch_key, data), loss_key)
+        return info
+
+    return jax.jit(val)
+
+
+# --------------------------------------------------------------------------------------------
+# CSV logs that survive a kill
+# --------------------------------------------------------------------------------------------
+
+
+class CsvLog:
+    """Rows keyed by ``step``; written with a flush per row. :meth:`truncate` drops the rows
+    after a step (atomically: temporary file + rename), which is what resume needs."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.fields: list[str] | None = None
+        if path.exists():
+            with path.open(newline="") as f:
+                reader = csv.reader(f)
+                self.fields = next(reader, None)
+
+    def rows(self) -> list[dict]:
+        if not self.path.exists():
+            return []
+        with self.path.open(newline="") as f:
+            return list(csv.DictReader(f))
+
+    def truncate(self, last_step: int) -> None:
+        if not self.path.exists():
+            return
+        keep = [r for r in self.rows() if r.get("step") and int(r["step"]) <= last_step]
+        tmp = self.path.with_name(f".{self.path.name}.tmp")
+        with tmp.open("w", newline="") as f:
+            if self.fields:
+                w = csv.DictWriter(f, self.fields)
+                w.writeheader()
+                w.writerows(keep)
+        os.replace(tmp, self.path)
+        if not keep and not self.fields:
+            self.path.unlink()
+
+    def write(self, row: dict) -> None:
+        if self.fields is None:
+            self.fields = list(row)
+            with self.path.open("w", newline="") as f:
+                csv.DictWriter(f, self.fields).writeheader()
+        with self.path.open("a", newline="") as f:
+            csv.DictWriter(f, self.fields, extrasaction="ignore").writerow(row)
+            f.flush()
+            os.fsync(f.fileno())
+
+
+# --------------------------------------------------------------------------------------------
+# The loop
+# --------------------------------------------------------------------------------------------
+
+
+class NonFiniteLossError(FloatingPointError):
+    """A loss or metric became NaN or infinite. The message names it and the step."""
+
+
+@dataclasses.dataclass
+class RunResult:
+    out: Path
+    steps: int
+    agent: Any
+    train_rows: list[dict]
+    eval_rows: list[dict]
+    resumed_from: int | None
+    seconds: float
+
+
+def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
+    def is_event(step: int) -> bool:
+        return (step == 1 or step == cfg.steps or step % cfg.log_interval == 0
+                or step % cfg.save_interval == 0
+                or (cfg.eval_interval > 0 and step % cfg.eval_interval == 0)
+                or (rotation > 0 and step % rotation == 0))
+
+    return is_event
+
+
+def _next_stop(step: int, cfg: TrainConfig, is_event) -> int:
+    """The end of the chunk that starts after ``step``: the next event, at most K steps on."""
+    end = min(step + cfg.steps_per_call, cfg.steps)
+    for s in range(step + 1, end + 1):
+        if is_event(s):
+            return s
+    return end
+
+
+def _scalars(info: Mapping, prefix: str) -> dict:
+    return {f"{prefix}{k}": float(np.asarray(v)) for k, v in info.items()}
+
+
+def _open_data(cfg: TrainConfig, rotation: int, start_index: int):
+    from hr.data import ShardRotator, load_shard, shard_paths, to_device, val_path
+
+    paths = shard_paths(cfg.data, cfg.shards)
+
+    def prepare(p):
+        return (to_device(load_shard(p, cfg.env)), to_device(load_shard(val_path(p), cfg.env)))
+
+    for p in paths:  # fail before any work when a validation twin is missing
+        if not val_path(p).is_file():
+            from hr.data import DatasetError
+
+            raise DatasetError(f"{val_path(p)}: validation twin of {p.name} is missing")
+    return ShardRotator(paths, cfg.env, rotation, prepare=prepare, start=start_index)
+
+
+def _run_config(cfg: TrainConfig, agent_cfg) -> dict:
+    return {"train": to_dict(cfg), "agent": to_dict(agent_cfg)}
+
+
+def _check_same_run(out: Path, record: dict) -> None:
+    path = out / "config.json"
+    if not path.exists():
+        return
+    old = json.loads(path.read_text())
+    new = json.loads(json.dumps(record))
+    ignore = {"progress", "eval_workers", "out"}
+    diffs = [f"{part}.{k}" for part in ("train", "agent")
+             for k in set(old.get(part, {})) | set(new.get(part, {}))
+             if k not in ignore and old.get(part, {}).get(k) != new.get(part, {}).get(k)]
+    if diffs:
+        raise ConfigError(f"{out} holds a run with other settings ({', '.join(sorted(diffs))}); "
+                          "use another 'out' folder or delete it")
+
+
+def train(
+    config: TrainConfig | Mapping[str, Any],
+    agent: AgentConfig | Mapping[str, Any] | None = None,
+    *,
+    stop_after: int | None = None,
+) -> RunResult:
+    """Train ``config.agent`` on ``config.data`` and evaluate it on ``config.env``.
+
+    ``agent`` is the agent's config (or overrides of the task's paper config). Resumes from
+    the newest checkpoint in ``config.out`` when there is one. ``stop_after`` ends the
+    session after that step, as if killed there (for tests of resume).
+    """
+    from tqdm.auto import tqdm
+
+    from hr.checkpoints import Manager
+    from hr.evaluation import VecEnv, agent_policy, evaluate
+
+    cfg = config if isinstance(config, TrainConfig) else build(TrainConfig, config)
+    if agent is None or isinstance(agent, Mapping):
+        agent_cfg = agent_config(cfg.agent, task_of(cfg.env), **dict(agent or {}))
+    else:
+        agent_cfg = agent
+    agent_cls = AGENTS[cfg.agent]
+    if not isinstance(agent_cfg, agent_cls.Config):
+        raise ConfigError(f"agent config {type(agent_cfg).__name__} does not belong to "
+                          f"'{cfg.agent}' ({agent_cls.Config.__name__})")
+    rotation = cfg.rotation_interval
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = _run_config(cfg, agent_cfg)
+    _check_same_run(out, record)
+    (out / "config.json").write_text(json.dumps(record, indent=1))
+
+    t_start = time.perf_counter()
+    ckpts = Manager(out / "checkpoints")
+    resumed_from = ckpts.latest_step()
+    step = resumed_from or 0
+    rotator = _open_data(cfg, rotation, (step // rotation) if rotation > 0 else 0)
+    train_log, eval_log = CsvLog(out / "train.csv"), CsvLog(out / "eval.csv")
+    train_log.truncate(step)
+    eval_log.truncate(step)
+
+    key = jax.random.PRNGKey(cfg.seed)
+    init_key, batch_key, val_key, eval_key = jax.random.split(key, 4)
+    sample = make_sampler(agent_cls, agent_cfg, cfg.batch_size)
+    data, val_data = rotator.current
+    example = sample(init_key, data)
+    agent = agent_cls.create(init_key, example, agent_cfg)
+    if resumed_from is not None:
+        agent, _ = ckpts.restore(resumed_from, agent)
+    chunk = make_chunk(sample)
+    validate = make_validation(sample)
+    is_event = _events(cfg, rotation)
+    venv = None
+    if cfg.eval_interval > 0 and cfg.eval_workers > 0:
+        from hr.envs.ogbench_envs import eval_task_ids
+
+        venv = VecEnv(cfg.env, len(eval_task_ids(cfg.env)) * cfg.eval_episodes, cfg.eval_workers)
+
+    bar = tqdm(total=cfg.steps, initial=step, disable=not cfg.progress, unit="step",
+               dynamic_ncols=True, desc=f"{cfg.agent} {task_of(cfg.env)}")
+    last_log_time, last_log_step = time.perf_counter(), step
+    first_step = step
+    try:
+        while step < cfg.steps:
+            if step != first_step:
+                data, val_data = rotator.maybe_swap(step)
+            stop = _next_stop(step, cfg, is_event)
+            t0 = time.perf_counter()
+            agent, info, bad_step, bad_info = chunk(agent, data, batch_key, jnp.int32(step),
+                                                    jnp.int32(stop - step))
+            bad_step = int(bad_step)
+            if bad_step >= 0:
+                bad = {k: float(np.asarray(v)) for k, v in bad_info.items()}
+                names = [k for k, v in bad.items() if not math.isfinite(v)]
+                raise NonFiniteLossError(
+                    f"non-finite loss at step {bad_step}: "
+                    + ", ".join(f"'{k}' = {bad[k]}" for k in names)
+                    + f" ({cfg.agent} on {cfg.env}, out={out})")
+            dt = time.perf_counter() - t0
+            bar.update(stop - step)
+            bar.set_postfix(steps_per_s=f"{(stop - step) / max(dt, 1e-9):.1f}")
+            step = stop
+
+            if step % cfg.log_interval == 0 or step == cfg.steps:
+                now = time.perf_counter()
+                row = {"step": step, **_scalars(info, "train/"),
+                       **_scalars(validate(agent, val_data, jax.random.fold_in(val_key, step)),
+                                  "val/"),
+                       "time/steps_per_s": (step - last_log_step) / max(now - last_log_time, 1e-9),
+                       "time/elapsed_s": now - t_start,
+                       "shard": rotator.index}
+                train_log.write(row)
+                last_log_time, last_log_step = now, step
+            if cfg.eval_interval > 0 and (step == 1 or step % cfg.eval_interval == 0):
+                result = evaluate(agent_policy(agent, cfg.eval_temperature), cfg.env,
+                                  jax.random.fold_in(eval_key, step), episodes=cfg.eval_episodes,
+                                  seed=cfg.seed * 7919 + step, workers=cfg.eval_workers,
+                                  max_steps=cfg.eval_max_steps, venv=venv)
+                eval_log.write({"step": step, **result.metrics(),
+                                "time/eval_s": result.wall_seconds,
+                                "time/episodes_per_s": result.episodes_per_second})
+                bar.write(f"step {step}: overall success {result.overall:.3f} "
+                          + " ".join(f"{k}:{v:.2f}" for k, v in result.per_goal.items()))
+            if step % cfg.save_interval == 0 or step == cfg.steps:
+                ckpts.save(step, agent, {"step": step, "shard": rotator.index})
+            if stop_after is not None and step >= stop_after:
+                break
+    finally:
+        bar.close()
+        rotator.close()
+        ckpts.close()
+        if venv is not None:
+            venv.close()
+    return RunResult(out, step, agent, train_log.rows(), eval_log.rows(), resumed_from,
+                     time.perf_counter() - t_start)
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+# --------------------------------------------------------------------------------------------
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m hr.train",
+        description="Train an offline goal-conditioned RL agent on OGBench-format shards.",
+        epilog="Overrides: key=value for run settings (steps=100000) or agent settings "
+               "(alpha=0.3, agent.actor_hidden=[256,256]). A YAML file holds run settings at "
+               "the top level and agent settings under 'agent_config:'.",
+    )
+    p.add_argument("--env", help="OGBench dataset name, e.g. puzzle-3x3-play-oraclerep-v0")
+    p.add_argument("--data", help="dataset folder (shards + -val twins)")
+    p.add_argument("--shards", type=int, help="use the first k shards (default: all)")
+    p.add_argument("--agent", help=f"one of {', '.join(AGENTS)}")
+    p.add_argument("--out", help="run folder (CSV logs, checkpoints); rerun to resume")
+    p.add_argument("--config", help="YAML file with settings")
+    p.add_argument("overrides", nargs="*", help="key=value settings")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    import yaml
+
+    args = _parser().parse_args(argv)
+    values: dict = {}
+    try:
+        if args.config:
+            path = Path(args.config)
+            if not path.is_file():
+                raise ConfigError(f"config file {path} does not exist")
+            values = yaml.safe_load(path.read_text()) or {}
+            if not isinstance(values, dict):
+                raise ConfigError(f"{path} must hold a mapping of setting: value")
+        for name in ("env", "data", "shards", "agent", "out"):
+            if getattr(args, name) is not None:
+                values[name] = getattr(args, name)
+        cfg, agent_cfg = resolve(values, args.overrides)
+        from hr.data import shard_paths
+
+        shard_paths(cfg.data, cfg.shards)  # fail before any work on a bad folder
+    except (ConfigError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        result = train(cfg, agent_cfg)
+    except NonFiniteLossError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 3
+    last = result.eval_rows[-1] if result.eval_rows else {}
+    print(f"{cfg.agent} on {cfg.env}: {result.steps} steps in {result.seconds:.0f} s; "
+          f"logs in {result.out}"
+          + (f"; last overall success {float(last['eval/overall_success']):.3f}" if last else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
