@@ -8,9 +8,10 @@ nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
 
 ``run.json``
     the run's spec (written before it starts);
-``train.csv``, ``eval.csv``, ``checkpoints/``
-    written by the training function (``eval.csv`` has one row per evaluation with ``step``
-    and ``success``); the training function resumes from ``checkpoints/`` when called again;
+``train.csv``, ``eval.csv``, ``checkpoints/``, ``config.json``
+    written by the training function (:func:`train_run`, which calls :func:`hr.train.train`;
+    ``eval.csv`` has one row per evaluation with ``step`` and the overall success); the
+    training function resumes from ``checkpoints/`` when called again;
 ``done.json``, ``provenance.json``
     written when the run has finished; a run folder with ``done.json`` is never run again;
 ``error.txt``
@@ -63,6 +64,8 @@ __all__ = [
     "run_dir",
     "run_status",
     "execute_run",
+    "train_run",
+    "default_train_config",
     "ensure_datasets",
     "run_sweep",
     "load_evals",
@@ -150,6 +153,9 @@ class Run:
     train: Mapping[str, Any]
     data: DataSpec
     variant: str = ""
+    # How to run it, not what it computes (progress bars, evaluation worker processes):
+    # not part of the identity.
+    execution: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
     def identity(self) -> dict:
         return {"sweep_version": SWEEP_VERSION, "agent": self.agent, "task": self.task,
@@ -173,13 +179,15 @@ class Run:
 
     def to_json(self) -> dict:
         return {"id": self.id, "label": self.label, "variant": self.variant, "size": self.size,
-                **self.identity(), "data": dataclasses.asdict(self.data)}
+                **self.identity(), "data": dataclasses.asdict(self.data),
+                "execution": _jsonable(self.execution)}
 
     @classmethod
     def from_json(cls, d: Mapping) -> Run:
         return cls(agent=d["agent"], task=d["task"], num_shards=int(d["num_shards"]),
                    seed=int(d["seed"]), agent_config=d["agent_config"], train=d["train"],
-                   data=DataSpec(**d["data"]), variant=d.get("variant", ""))
+                   data=DataSpec(**d["data"]), variant=d.get("variant", ""),
+                   execution=d.get("execution", {}))
 
 
 # --------------------------------------------------------------------------------------------
@@ -223,12 +231,60 @@ def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/dataset
                     seed=int(seed), generate=generate)
 
 
-def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) -> dict:
-    """The training-loop settings of ``agent`` on ``task`` with ``overrides``, fully resolved by
-    the training module's own config (so its defaults are part of the run's identity)."""
-    from hr import train
+# TrainConfig fields the sweep sets per run, or that change how a run executes but not its
+# numbers: they are not part of the resolved training settings that make a run's identity.
+PER_RUN_FIELDS = ("env", "data", "agent", "shards", "out", "seed")
+EXECUTION_FIELDS = ("progress", "eval_workers")
 
-    return _jsonable(train.resolve_train_config(task, agent, dict(overrides)))
+
+def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) -> dict:
+    """The training-loop settings (:class:`hr.train.TrainConfig`) of ``agent`` on ``task`` with
+    ``overrides``, fully resolved (defaults included, so they are part of the run's identity).
+
+    ``steps`` defaults to the task's paper value (:func:`hr.agents.task_settings`) and
+    ``replace_interval`` to the task's shard replace interval.
+    """
+    from hr import train
+    from hr.agents import task_settings
+    from hr.config import build
+
+    taken = sorted(set(overrides) & set(PER_RUN_FIELDS + EXECUTION_FIELDS))
+    if taken:
+        raise ConfigError(f"training setting(s) {taken} are set by the sweep per run "
+                          f"({', '.join(PER_RUN_FIELDS)}) or are execution options "
+                          f"({', '.join(EXECUTION_FIELDS)}: pass them as 'execution')")
+    values = {"steps": task_settings(task)["train_steps"], **overrides}
+    values.update(env=dataset_for_task(task).dataset_name, agent=agent)
+    try:
+        cfg = build(train.TrainConfig, values)
+    except ConfigError as e:
+        raise ConfigError(f"training settings of {agent} on {task}: {e}") from e
+    out = {k: v for k, v in dataclasses.asdict(cfg).items()
+           if k not in PER_RUN_FIELDS + EXECUTION_FIELDS}
+    out["replace_interval"] = cfg.rotation_interval
+    return _jsonable(out)
+
+
+def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
+    """The per-run function of a sweep: :func:`hr.train.train` with the run's settings, its
+    folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
+    ``stop_after`` ends the session early as if killed there (tests); the run is then not
+    finished and this raises."""
+    from hr import train
+    from hr.agents import AGENTS
+    from hr.config import build
+
+    values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
+              "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
+              "out": str(d), "seed": run.seed}
+    cfg = build(train.TrainConfig, values)
+    agent_cfg = build(AGENTS[run.agent].Config, dict(run.agent_config))
+    res = train.train(cfg, agent_cfg, stop_after=stop_after)
+    if res.steps < cfg.steps:
+        raise RuntimeError(f"training stopped at step {res.steps} of {cfg.steps}")
+    last = res.eval_rows[-1] if res.eval_rows else {}
+    return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
+            "final_success": float(last["eval/overall_success"]) if last else None}
 
 
 def expand(
@@ -245,6 +301,7 @@ def expand(
     data_folders: Mapping[str, str] | None = None,
     dataset_root: str | os.PathLike = "cache/datasets",
     train_config: Callable[[str, str, Mapping[str, Any]], dict] | None = None,
+    execution: Mapping[str, Any] | None = None,
 ) -> list[Run]:
     """Every combination of ``agents x tasks x num_shards x seeds x variants``, resolved.
 
@@ -255,7 +312,9 @@ def expand(
     - the training settings are ``train`` resolved by ``train_config`` (default: the training
       module's config for the task);
     - the dataset is :func:`dataset_for_task` with ``data`` (``episodes_per_shard``,
-      ``episode_length``, ``seed``) or the folder ``data_folders[task]``.
+      ``episode_length``, ``seed``) or the folder ``data_folders[task]``;
+    - ``execution`` (e.g. ``{"progress": False, "eval_workers": 2}``) goes to every run's
+      training function but not into its identity.
     """
     from hr.agents import AGENTS, agent_config
 
@@ -294,7 +353,7 @@ def expand(
                     for seed in seeds:
                         runs.append(Run(agent=agent, task=task, num_shards=int(k), seed=int(seed),
                                         agent_config=_jsonable(cfg), train=tcfg, data=spec,
-                                        variant=vname))
+                                        variant=vname, execution=dict(execution or {})))
     ids = [r.id for r in runs]
     if len(set(ids)) != len(ids):
         raise ConfigError("the grid has duplicate runs (two variants with the same settings?)")
@@ -385,7 +444,7 @@ class RunResult:
 
 def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
     if run_fn is None:
-        run_fn = "hr.train:train_run"
+        run_fn = "hr.sweep:train_run"
     if isinstance(run_fn, str):
         module, _, attr = run_fn.partition(":")
         try:
@@ -616,7 +675,7 @@ def run_sweep(
 
     ``max_runs`` caps how many unfinished runs this call starts (the rest stay for the next
     call), so a long sweep can be spread over sessions; finished runs are never redone.
-    ``run_fn`` is the per-run training function (default ``hr.train.train_run``), a callable or
+    ``run_fn`` is the per-run training function (default :func:`train_run`), a callable or
     ``'module:function'``; it must be importable by the workers for ``workers > 1`` or Ray.
     """
     if backend not in ("local", "ray"):
@@ -695,6 +754,8 @@ def _load(runs: Iterable[Run], root, name: str, finished_only: bool):
         if not path.is_file():
             continue
         df = pd.read_csv(path)
+        if "success" not in df.columns and "eval/overall_success" in df.columns:
+            df["success"] = df["eval/overall_success"]
         for k, v in _key_columns(r).items():
             df[k] = v
         frames.append(df)
@@ -708,7 +769,8 @@ def _load(runs: Iterable[Run], root, name: str, finished_only: bool):
 def load_evals(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
                finished_only: bool = True):
     """The ``eval.csv`` rows of the runs (finished ones by default), with the run's keys
-    (``run, method, variant, task, dataset, num_shards, size, seed``) as columns."""
+    (``run, method, variant, task, dataset, num_shards, size, seed``) as columns, and
+    ``success`` (the overall success, ``eval/overall_success`` of :mod:`hr.train`)."""
     return _load(runs, root, "eval.csv", finished_only)
 
 

@@ -289,3 +289,68 @@ def test_hyperparameter_table_from_the_configs(tmp_path):
     assert "agent.alpha" in per.index  # SAC+BC has one, flow BC does not
     assert per.loc["agent.alpha", "puzzle-3x3 / sacbc"] == 0.3
     assert per.loc["agent.alpha", "puzzle-3x3 / fbc"] == "-"
+
+
+# --------------------------------------------------------------------------------------------
+# The real training loop (hr.train) on a tiny generated dataset
+
+REAL_TRAIN = dict(steps=60, batch_size=32, log_interval=20, eval_interval=30, save_interval=30,
+                  steps_per_call=30, eval_episodes=1, eval_max_steps=10)
+SMALL_NETS = {"actor_hidden": [32, 32], "value_hidden": [32, 32]}
+
+
+def real_runs(tmp_path):
+    return sweep.expand(["fbc", "sharsa"], ["puzzle-3x3"], [1], [0], common_overrides=SMALL_NETS,
+                        train=REAL_TRAIN, data=TINY_DATA, dataset_root=tmp_path / "datasets",
+                        execution={"progress": False})
+
+
+def killed_after_first_checkpoint(run, d):
+    sweep.train_run(run, d, stop_after=30)
+
+
+def test_real_train_config_is_resolved_and_checked(tmp_path):
+    fbc, sharsa = real_runs(tmp_path)
+    assert fbc.train["steps"] == 60 and fbc.train["replace_interval"] == 1000
+    assert fbc.train["eval_temperature"] == 0.0  # a default, resolved into the identity
+    assert "out" not in fbc.train and "progress" not in fbc.train
+    assert sharsa.agent_config["subgoal_steps"] == 25 and fbc.execution == {"progress": False}
+    with pytest.raises(ConfigError, match="training settings of fbc.*'stepz'"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], train={"stepz": 3})
+    with pytest.raises(ConfigError, match=r"\['out'\] are set by the sweep"):
+        sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], train={"out": "x"})
+
+
+@pytest.mark.slow
+def test_real_two_run_sweep_resumes_a_killed_run_then_does_nothing(tmp_path):
+    runs = real_runs(tmp_path)
+    root = tmp_path / "runs"
+    # First call: the sharsa run "dies" after its checkpoint at step 30.
+    first = sweep.run_sweep(runs[1:], root, run_fn=killed_after_first_checkpoint, progress=False)
+    assert [r.run_id for r in first.failed] == [runs[1].id]
+    assert "stopped at step 30 of 60" in first.failed[0].error
+    assert sweep.run_status(root, runs[1]) == "partial"
+    # Second call: fbc runs from scratch, sharsa resumes at 30.
+    second = sweep.run_sweep(runs, root, progress=False)
+    assert second.ok and len(second.ran) == 2, str(second)
+    summary = {r.run_id: r.summary for r in second.ran}
+    assert summary[runs[0].id]["resumed_from"] is None
+    assert summary[runs[1].id]["resumed_from"] == 30
+    evals = sweep.load_evals(runs, root)
+    assert sorted(evals[evals.method == "sharsa"].step) == [1, 30, 60]
+    train = sweep.load_train(runs, root)
+    assert sorted(train[train.method == "sharsa"].step) == [20, 40, 60]
+    assert evals.success.between(0, 1).all()
+    # Third call: nothing to do.
+    third = sweep.run_sweep(runs, root, progress=False)
+    assert len(third.skipped) == 2 and not third.ran
+
+
+@pytest.mark.slow
+def test_real_two_run_sweep_on_a_local_ray_instance(tmp_path, local_ray):
+    runs = real_runs(tmp_path)
+    report = sweep.run_sweep(runs, tmp_path / "runs", backend="ray", resources={"num_cpus": 1},
+                             progress=False)
+    assert report.ok and len(report.ran) == 2, str(report)
+    evals = sweep.load_evals(runs, tmp_path / "runs")
+    assert set(evals.method) == {"fbc", "sharsa"} and len(evals) == 6
