@@ -123,6 +123,9 @@ def run(paths, args, background: bool):
                                              if busy.any() else None),
         "median_step_ms_while_idle": 1e3 * float(np.median(step_s[~busy])),
         "steps_while_prefetching": int(busy.sum()),
+        # Extra time the steps took while the prefetch thread shared the cores with them.
+        "prefetch_contention_fraction": (float(np.sum(step_s[busy] - np.median(step_s[~busy]))
+                                               / step_s.sum()) if busy.any() else 0.0),
     }
 
 
@@ -169,8 +172,10 @@ def main():
         "",
         f"While the background thread prepares a shard ({bg['steps_while_prefetching']} steps) "
         f"the median step takes {bg['median_step_ms_while_prefetching'] or float('nan'):.2f} ms "
-        f"against {bg['median_step_ms_while_idle']:.2f} ms otherwise (same cores on a CPU-only "
-        "machine; on a GPU the prefetch uses host cores the update does not need).",
+        f"against {bg['median_step_ms_while_idle']:.2f} ms otherwise: "
+        f"{100 * bg['prefetch_contention_fraction']:.1f}% of the steps' time. On a CPU-only "
+        "machine the prefetch competes with the update for the same cores; on a GPU it uses "
+        "host cores the update does not need, and only the swap itself (above) remains.",
     ])
     print(md)
     print("wrote", *_record.write("rotation", {"background": bg, "synchronous": sync,

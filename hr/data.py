@@ -122,8 +122,13 @@ def shard_paths(
 
 
 def _needs(dataset_name: str | None) -> tuple[str, ...]:
-    """Extra keys a dataset name needs for its goal reps (read only those: decompression costs)."""
-    if dataset_name is None or "oraclerep" not in dataset_name:
+    """Extra keys a dataset name needs for its goal reps or single-task rewards (read only
+    those: decompression costs)."""
+    if dataset_name is None:
+        return ()
+    if "singletask" in dataset_name.split("-"):
+        return ("qpos", "button_states") if dataset_name.startswith("puzzle") else ("qpos",)
+    if "oraclerep" not in dataset_name:
         return ()
     return ("button_states",) if dataset_name.startswith("puzzle") else ("qpos",)
 
@@ -259,6 +264,7 @@ def load_shard(
     clip_actions: bool = True,
     add_oracle_reps: bool | None = None,
     add_info: bool = False,
+    env=None,
 ) -> dict[str, np.ndarray]:
     """Read, validate and prepare one shard on the host (NumPy arrays).
 
@@ -267,6 +273,10 @@ def load_shard(
     ``ogbench.load_dataset(compact_dataset=False)`` does. ``oracle_reps`` is added for
     ``*-oraclerep-*`` names (``add_oracle_reps=None``) or on request. ``add_info`` keeps
     ``qpos`` / ``qvel`` / ``button_states`` when the file has them.
+
+    A ``*-singletask-*`` name adds ``rewards`` and ``masks`` of its fixed task, computed by
+    OGBench's own ``relabel_dataset`` on the evaluation env (``env``, made when not given), as
+    ``ogbench.make_env_and_datasets`` does.
     """
     if add_oracle_reps is None:
         add_oracle_reps = dataset_name is not None and "oraclerep" in dataset_name
@@ -290,6 +300,15 @@ def load_shard(
         for k in ("qpos", "qvel", "button_states"):
             if k in raw:
                 out[k] = raw[k]
+    if dataset_name is not None and "singletask" in dataset_name.split("-"):
+        from ogbench.relabel_utils import relabel_dataset
+
+        from hr.envs.ogbench_envs import make_env
+
+        env = env if env is not None else make_env(dataset_name)
+        info = {k: raw[k] for k in ("qpos", "button_states") if k in raw}
+        relabel_dataset(dataset_name, env, info)  # the name only selects the domain
+        out["rewards"], out["masks"] = info["rewards"], info["masks"]
     if compact_form:
         out["terminals"], out["valids"] = compact(raw["terminals"])
     else:

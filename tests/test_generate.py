@@ -10,6 +10,7 @@ import pytest
 
 from hr import data
 from hr.envs import generate as gen
+from hr.envs import ogbench_envs as oe
 
 EPISODES, VAL_EPISODES, LENGTH = 2, 1, 25
 
@@ -146,6 +147,14 @@ def test_puzzle_stores_button_states(tmp_path):
     )
     mine = data.load_shard(train, "puzzle-3x3-play-oraclerep-v0")
     np.testing.assert_array_equal(mine["oracle_reps"], tr["oracle_reps"])
+    # Single-task rewards and masks are OGBench's own, for the same file.
+    name = "puzzle-3x3-play-singletask-task4-v0"
+    env, tr, _ = ogbench.make_env_and_datasets(name, dataset_path=str(train),
+                                               compact_dataset=True)
+    mine = data.load_shard(train, name, env=env)
+    assert mine["rewards"].shape == (EPISODES * LENGTH,) and "oracle_reps" not in mine
+    np.testing.assert_array_equal(mine["rewards"], tr["rewards"])
+    np.testing.assert_array_equal(mine["masks"], tr["masks"])
 
 
 def test_pointmaze_navigate(tmp_path):
@@ -200,6 +209,24 @@ def test_ray_backend_needs_ray(tmp_path):
     assert not any(tmp_path.iterdir())  # refused before touching the folder
 
 
+def test_ray_backend_makes_the_same_shards(cube, tmp_path):
+    ray = pytest.importorskip("ray")
+    out, _ = cube
+    started = not ray.is_initialized()
+    if started:  # a small local cluster; generate() would otherwise start one on all cores
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        report = _make("cube-double", tmp_path, shards=2, backend="ray")
+    finally:
+        if started:
+            ray.shutdown()
+    assert sorted(r.index for r in report.made) == [0, 1]
+    for i in (0, 1):
+        for a, b in zip(gen.shard_paths(out, "cube-double", i),
+                        gen.shard_paths(tmp_path, "cube-double", i)):
+            assert _digest(a) == _digest(b)
+
+
 def test_cli(tmp_path, capsys):
     rc = gen.main(["pointmaze-medium", "--out", str(tmp_path), "--shards", "1", "--episodes",
                    "1", "--val-episodes", "1", "--length", "10", "--no-progress"])
@@ -208,3 +235,67 @@ def test_cli(tmp_path, capsys):
     assert data.shard_paths(tmp_path) == [tmp_path / "pointmaze-medium-navigate-v0-0000.npz"]
     assert gen.main(["humanoidmaze-giant", "--out", str(tmp_path / "h"), "--shards", "1"]) == 2
     assert "expert" in capsys.readouterr().err
+
+
+ALL_TASKS = [f"cube-{k}" for k in ("single", "double", "triple", "quadruple", "octuple")] + [
+    f"puzzle-{k}" for k in ("3x3", "4x4", "4x5", "4x6")] + [
+    f"pointmaze-{k}" for k in ("medium", "large", "giant", "teleport")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ALL_TASKS)
+def test_every_task_generates_validates_and_loads(task, tmp_path):
+    gen.generate(task, tmp_path, num_shards=1, episodes_per_shard=1, val_episodes=1,
+                 episode_length=8, progress=False)
+    name = gen.dataset_name_for(task).replace("-v0", "-oraclerep-v0")
+    (path,) = data.shard_paths(tmp_path)
+    mine = data.load_shard(path, name)  # validates widths against the environment
+    ref = ogbench.load_dataset(str(path), compact_dataset=True, add_info=True)
+    np.testing.assert_array_equal(mine["observations"], ref["observations"])
+    assert mine["oracle_reps"].shape[0] == 8 and np.isfinite(mine["oracle_reps"]).all()
+    assert data.load_shard(data.shard_paths(tmp_path, split="val")[0], name)[
+        "observations"].shape[0] == 8
+
+
+# ----------------------------------------------------------------------------- evaluation envs
+
+
+def test_parse_dataset_names():
+    p = oe.parse_dataset_name("cube-double-play-oraclerep-v0")
+    assert (p.task, p.dataset_type, p.oraclerep, p.env_name) == (
+        "cube-double", "play", True, "cube-double-v0")
+    p = oe.parse_dataset_name("puzzle-4x5-play-singletask-task3-v0")
+    assert p.singletask and p.singletask_id == 3 and p.env_name == "puzzle-4x5-v0"
+    p = oe.parse_dataset_name("humanoidmaze-giant-navigate-v0")
+    assert p.base_dataset_name == "humanoidmaze-giant-navigate-v0" and not p.oraclerep
+    for bad in ("cube-double", "cube-double-party-v0", "cube-double-play-singletask-x-v0"):
+        with pytest.raises(ValueError, match="dataset"):
+            oe.parse_dataset_name(bad)
+
+
+@pytest.mark.parametrize("name, steps", [
+    ("cube-double-play-oraclerep-v0", 500), ("puzzle-3x3-play-oraclerep-v0", 500),
+    ("puzzle-4x4-play-oraclerep-v0", 500), ("puzzle-4x5-play-oraclerep-v0", 1000),
+    ("puzzle-4x6-play-oraclerep-v0", 1000), ("cube-octuple-play-oraclerep-v0", 1500),
+    ("humanoidmaze-giant-navigate-oraclerep-v0", 4000),
+    ("cube-double-play-singletask-task2-v0", 500),
+])
+def test_episode_lengths(name, steps):
+    assert oe.episode_length(name) == steps
+
+
+def test_eval_setup_goals():
+    s = oe.make_eval_setup("cube-double-play-oraclerep-v0")
+    assert s.task_ids == [1, 2, 3, 5]  # the swap task 4 is left out (paper appendix E.2)
+    assert set(s.goals) == {1, 2, 3, 5} and all(g.shape == (6,) for g in s.goals.values())
+    assert s.max_episode_steps == 500
+    # The goal is the oracle rep of the task's goal scene: 2 cubes' xyz, scaled as the data.
+    np.testing.assert_allclose(
+        oe.task_goal(s.env, 1),
+        ((s.env.unwrapped.task_infos[0]["goal_xyzs"] - [0.425, 0, 0]) * 10).reshape(-1),
+        atol=0.05)
+    p = oe.make_eval_setup("puzzle-4x4-play-oraclerep-v0")
+    assert p.task_ids == [1, 2, 3, 4, 5]
+    np.testing.assert_array_equal(p.goals[3], p.env.unwrapped.task_infos[2]["goal_button_states"])
+    t = oe.make_eval_setup("puzzle-4x4-play-singletask-task4-v0")
+    assert t.task_ids == [4] and t.goals[4].shape == (83,)

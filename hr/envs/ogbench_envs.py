@@ -143,8 +143,9 @@ def task_goal(env, task_id: int, seed: int | None = None) -> np.ndarray:
 def task_goals(dataset_name: str, env=None, seed: int = 0) -> dict[int, np.ndarray]:
     """``{task_id: goal vector}`` for every evaluation task of ``dataset_name``.
 
-    The goal of a cube task is taken after a couple of random settling steps inside OGBench's
-    reset, so a fixed ``seed`` makes the vectors reproducible.
+    With ``oraclerep`` names (the paper's) the vectors are reproducible. A full-observation
+    goal of a manipulation env is not quite: OGBench settles the goal scene with a few random
+    arm actions drawn from an unseeded action space, so its arm part varies between calls.
     """
     env = env if env is not None else make_env(dataset_name)
     return {k: task_goal(env, k, seed=seed) for k in eval_task_ids(dataset_name, env)}
