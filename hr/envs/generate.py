@@ -20,8 +20,9 @@ shards whose two files exist and redoes the rest.
 
 Usage::
 
-    python -m hr.envs.generate cube-double --out cache/datasets/cube-double-play-v0 \\
-        --shards 10 --workers 2
+    python -m hr.envs.generate cube-double --shards 10 --workers 2   # -> cache/datasets/...
+    python -m hr.envs.generate puzzle-4x5 --out /data/puzzle-4x5-play-v0 --transitions 100000000 \\
+        --first-shard 0 --backend ray --ray-address auto
 """
 
 from __future__ import annotations
@@ -599,7 +600,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("task", help="cube-{single,double,triple,quadruple,octuple}, "
                    "puzzle-{3x3,4x4,4x5,4x6} or pointmaze-{medium,large,giant,teleport}")
-    p.add_argument("--out", required=True, help="output folder (one folder per dataset)")
+    p.add_argument("--out", default=None,
+                   help="output folder, one per dataset (default: cache/datasets/<dataset name>)")
     size = p.add_mutually_exclusive_group(required=True)
     size.add_argument("--shards", type=int, help="number of shards to make")
     size.add_argument("--transitions", type=int, help="training transitions (rounded up to shards)")
@@ -621,8 +623,9 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
+        out = args.out or str(Path("cache") / "datasets" / dataset_name_for(args.task))
         report = generate(
-            args.task, args.out, num_shards=args.shards, num_transitions=args.transitions,
+            args.task, out, num_shards=args.shards, num_transitions=args.transitions,
             first_shard=args.first_shard, episodes_per_shard=args.episodes,
             val_episodes=args.val_episodes, episode_length=args.length, seed=args.seed,
             workers=args.workers, backend=args.backend, ray_address=args.ray_address,
