@@ -59,13 +59,13 @@ def toy_horizon(summary: pd.DataFrame):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
     for ax, (col, label) in zip(axes, [("success", "success rate"), ("td_error", "TD error"),
                                        ("q_error", "Q error |Q - Q*|")]):
-        sns.lineplot(df, x="horizon", y=col, hue="method", style="method", markers=True,
+        sns.lineplot(df, x="horizon", y=col, hue="variant", style="variant", markers=True,
                      dashes=False, errorbar=CI, ax=ax)
         _log2_x(ax, df.horizon)
         ax.set_xlabel("horizon H")
         ax.set_ylabel(label)
         if col != "success":
-            ax.set_yscale("symlog", linthresh=1e-2)
+            ax.set_yscale("log")
         else:
             ax.set_ylim(-0.05, 1.05)
         if ax is not axes[0]:
@@ -74,16 +74,18 @@ def toy_horizon(summary: pd.DataFrame):
     return fig
 
 
-def toy_accumulation(positions: pd.DataFrame, horizons):
-    """Q error at the correct action against the distance to the goal, per horizon."""
-    df = positions[positions.horizon.isin(horizons) & (positions.dataset != "mixed")]
-    df = df[(df["method"] == "n-step DQN") | (df["dataset"] == "1step")]
+def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
+    """Q error at the correct action against the distance to the goal, per horizon, for the
+    runs of the horizon study (default settings)."""
+    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
+    runs = summary[summary.study == "horizon"][keys + ["variant"]].drop_duplicates()
+    df = positions.merge(runs, on=keys)
+    df = df[df.horizon.isin(horizons)]
     hs = sorted(set(df.horizon))
     fig, axes = plt.subplots(1, len(hs), figsize=(4.3 * len(hs), 3.4), squeeze=False)
     for ax, h in zip(axes[0], hs):
         sub = df[df.horizon == h]
-        sub = sub[sub.width == sub.width.min()]
-        sns.lineplot(sub, x="steps_to_goal", y="q_error", hue="method", errorbar=CI, ax=ax)
+        sns.lineplot(sub, x="steps_to_goal", y="q_error", hue="variant", errorbar=CI, ax=ax)
         ax.set_title(f"H = {h}")
         ax.set_xlabel("steps to the goal from the state")
         ax.set_ylabel("Q error at the correct action")
@@ -128,3 +130,130 @@ def toy_data_abl(summary: pd.DataFrame, n_step: int):
     df["dataset"] = df.dataset.map({"1step": "1-step uniform", "nstep": f"{n_step}-step uniform"})
     return _bars(df, "horizon", "dataset", [("success", "success rate"), ("q_error", "Q error")],
                  title="1-step DQN")
+
+
+# --------------------------------------------------------------------------------------------
+# Data scaling (section 5-6): figures teaser, flat_data / hrl_data, flat_main / hrl_main,
+# flat_easy. Inputs are the frames of hr.sweep.load_evals and hr.tables.last_k_average.
+# --------------------------------------------------------------------------------------------
+
+# Standard methods in cool colours, horizon reduction in warm ones (as the paper's figures).
+_FLAT_COLOURS = ["#4C72B0", "#64B5CD", "#8172B3", "#55A868", "#937860"]
+_REDUCED_COLOURS = ["#C44E52", "#DD8452", "#DA8BC3", "#E8A33D", "#B5493B"]
+
+
+def method_palette(methods) -> dict:
+    """``{method: colour}``: standard (flat) methods blue-green, horizon reduction red-orange."""
+    from hr.tables import FLAT_METHODS
+
+    flat = [m for m in methods if m in FLAT_METHODS]
+    other = [m for m in methods if m not in FLAT_METHODS]
+    pal = {m: _FLAT_COLOURS[i % len(_FLAT_COLOURS)] for i, m in enumerate(flat)}
+    pal.update({m: _REDUCED_COLOURS[i % len(_REDUCED_COLOURS)] for i, m in enumerate(other)})
+    return pal
+
+
+def _labelled(df: pd.DataFrame, methods):
+    from hr.tables import method_label
+
+    methods = [m for m in (methods or sorted(set(df["method"]))) if m in set(df["method"])]
+    df = df[df["method"].isin(methods)].copy()
+    df["label"] = df["method"].map(method_label)
+    order = [method_label(m) for m in methods]
+    pal = {method_label(m): c for m, c in method_palette(methods).items()}
+    return df, order, pal
+
+
+def _size_axis(ax, sizes):
+    from hr.tables import size_label
+
+    sizes = sorted(set(int(s) for s in sizes))
+    ax.set_xscale("log")
+    ax.set_xticks(sizes)
+    ax.set_xticklabels([size_label(s) for s in sizes])
+    ax.minorticks_off()
+    ax.set_xlabel("dataset size (transitions)")
+
+
+def data_scaling(points: pd.DataFrame, methods=None, tasks=None, value: str = "success",
+                 ylabel: str = "success (%), last three evaluations"):
+    """Success against dataset size (log scale), one panel per task, one line per method:
+    mean and 95% bootstrap CI over seeds. ``points``: one row per run (task, method, size,
+    seed, value), e.g. from :func:`hr.tables.last_k_average`."""
+    df, order, pal = _labelled(points, methods)
+    if df.empty:
+        raise ValueError("data_scaling: no points for the requested methods")
+    df[value] = 100 * df[value]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.3 * len(tasks) + 1.6, 3.4), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        sub = df[df["task"] == task]
+        sns.lineplot(sub, x="size", y=value, hue="label", hue_order=order, palette=pal, marker="o",
+                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
+        _size_axis(ax, sub["size"])
+        ax.set_ylim(-3, 103)
+        ax.set_title(task)
+        ax.set_ylabel(ylabel if ax is axes[0][0] else "")
+    leg = axes[0][-1].get_legend()
+    if leg is not None:
+        leg.set_title("")
+        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def training_curves(evals: pd.DataFrame, methods=None, tasks=None, value: str = "success"):
+    """Success against gradient steps: one row of panels per task, one panel per dataset size,
+    one line per method (mean and 95% CI over seeds). ``evals``: :func:`hr.sweep.load_evals`."""
+    from hr.tables import size_label
+
+    df, order, pal = _labelled(evals, methods)
+    if df.empty:
+        raise ValueError("training_curves: no evaluations for the requested methods")
+    df[value] = 100 * df[value]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    sizes = sorted(set(int(s) for s in df["size"]))
+    fig, axes = plt.subplots(len(tasks), len(sizes), figsize=(3.6 * len(sizes) + 1.6, 3.0 * len(tasks)),
+                             squeeze=False, sharey=True)
+    for i, task in enumerate(tasks):
+        for j, size in enumerate(sizes):
+            ax = axes[i][j]
+            sub = df[(df["task"] == task) & (df["size"] == size)]
+            if len(sub):
+                sns.lineplot(sub, x="step", y=value, hue="label", hue_order=order, palette=pal,
+                             errorbar=CI, seed=0, ax=ax, legend=(i == 0 and j == len(sizes) - 1))
+            ax.set_title(f"{task}, {size_label(size)}", fontsize=9)
+            ax.set_ylim(-3, 103)
+            ax.set_xlabel("gradient steps" if i == len(tasks) - 1 else "")
+            ax.set_ylabel("success (%)" if j == 0 else "")
+    leg = axes[0][-1].get_legend()
+    if leg is not None:
+        leg.set_title("")
+        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def teaser(points: pd.DataFrame, methods=None, value: str = "success"):
+    """The aggregate: success averaged over the tasks against dataset size, standard methods
+    dashed and horizon reduction solid (mean and 95% CI over seeds of the task average)."""
+    from hr.tables import FLAT_METHODS
+
+    df, order, pal = _labelled(points, methods)
+    if df.empty:
+        raise ValueError("teaser: no points for the requested methods")
+    n_tasks = df["task"].nunique()
+    agg = df.groupby(["method", "label", "size", "seed"], as_index=False)[value].mean()
+    agg[value] = 100 * agg[value]
+    dashes = {lab: (4, 2) if m in FLAT_METHODS else "" for m, lab in zip(agg["method"], agg["label"])}
+    fig, ax = plt.subplots(figsize=(5.8, 3.8))
+    sns.lineplot(agg, x="size", y=value, hue="label", hue_order=order, palette=pal, style="label",
+                 style_order=order, dashes=dashes, marker="o", errorbar=CI, seed=0, ax=ax)
+    _size_axis(ax, agg["size"])
+    ax.set_ylim(-3, 103)
+    ax.set_ylabel(f"success (%), mean over {n_tasks} task{'s' if n_tasks > 1 else ''}")
+    ax.set_title("standard offline RL (dashed) vs horizon reduction (solid)", fontsize=10)
+    ax.get_legend().set_title("")
+    sns.move_legend(ax, "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig

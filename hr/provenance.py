@@ -30,9 +30,10 @@ def git_commit(root: Path | None = None) -> dict:
         ).stdout.strip()
 
     commit = git("rev-parse", "HEAD") or "unknown"
-    dirty = bool(git("status", "--porcelain", "--untracked-files=no", "--", "hr", "notebooks",
-                     "papermill_params", "pyproject.toml"))
-    return {"commit": commit, "dirty": dirty}
+    changed = git("status", "--porcelain", "--untracked-files=no", "--", "hr", "notebooks",
+                  "papermill_params", "pyproject.toml")
+    files = [line[3:] for line in changed.splitlines() if line.strip()]
+    return {"commit": commit, "dirty": bool(files), "dirty_files": files}
 
 
 def package_versions() -> dict:

@@ -18,6 +18,7 @@ import hashlib
 import json
 import os
 import pickle
+import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -199,6 +200,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
             with open(done_path, "rb") as f:
                 return pickle.load(f)
 
+    t0 = time.time()
     n_chunks = cfg.steps // cfg.eval_interval
     chunk_fn = make_chunk_fn(lock, dqn, dataset, cfg.n_step, cfg.eval_interval)
     states = init_states(lock, dqn, members)
@@ -209,6 +211,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
             saved = pickle.load(f)
         states = jax.tree_util.tree_map(jnp.asarray, saved["states"])
         hist, start = saved["hist"], saved["chunk"]
+        t0 -= saved.get("train_seconds", 0.0)
         if progress is not None:
             progress.update(start * cfg.eval_interval)
 
@@ -224,9 +227,11 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
         if progress is not None:
             progress.update(cfg.eval_interval)
         if ckpt_path is not None and ((c + 1) % cfg.checkpoint_every == 0) and c + 1 < n_chunks:
-            _atomic_pickle({"states": jax.device_get(states), "hist": hist, "chunk": c + 1}, ckpt_path)
+            _atomic_pickle({"states": jax.device_get(states), "hist": hist, "chunk": c + 1,
+                            "train_seconds": time.time() - t0}, ckpt_path)
 
     out = summarize_group(cfg, lock, members, np.stack(hist["loss"], 1), np.stack(hist["q"], 1))
+    out["train_seconds"] = time.time() - t0
     if done_path is not None:
         _atomic_pickle(out, done_path)
         ckpt_path.unlink(missing_ok=True)
@@ -270,9 +275,11 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     bar = tqdm(total=cfg.steps * len(groups), unit="step", desc="toy_horizon groups",
                disable=not progress, smoothing=0.05)
     summary, positions, curves = [], [], []
+    train_seconds = 0.0
     for key, members in groups.items():
         bar.set_postfix_str(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)}")
         out = train_group(cfg, key, members, cache, progress=bar)
+        train_seconds += out.get("train_seconds", float("nan"))
         for run, row, err, cur in zip(out["members"], out["rows"], out["per_position"], out["curves"]):
             base = {"method": run.method, "n_step": run.n_step, "horizon": run.horizon,
                     "seed": run.seed, "width": run.width, "depth": run.depth, "lr": run.lr,
@@ -288,6 +295,9 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     bar.close()
     summary = pd.DataFrame(summary)
     summary["variant"] = summary.apply(lambda r: variant_label(cfg, r), axis=1)
+    # Training time of every group, also when it was read back from the cache.
+    summary.attrs["train_seconds"] = train_seconds
+    summary.attrs["groups"] = len(groups)
     return summary, pd.concat(positions, ignore_index=True), pd.concat(curves, ignore_index=True)
 
 

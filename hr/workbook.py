@@ -121,6 +121,8 @@ class ResultsWriter:
         self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
         self.parameters = parameters or {}
         self.t0 = time.time()
+        # The code that runs is the code at the start: later commits must not be credited.
+        self.commit_at_start = provenance.git_commit()
 
     def path(self, name: str) -> Path:
         return self.dir / name
@@ -131,6 +133,7 @@ class ResultsWriter:
 
     def commit(self, **extra) -> Path:
         prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
+        prov.update(self.commit_at_start)
         (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
         old = None
         if self.final.exists():

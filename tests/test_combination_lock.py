@@ -5,8 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hr.agents.dqn import DQNConfig, DQNState, dqn_target, polyak
+from hr.agents.dqn import DQNConfig, DQNState, dqn_target
 from hr.envs import combination_lock as cl
+from hr.losses import polyak
 
 
 @pytest.mark.parametrize("H,bits", [(2, 1), (3, 2), (8, 3), (9, 4), (256, 8), (1000, 10)])
@@ -86,9 +87,8 @@ def test_nstep_windows_are_consecutive_and_stop_at_the_goal(n_step):
         p, ret, done = pos, 0.0, pos == H - 1
         for _ in range(length):
             act = ans[p] if correct else 1 - ans[p]
-            p, r, d = (int(x) if j != 1 else float(x) for j, x in enumerate(cl.step(lock, jnp.asarray(p), jnp.asarray(act))))
-            ret += r
-            done = bool(d)
+            nxt, r, d = cl.step(lock, jnp.asarray(p), jnp.asarray(act))
+            p, ret, done = int(nxt), ret + float(r), bool(d)
         assert p == int(s.next_pos[i]) and ret == float(s.ret[i])
         assert length <= n_step
         if done or pos == H - 1:
@@ -132,7 +132,7 @@ def test_dqn_loss_on_hand_computed_batch():
 def test_polyak():
     t = {"w": jnp.array([0.0, 10.0])}
     o = {"w": jnp.array([1.0, 0.0])}
-    np.testing.assert_allclose(polyak(t, o, 0.1)["w"], [0.1, 9.0])
+    np.testing.assert_allclose(polyak(o, t, 0.1)["w"], [0.1, 9.0])
 
 
 def test_lr_lives_in_the_state():

@@ -20,6 +20,7 @@ import jax.numpy as jnp
 import optax
 
 from hr.config import require
+from hr.losses import n_step_target, polyak
 from hr.networks import MLP
 
 
@@ -46,18 +47,14 @@ def q_network(cfg: DQNConfig) -> nn.Module:
     return MLP(hidden=(cfg.width,) * cfg.depth, out=2)
 
 
-def polyak(target, online, tau):
-    """``target <- (1 - tau) * target + tau * online``."""
-    return jax.tree_util.tree_map(lambda t, o: (1 - tau) * t + tau * o, target, online)
-
-
 def dqn_target(ret, mask, q_next_online, q_next_target, double_q: bool = True):
     """``y = ret + mask * Q_target(s', a')``, ``a' = argmax Q_online(s')`` (double) or of
-    ``Q_target`` (plain DQN); ``ret`` is the summed reward of the window (``gamma = 1``)."""
+    ``Q_target`` (plain DQN); ``ret`` is the summed reward of the window (``gamma = 1``, so
+    the shared n-step target's ``gamma^steps`` is 1)."""
     chooser = q_next_online if double_q else q_next_target
     a_next = jnp.argmax(chooser, axis=-1)
     bootstrap = jnp.take_along_axis(q_next_target, a_next[..., None], axis=-1)[..., 0]
-    return ret + mask * bootstrap
+    return n_step_target(ret, mask, 1, bootstrap, discount=1.0)
 
 
 class DQNState(flax.struct.PyTreeNode):
@@ -98,5 +95,5 @@ class DQNState(flax.struct.PyTreeNode):
         params = optax.apply_updates(self.params, updates)
         return self.replace(
             params=params, opt_state=opt_state,
-            target_params=polyak(self.target_params, params, self.tau), step=self.step + 1,
+            target_params=polyak(params, self.target_params, self.tau), step=self.step + 1,
         ), loss
