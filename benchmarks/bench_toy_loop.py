@@ -15,12 +15,11 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
+import _record
 import jax
 import numpy as np
 
-from hr import provenance
 from hr.agents.dqn import DQNConfig
 from hr.envs import combination_lock as cl
 from hr.toy_study import Run, init_states, make_chunk_fn
@@ -37,7 +36,6 @@ def main():
     ap.add_argument("--chunk", type=int, default=500)
     ap.add_argument("--per-step-steps", type=int, default=300)
     ap.add_argument("--trials", type=int, default=3)
-    ap.add_argument("--out", default=str(provenance.repo_root() / "results/benchmarks/toy_loop.json"))
     args = ap.parse_args()
 
     lock = cl.make_lock(args.horizon, 0)
@@ -87,18 +85,23 @@ def main():
     record = {
         "benchmark": "toy_loop",
         "what": "gradient steps/s (summed over seeds): fused scan+vmap vs per-step jitted update loop",
-        "settings": vars(args) | {"out": None},
+        "settings": vars(args),
         "fused_steps_per_s": round(fused_rate, 1),
         "per_step_loop_steps_per_s": round(step_rate, 1),
         "ratio": round(fused_rate / step_rate, 2),
         "trials": {"fused": [round(x, 1) for x in fused_rates], "per_step": [round(x, 1) for x in step_rates]},
-        "device": provenance.device_info(),
-        "versions": provenance.package_versions(),
-        **provenance.git_commit(),
     }
     print(json.dumps({k: record[k] for k in ("fused_steps_per_s", "per_step_loop_steps_per_s", "ratio")}))
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(record, indent=2))
+    md = (
+        "# Combination-lock training loop: fused vs per-step\n\n"
+        f"n-step DQN, H = {args.horizon}, n = {args.n_step}, MLP [{args.width}] * {args.depth}, "
+        f"batch {args.batch}, {args.seeds} seeds.\n\n"
+        "| loop | gradient steps / s |\n| --- | --- |\n"
+        f"| fused: lax.scan over {args.chunk} steps, vmap over {args.seeds} seeds | {fused_rate:.0f} |\n"
+        f"| per-step Python loop over a jitted update, one seed at a time | {step_rate:.0f} |\n\n"
+        f"Ratio: **{fused_rate / step_rate:.2f}x** (median of {args.trials} alternating trials).\n"
+    )
+    _record.write("toy_loop", record, md)
 
 
 if __name__ == "__main__":

@@ -79,6 +79,7 @@ def collect(preset: str, wall_time_s: float, parameters: dict | None = None, **e
         "versions": package_versions(),
         "device": device_info(),
         "wall_time_s": round(float(wall_time_s), 2),
+        "load_average_at_end": [round(x, 2) for x in os.getloadavg()],
         "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         **extra,
     }
