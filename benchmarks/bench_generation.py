@@ -226,10 +226,12 @@ def main():
         "", f"Scaling: {sc['task']}, 2 shards of {sc['episodes']} + 1 episodes "
         f"({sc['transitions']} transitions), wall time including worker start-up. 'cores "
         "obtained' is the workers' CPU time per wall second (2.0 = two free cores).", "",
-        "| 1 worker (s) | 2 workers (s) | speedup (target >= 1.8) | cores obtained by 2 workers |",
-        "| ---: | ---: | ---: | ---: |",
+        "| 1 worker (s) | 2 workers (s) | speedup (target >= 1.8) | cores obtained by 2 workers |"
+        " worker CPU s, 1 / 2 workers |",
+        "| ---: | ---: | ---: | ---: | ---: |",
         f"| {sc['wall_1_worker_s']:.1f} | {sc['wall_2_workers_s']:.1f} | {sc['speedup']:.2f} | "
-        f"{sc['cores_obtained_2_workers']:.2f} |",
+        f"{sc['cores_obtained_2_workers']:.2f} | {sc['worker_cpu_1_s']:.1f} / "
+        f"{sc['worker_cpu_2_s']:.1f} |",
     ]
     md = "\n".join(lines)
     print(md)
