@@ -135,11 +135,12 @@ def euler_sample(velocity_fn: Callable, noise: jnp.ndarray, steps: int = 10) -> 
     ``steps`` Euler steps: ``x_{k+1} = x_k + v(k / steps, x_k) / steps`` (semantics.md 4: 10
     steps). Not clipped; callers clip actions to ``[-1, 1]``.
     """
-    x = noise
-    for k in range(steps):  # unrolled: steps is small and static
+    def step(x, k):
         t = jnp.full((*x.shape[:-1], 1), k / steps, x.dtype)
-        x = x + velocity_fn(x, t) / steps
-    return x
+        return x + velocity_fn(x, t) / steps, None
+
+    # A scan, not a Python loop: one copy of the network in the compiled program.
+    return jax.lax.scan(step, noise, jnp.arange(steps, dtype=noise.dtype))[0]
 
 
 # --------------------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -35,7 +36,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hr.agents import AGENTS, agent_config, task_of, task_settings
-from hr.agents.base import AgentConfig, HierarchicalConfig
+from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
 from hr.config import ConfigError, build, parse_override, require, to_dict
 
 # --------------------------------------------------------------------------------------------
@@ -69,8 +70,9 @@ class TrainConfig:
     progress: bool = True
 
     def validate(self) -> None:
-        require(self.agent in AGENTS, "agent",
-                f"is unknown: '{self.agent}' (known: {', '.join(AGENTS)})")
+        trainable = [k for k, v in AGENTS.items() if isinstance(v, type) and issubclass(v, Agent)]
+        require(self.agent in trainable, "agent",
+                f"is unknown: '{self.agent}' (known: {', '.join(trainable)})")
         _check_env(self.env)
         for name in ("steps", "batch_size", "log_interval", "save_interval", "steps_per_call",
                      "eval_episodes"):
@@ -255,6 +257,15 @@ def make_validation(sample: Callable):
     return jax.jit(val)
 
 
+@functools.lru_cache(maxsize=16)
+def compiled_functions(agent_cls, agent_cfg, batch_size: int):
+    """``(sample, jitted sample, chunk, validation)`` for an agent class, config and batch
+    size; cached, so runs of the same agent in one process (resume, sweeps, notebooks) reuse
+    the compiled programs instead of compiling them again."""
+    sample = make_sampler(agent_cls, agent_cfg, batch_size)
+    return sample, jax.jit(sample), make_chunk(sample), make_validation(sample)
+
+
 # --------------------------------------------------------------------------------------------
 # CSV logs that survive a kill
 # --------------------------------------------------------------------------------------------
@@ -418,21 +429,22 @@ def train(
     ckpts = Manager(out / "checkpoints")
     resumed_from = ckpts.latest_step()
     step = resumed_from or 0
-    rotator = _open_data(cfg, rotation, (step // rotation) if rotation > 0 else 0)
+    # Open one shard before the one of `step` and let the rotator's own swap land on it, so
+    # its count of replace intervals matches the step (a resumed run then swaps on time).
+    period = step // rotation if rotation > 0 else 0
+    rotator = _open_data(cfg, rotation, max(period - 1, 0))
+    rotator.maybe_swap(step)
     train_log, eval_log = CsvLog(out / "train.csv"), CsvLog(out / "eval.csv")
     train_log.truncate(step)
     eval_log.truncate(step)
 
     key = jax.random.PRNGKey(cfg.seed)
     init_key, batch_key, val_key, eval_key = jax.random.split(key, 4)
-    sample = make_sampler(agent_cls, agent_cfg, cfg.batch_size)
+    sample, sample_jit, chunk, validate = compiled_functions(agent_cls, agent_cfg, cfg.batch_size)
     data, val_data = rotator.current
-    example = sample(init_key, data)
-    agent = agent_cls.create(init_key, example, agent_cfg)
+    agent = agent_cls.create(init_key, sample_jit(init_key, data), agent_cfg)
     if resumed_from is not None:
         agent, _ = ckpts.restore(resumed_from, agent)
-    chunk = make_chunk(sample)
-    validate = make_validation(sample)
     is_event = _events(cfg, rotation)
     venv = None
     if cfg.eval_interval > 0 and cfg.eval_workers > 0:
@@ -443,11 +455,9 @@ def train(
     bar = tqdm(total=cfg.steps, initial=step, disable=not cfg.progress, unit="step",
                dynamic_ncols=True, desc=f"{cfg.agent} {task_of(cfg.env)}")
     last_log_time, last_log_step = time.perf_counter(), step
-    first_step = step
     try:
         while step < cfg.steps:
-            if step != first_step:
-                data, val_data = rotator.maybe_swap(step)
+            data, val_data = rotator.maybe_swap(step)
             stop = _next_stop(step, cfg, is_event)
             t0 = time.perf_counter()
             agent, info, bad_step, bad_info = chunk(agent, data, batch_key, jnp.int32(step),

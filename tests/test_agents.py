@@ -53,6 +53,11 @@ def goals_of(agent, batch):
     return batch["high_actor_goals" if agent.HIERARCHICAL else "actor_goals"]
 
 
+@jax.jit
+def act(agent, obs, goals, key, temperature):
+    return agent.sample_actions(obs, goals, key, temperature=temperature)
+
+
 @pytest.mark.parametrize("name", OFFLINE_AGENTS)
 def test_agent_trains_acts_and_restores(name, dataset, tmp_path):
     agent, sample, batch = make_agent(name, dataset)
@@ -66,21 +71,20 @@ def test_agent_trains_acts_and_restores(name, dataset, tmp_path):
 
     obs, goals = batch["observations"], goals_of(agent, batch)
     key = jax.random.PRNGKey(7)
-    actions = np.asarray(agent.sample_actions(obs, goals, key, temperature=0.0))
+    actions = np.asarray(act(agent, obs, goals, key, 0.0))
     assert actions.shape == batch["actions"].shape
     assert np.all(actions >= -1) and np.all(actions <= 1)
-    noisy = np.asarray(agent.sample_actions(obs, goals, key))
+    noisy = np.asarray(act(agent, obs, goals, key, 1.0))
     assert noisy.shape == actions.shape and np.all(np.abs(noisy) <= 1)
 
     save_agent(tmp_path / "ckpt", agent)
-    fresh, _, _ = make_agent(name, dataset, seed=5)
-    assert not same_state(fresh, agent)
-    restored = restore_agent(tmp_path / "ckpt", fresh)
+    blank = agent.with_state(jax.tree_util.tree_map(jnp.zeros_like, agent.state()))
+    assert not same_state(blank, agent)
+    restored = restore_agent(tmp_path / "ckpt", blank)
     assert same_state(restored, agent)
-    np.testing.assert_array_equal(
-        np.asarray(restored.sample_actions(obs, goals, key, temperature=0.0)), actions)
+    np.testing.assert_array_equal(np.asarray(act(restored, obs, goals, key, 0.0)), actions)
     # the restored agent keeps training (same tree structure, optimizer state included)
-    again, _ = jax.jit(lambda a, b: a.update(b))(restored, batch)
+    again, _, _, _ = chunk(restored, dataset, jax.random.PRNGKey(1), jnp.int32(20), jnp.int32(1))
     assert int(again.step) == 21
 
 
@@ -121,54 +125,75 @@ def _perturbed_targets(agent):
     return agent.replace(target_params=bumped)
 
 
+def _norm(tree):
+    return sum(jnp.abs(x).sum() for x in jax.tree_util.tree_leaves(tree))
+
+
 def test_sharsa_value_target_is_target_critic_and_critic_target_is_online_value(dataset):
     agent, _, batch = make_agent("sharsa", dataset, batch_size=32)
     agent = _perturbed_targets(agent)
-    p, c = agent.params, agent.config
-    s, g, w = batch["observations"], batch["high_value_goals"], batch["high_value_subgoals"]
-    apply = lambda name, params, *a: agent.nets[name].apply({"params": params}, *a)  # noqa: E731
 
-    # V^h towards min_i sigmoid(Q_bar_i(s, w, g)), the *target* critic
-    q_target = jax.nn.sigmoid(apply("high_critic", agent.target_params["high_critic"], s, g, w))
-    v_logit = apply("high_value", p["high_value"], s, g)
-    expected = np.mean(losses.bce_with_logits(v_logit, q_target.min(0)))
-    loss, _ = agent.high_value_loss(p, batch)
-    np.testing.assert_allclose(loss, expected, rtol=1e-5)
-    q_online = jax.nn.sigmoid(apply("high_critic", p["high_critic"], s, g, w))
-    wrong = np.mean(losses.bce_with_logits(v_logit, q_online.min(0)))
-    assert abs(float(wrong) - float(expected)) > 1e-3  # the two choices are distinguishable
+    @jax.jit  # one compiled program: eager flax calls compile op by op
+    def check(agent, batch):
+        p, c = agent.params, agent.config
+        s, g, w = batch["observations"], batch["high_value_goals"], batch["high_value_subgoals"]
 
-    # Q^h towards R + gamma^steps * mask * sigmoid(V^h(s_{h+n}, g)), the *online* value
-    v_next = jax.nn.sigmoid(apply("high_value", p["high_value"],
-                                  batch["high_value_next_observations"], g))
-    y = batch["high_value_rewards"] + c.discount ** batch["high_value_steps"] * \
-        batch["high_value_masks"] * v_next
-    q_logits = apply("high_critic", p["high_critic"], s, g, w)
-    expected = sum(np.mean(losses.bce_with_logits(q_logits[e], y)) for e in range(2))
-    loss, _ = agent.high_critic_loss(p, batch)
-    np.testing.assert_allclose(loss, expected, rtol=1e-5)
+        def apply(name, params, *a):
+            return agent.nets[name].apply({"params": params}, *a)
 
+        # V^h towards min_i sigmoid(Q_bar_i(s, w, g)), the *target* critic
+        q_target = jax.nn.sigmoid(apply("high_critic", agent.target_params["high_critic"],
+                                        s, g, w))
+        v_logit = apply("high_value", p["high_value"], s, g)
+        v_expected = jnp.mean(losses.bce_with_logits(v_logit, q_target.min(0)))
+        q_online = jax.nn.sigmoid(apply("high_critic", p["high_critic"], s, g, w))
+        v_wrong = jnp.mean(losses.bce_with_logits(v_logit, q_online.min(0)))
+
+        # Q^h towards R + gamma^steps * mask * sigmoid(V^h(s_{h+n}, g)), the *online* value
+        v_next = jax.nn.sigmoid(apply("high_value", p["high_value"],
+                                      batch["high_value_next_observations"], g))
+        y = batch["high_value_rewards"] + c.discount ** batch["high_value_steps"] * \
+            batch["high_value_masks"] * v_next
+        q_logits = apply("high_critic", p["high_critic"], s, g, w)
+        q_expected = sum(jnp.mean(losses.bce_with_logits(q_logits[e], y)) for e in range(2))
+
+        g_crit = jax.grad(lambda q: agent.high_critic_loss(q, batch)[0])(p)
+        g_val = jax.grad(lambda q: agent.high_value_loss(q, batch)[0])(p)
+        return dict(v=agent.high_value_loss(p, batch)[0], v_expected=v_expected,
+                    v_wrong=v_wrong, q=agent.high_critic_loss(p, batch)[0],
+                    q_expected=q_expected,
+                    crit_into_value=_norm(g_crit["high_value"]),
+                    crit_into_critic=_norm(g_crit["high_critic"]),
+                    value_into_critic=_norm(g_val["high_critic"]),
+                    value_into_value=_norm(g_val["high_value"]))
+
+    r = {k: float(v) for k, v in check(agent, batch).items()}
+    assert r["v"] == pytest.approx(r["v_expected"], rel=1e-5)
+    assert abs(r["v_wrong"] - r["v_expected"]) > 1e-3  # the two choices are distinguishable
+    assert r["q"] == pytest.approx(r["q_expected"], rel=1e-5)
     # no gradient from the critic's target into V^h, nor from V^h's target into Q^h
-    g_crit = jax.grad(lambda q: agent.high_critic_loss(q, batch)[0])(p)
-    g_val = jax.grad(lambda q: agent.high_value_loss(q, batch)[0])(p)
-    norm = lambda t: sum(float(jnp.abs(x).sum()) for x in jax.tree_util.tree_leaves(t))  # noqa: E731
-    assert norm(g_crit["high_value"]) == 0 and norm(g_crit["high_critic"]) > 0
-    assert norm(g_val["high_critic"]) == 0 and norm(g_val["high_value"]) > 0
+    assert r["crit_into_value"] == 0 and r["crit_into_critic"] > 0
+    assert r["value_into_critic"] == 0 and r["value_into_value"] > 0
 
 
 def test_sharsa_rejection_sampling_picks_the_best_subgoal(dataset):
     agent, _, batch = make_agent("sharsa", dataset, batch_size=8)
     s, g = batch["observations"], batch["high_actor_goals"]
     key = jax.random.PRNGKey(3)
-    cands = agent.sample_subgoals(s, g, key, agent.config.num_samples)  # [N, B, goal]
-    n = cands.shape[0]
-    scores = jax.nn.sigmoid(agent.nets["high_critic"].apply(
-        {"params": agent.params["high_critic"]}, jnp.broadcast_to(s, (n, *s.shape)),
-        jnp.broadcast_to(g, (n, *g.shape)), cands)).min(0)  # [N, B]
-    best = np.asarray(scores).argmax(0)
-    expected = np.asarray(cands)[best, np.arange(s.shape[0])]
-    np.testing.assert_allclose(agent.best_subgoal(s, g, key), expected, rtol=1e-6)
-    assert len(set(best.tolist())) > 1 or n == 1  # not trivially the first candidate
+
+    @jax.jit
+    def check(agent, s, g):
+        cands = agent.sample_subgoals(s, g, key, agent.config.num_samples)  # [N, B, goal]
+        n = cands.shape[0]
+        scores = jax.nn.sigmoid(agent.nets["high_critic"].apply(
+            {"params": agent.params["high_critic"]}, jnp.broadcast_to(s, (n, *s.shape)),
+            jnp.broadcast_to(g, (n, *g.shape)), cands)).min(0)  # [N, B]
+        return cands, scores, agent.best_subgoal(s, g, key)
+
+    cands, scores, chosen = (np.asarray(x) for x in check(agent, s, g))
+    best = scores.argmax(0)
+    np.testing.assert_allclose(chosen, cands[best, np.arange(s.shape[0])], rtol=1e-6)
+    assert len(set(best.tolist())) > 1  # not trivially the first candidate
 
 
 def test_dsharsa_low_level_discount_is_one_minus_one_over_n(dataset):
@@ -176,30 +201,44 @@ def test_dsharsa_low_level_discount_is_one_minus_one_over_n(dataset):
     assert agent.config.subgoal_steps == 5
     assert agent.config.low_discount == pytest.approx(1 - 1 / 5)
     assert agent_config("dsharsa", "puzzle-4x5").low_discount == pytest.approx(0.96)
-    p = agent.params
-    w, s, a = batch["low_value_goals"], batch["observations"], batch["actions"]
-    apply = lambda name, *x: agent.nets[name].apply({"params": p[name]}, *x)  # noqa: E731
-    v_next = jax.nn.sigmoid(apply("low_value", batch["next_observations"], w))
-    q = apply("low_critic", s, w, a)
 
-    def expected(gamma):
-        y = batch["low_value_rewards"] + gamma * batch["low_value_masks"] * v_next
-        return sum(float(np.mean(losses.bce_with_logits(q[e], y))) for e in range(2))
+    @jax.jit
+    def check(agent, batch):
+        p = agent.params
+        w, s, a = batch["low_value_goals"], batch["observations"], batch["actions"]
 
-    loss, _ = agent.low_critic_loss(p, batch)
-    np.testing.assert_allclose(loss, expected(0.8), rtol=1e-5)
-    assert abs(expected(0.8) - expected(agent.config.discount)) > 1e-4
+        def apply(name, *x):
+            return agent.nets[name].apply({"params": p[name]}, *x)
+
+        v_next = jax.nn.sigmoid(apply("low_value", batch["next_observations"], w))
+        q = apply("low_critic", s, w, a)
+
+        def expected(gamma):
+            y = batch["low_value_rewards"] + gamma * batch["low_value_masks"] * v_next
+            return sum(jnp.mean(losses.bce_with_logits(q[e], y)) for e in range(2))
+
+        return agent.low_critic_loss(p, batch)[0], expected(0.8), expected(agent.config.discount)
+
+    loss, right, wrong = (float(x) for x in check(agent, batch))
+    assert loss == pytest.approx(right, rel=1e-5)
+    assert abs(right - wrong) > 1e-4
 
 
 def test_iql_value_is_expectile_of_target_critic(dataset):
     agent, _, batch = make_agent("iql", dataset, batch_size=32)
     agent = _perturbed_targets(agent)
-    s, g, a = batch["observations"], batch["value_goals"], batch["actions"]
-    q = agent.nets["critic"].apply({"params": agent.target_params["critic"]}, s, g, a).min(0)
-    v = agent.nets["value"].apply({"params": agent.params["value"]}, s, g)
-    u = np.asarray(q - v)
+
+    @jax.jit
+    def check(agent, batch):
+        s, g, a = batch["observations"], batch["value_goals"], batch["actions"]
+        q = agent.nets["critic"].apply({"params": agent.target_params["critic"]}, s, g, a).min(0)
+        v = agent.nets["value"].apply({"params": agent.params["value"]}, s, g)
+        return agent.value_loss(agent.params, batch)[0], q - v
+
+    loss, u = check(agent, batch)
+    u = np.asarray(u)
     expected = np.mean(np.where(u >= 0, 0.9, 0.1) * u**2)
-    np.testing.assert_allclose(agent.value_loss(agent.params, batch)[0], expected, rtol=1e-5)
+    np.testing.assert_allclose(loss, expected, rtol=1e-5)
 
 
 def test_flow_bc_fits_a_deterministic_dataset():
@@ -220,7 +259,7 @@ def test_flow_bc_fits_a_deterministic_dataset():
     def fit(agent):
         def body(i, a):
             return a.update(batch_of(jax.random.fold_in(jax.random.PRNGKey(1), i)))[0]
-        return jax.lax.fori_loop(0, 3000, body, agent)
+        return jax.lax.fori_loop(0, 2000, body, agent)
 
     agent = fit(agent)
     test = batch_of(jax.random.PRNGKey(99), 512)

@@ -66,6 +66,18 @@ _ALPHA = {
 _DOMAIN_MAIN = {"cube": "cube-octuple", "puzzle": "puzzle-4x5", "humanoidmaze": "humanoidmaze-giant",
                 "antmaze": "humanoidmaze-giant", "pointmaze": "humanoidmaze-giant"}
 _EASY = ("cube-double", "puzzle-4x4")  # appendix A: gamma 0.99, 2.5M steps
+_DOMAIN_EASY = {"cube": "cube-double", "puzzle": "puzzle-4x4"}
+
+
+def _alpha(name: str, task: str) -> float:
+    """The paper's alpha for ``name`` on ``task``; for a task it did not tune (cube-single,
+    puzzle-3x3, pointmaze, ...), the domain's easier tuned task's value when it has one (the
+    short-horizon setting), else the domain's main task's."""
+    domain = task.split("-")[0]
+    for source in (task, _DOMAIN_EASY.get(domain), _DOMAIN_MAIN[domain]):
+        if source in _ALPHA and name in _ALPHA[source]:
+            return _ALPHA[source][name]
+    raise ConfigError(f"no alpha for '{name}' on '{task}'")
 
 
 def task_of(name: str) -> str:
@@ -86,7 +98,8 @@ def task_settings(task: str) -> dict:
 
     Tasks outside the paper's six keep their domain's values (cube, puzzle or navigation)
     with ``gamma = 0.99`` and 1M steps, the short-horizon setting of the paper's easier
-    tasks; this is our choice, named here so that it can be changed in one place.
+    tasks (and their alphas where tuned, see :func:`_alpha`); this is our choice, named here
+    so that it can be changed in one place.
     """
     task = task_of(task)
     domain = task.split("-")[0]
@@ -127,14 +140,11 @@ def agent_config(name: str, task: str | None = None, **overrides) -> AgentConfig
             values["q_agg"] = t["q_agg"]
         if name not in ("fbc", "hfbc"):  # BC methods keep the BC ratios (0, 1, 0, 0)
             values["actor_goals"] = t["actor_goals"]
-        alphas = _ALPHA.get(task_of(task)) or _ALPHA[_DOMAIN_MAIN[task_of(task).split("-")[0]]]
         if name == "hiql":
             values["expectile"] = t["hiql_expectile"]
-            a = alphas.get("hiql", _ALPHA[_DOMAIN_MAIN[task_of(task).split("-")[0]]]["hiql"])
-            values["low_alpha"] = values["high_alpha"] = a
+            values["low_alpha"] = values["high_alpha"] = _alpha("hiql", task_of(task))
         elif name in ("iql", "crl", "sacbc", "fql", "nsacbc"):
-            main = _ALPHA[_DOMAIN_MAIN[task_of(task).split("-")[0]]]
-            values["alpha"] = alphas.get(name, main[name])
+            values["alpha"] = _alpha(name, task_of(task))
     values.update(overrides)
     return build(cls, values)
 

@@ -10,6 +10,7 @@ losses, then Polyak averaging of the target networks) is written once here.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any, ClassVar, Literal
 
 import flax
@@ -85,6 +86,19 @@ def make_optimizer(config: AgentConfig) -> optax.GradientTransformation:
     return optax.adam(config.lr)
 
 
+@functools.lru_cache(maxsize=64)
+def _initializer(nets: FrozenDict, config):
+    """One jitted initialisation of all networks and the optimizer (eager inits compile every
+    op alone); cached, so agents of the same structure share the compiled program."""
+
+    def init(keys, init_args):
+        params = {name: net.init(k, *init_args[name])["params"]
+                  for k, (name, net) in zip(keys, nets.items())}
+        return params, make_optimizer(config).init(params)
+
+    return jax.jit(init)
+
+
 class Agent(flax.struct.PyTreeNode):
     """Base of the ten agents. Leaves: ``params``, ``target_params``, ``opt_state``, ``rng``,
     ``step``; static: ``nets`` (name -> flax module), ``config``, ``dims``."""
@@ -110,12 +124,9 @@ class Agent(flax.struct.PyTreeNode):
         """Initialise every network in ``nets`` on ``init_args[name]``, copy the target
         networks, set up the optimizer."""
         keys = jax.random.split(key, len(nets) + 1)
-        params = {
-            name: net.init(k, *init_args[name])["params"]
-            for k, (name, net) in zip(keys[1:], nets.items())
-        }
+        nets = FrozenDict(nets)
+        params, opt_state = _initializer(nets, config)(keys[1:], init_args)
         target_params = {name: params[name] for name in cls.TARGETS}
-        opt_state = make_optimizer(config).init(params)
         return cls(
             params=params,
             target_params=target_params,

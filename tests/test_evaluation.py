@@ -1,0 +1,104 @@
+"""Batched evaluation against the one-episode-at-a-time loop, and the success semantics."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hr.evaluation import (
+    EvalResult,
+    agent_policy,
+    episode_keys,
+    evaluate,
+    evaluate_sequential,
+    step_keys,
+)
+
+MAZE = "pointmaze-medium-navigate-oraclerep-v0"
+
+
+def go_to_goal(observations, goals, keys):
+    """A fixed stochastic policy: head for the goal in a straight line, plus key noise.
+    Succeeds on the goals without a wall in the way, fails on the others."""
+    noise = np.asarray(jax.vmap(lambda k: jax.random.normal(k, (2,)))(jnp.asarray(keys)))
+    delta = goals - observations[:, :2]
+    direction = delta / (np.linalg.norm(delta, axis=-1, keepdims=True) + 1e-6)
+    return np.clip(0.8 * direction + 0.4 * noise, -1.0, 1.0)
+
+
+@pytest.fixture(scope="module")
+def sequential():
+    return evaluate_sequential(go_to_goal, MAZE, jax.random.PRNGKey(0), episodes=2, seed=3,
+                               max_steps=250)
+
+
+def test_batched_equals_one_episode_at_a_time(sequential):
+    batched = evaluate(go_to_goal, MAZE, jax.random.PRNGKey(0), episodes=2, seed=3,
+                       max_steps=250)
+    assert 0.0 < sequential.overall < 1.0  # some goals reached, some not: the check has teeth
+    np.testing.assert_array_equal(batched.success, sequential.success)
+    np.testing.assert_array_equal(batched.lengths, sequential.lengths)
+    assert batched.per_goal == sequential.per_goal and batched.env_steps == sequential.env_steps
+
+
+def test_worker_processes_give_the_same_episodes(sequential):
+    workers = evaluate(go_to_goal, MAZE, jax.random.PRNGKey(0), episodes=2, seed=3,
+                       max_steps=250, workers=2)
+    np.testing.assert_array_equal(workers.success, sequential.success)
+    np.testing.assert_array_equal(workers.lengths, sequential.lengths)
+
+
+def test_other_keys_or_seeds_change_the_episodes(sequential):
+    other = evaluate(go_to_goal, MAZE, jax.random.PRNGKey(1), episodes=2, seed=3, max_steps=250)
+    assert not np.array_equal(other.lengths, sequential.lengths)
+    other = evaluate(go_to_goal, MAZE, jax.random.PRNGKey(0), episodes=2, seed=4, max_steps=250)
+    assert not np.array_equal(other.lengths, sequential.lengths)
+
+
+def test_success_semantics(sequential):
+    # OGBench evaluation envs terminate at the goal: a success ends early, a failure runs on to
+    # the horizon; the success is info['success'] at the end of the episode.
+    assert sequential.task_ids == [1, 2, 3, 4, 5]
+    assert np.all(sequential.lengths[sequential.success] < 250)
+    assert np.all(sequential.lengths[~sequential.success] == 250)
+    m = sequential.metrics()
+    assert m["eval/overall_success"] == pytest.approx(
+        np.mean([m[f"eval/task{k}_success"] for k in range(1, 6)]))
+
+
+def test_result_aggregates():
+    r = EvalResult([1, 2], np.array([[True, False], [True, True]]), np.ones((2, 2), int), 2.0, 4)
+    assert r.per_goal == {1: 0.5, 2: 1.0} and r.overall == 0.75
+    assert r.episodes_per_second == 2.0
+
+
+def test_cube_double_drops_the_swap_task():
+    r = evaluate(lambda o, g, k: np.zeros((len(o), 5), np.float32),
+                 "cube-double-play-oraclerep-v0", jax.random.PRNGKey(0), episodes=1,
+                 max_steps=2)
+    assert r.task_ids == [1, 2, 3, 5]
+    assert r.success.shape == (4, 1) and not r.success.any()
+
+
+def test_episode_and_step_keys_are_distinct_and_fixed():
+    keys = episode_keys(jax.random.PRNGKey(0), [1, 2], 3).reshape(6, 2)
+    assert len({tuple(k) for k in keys.tolist()}) == 6
+    np.testing.assert_array_equal(step_keys(keys, 4), step_keys(keys, 4))
+    assert not np.array_equal(step_keys(keys, 4), step_keys(keys, 5))
+
+
+def test_agent_policy_rows_use_their_own_keys():
+    from hr.agents import AGENTS, agent_config
+
+    cfg = agent_config("sacbc", actor_hidden=(16,), value_hidden=(16,))
+    batch = {"observations": jnp.ones((3, 4)), "actions": jnp.zeros((3, 2)),
+             "actor_goals": jnp.ones((3, 2))}
+    agent = AGENTS["sacbc"].create(jax.random.PRNGKey(0), batch, cfg)
+    keys = np.asarray(jax.random.split(jax.random.PRNGKey(1), 3))
+    noisy = agent_policy(agent, temperature=1.0)(np.ones((3, 4)), np.ones((3, 2)), keys)
+    assert noisy.shape == (3, 2) and np.all(np.abs(noisy) <= 1)
+    assert len({tuple(np.round(a, 6)) for a in noisy.tolist()}) == 3  # same input, own noise
+    one = agent_policy(agent, temperature=1.0)(np.ones((1, 4)), np.ones((1, 2)), keys[1:2])
+    np.testing.assert_allclose(one[0], noisy[1], rtol=1e-5, atol=1e-6)
+    mode = agent_policy(agent, temperature=0.0)(np.ones((3, 4)), np.ones((3, 2)), keys)
+    np.testing.assert_allclose(mode[0], mode[2], rtol=1e-6)  # no noise at temperature 0
