@@ -154,9 +154,11 @@ def method_palette(methods) -> dict:
 
 
 def _labelled(df: pd.DataFrame, methods):
-    from hr.tables import method_label
+    from hr.tables import METHOD_LABELS, method_label
 
-    methods = [m for m in (methods or sorted(set(df["method"]))) if m in set(df["method"])]
+    paper_order = {m: i for i, m in enumerate(METHOD_LABELS)}
+    default = sorted(set(df["method"]), key=lambda m: (paper_order.get(m, len(paper_order)), m))
+    methods = [m for m in (methods or default) if m in set(df["method"])]
     df = df[df["method"].isin(methods)].copy()
     df["label"] = df["method"].map(method_label)
     order = [method_label(m) for m in methods]

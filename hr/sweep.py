@@ -60,6 +60,7 @@ __all__ = [
     "RunResult",
     "SweepReport",
     "dataset_for_task",
+    "dataset_name_for_task",
     "expand",
     "run_dir",
     "run_status",
@@ -71,6 +72,8 @@ __all__ = [
     "load_evals",
     "load_train",
     "hyperparameter_table",
+    "DataScalingConfig",
+    "study_runs",
 ]
 
 # Bump when the meaning of a run folder changes (what the training function writes): every run
@@ -198,6 +201,17 @@ _GOAL_CONDITIONED_TYPE = {"cube": "play", "puzzle": "play", "pointmaze": "naviga
                           "antmaze": "navigate", "humanoidmaze": "navigate"}
 
 
+def dataset_name_for_task(task: str) -> str:
+    """OGBench's goal-conditioned dataset name of ``task`` with oracle goal representations:
+    ``'puzzle-4x5' -> 'puzzle-4x5-play-oraclerep-v0'``, ``'humanoidmaze-giant' ->
+    'humanoidmaze-giant-navigate-oraclerep-v0'``."""
+    domain = task.split("-")[0]
+    if domain not in _GOAL_CONDITIONED_TYPE:
+        raise ConfigError(f"task '{task}': unknown domain '{domain}' "
+                          f"(known: {', '.join(_GOAL_CONDITIONED_TYPE)})")
+    return f"{task}-{_GOAL_CONDITIONED_TYPE[domain]}-oraclerep-v0"
+
+
 def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/datasets",
                      episodes_per_shard: int = 1000, episode_length: int = 1001, seed: int = 0,
                      folder: str | os.PathLike | None = None) -> DataSpec:
@@ -205,12 +219,8 @@ def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/dataset
     folder ``<dataset_root>/<task>-<type>-v0`` (a suffix names non-default generation settings
     so that different settings never share a folder). ``humanoidmaze`` / ``antmaze`` cannot be
     generated here: give ``folder`` holding OGBench's files."""
-    domain = task.split("-")[0]
-    if domain not in _GOAL_CONDITIONED_TYPE:
-        raise ConfigError(f"task '{task}': unknown domain '{domain}' "
-                          f"(known: {', '.join(_GOAL_CONDITIONED_TYPE)})")
-    kind = _GOAL_CONDITIONED_TYPE[domain]
-    dataset_name = f"{task}-{kind}-oraclerep-v0"
+    dataset_name = dataset_name_for_task(task)
+    domain, kind = task.split("-")[0], _GOAL_CONDITIONED_TYPE[task.split("-")[0]]
     generate = domain not in ("antmaze", "humanoidmaze")
     if not generate and folder is None:
         from hr.envs.generate import GenerationError, normalize_task
@@ -254,7 +264,7 @@ def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) ->
                           f"({', '.join(PER_RUN_FIELDS)}) or are execution options "
                           f"({', '.join(EXECUTION_FIELDS)}: pass them as 'execution')")
     values = {"steps": task_settings(task)["train_steps"], **overrides}
-    values.update(env=dataset_for_task(task).dataset_name, agent=agent)
+    values.update(env=dataset_name_for_task(task), agent=agent)
     try:
         cfg = build(train.TrainConfig, values)
     except ConfigError as e:
@@ -401,15 +411,19 @@ def _run_lock(d: Path):
     otherwise block the run forever), so do not start two sweeps of one grid on two nodes."""
     path = d / LOCK
     me = {"host": socket.gethostname(), "pid": os.getpid()}
-    for _ in range(2):
+    for _ in range(3):
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
         except FileExistsError:
             try:
                 other = json.loads(path.read_text())
             except (OSError, json.JSONDecodeError):
-                other = {}
-            if other.get("host") == me["host"] and other.get("pid") != me["pid"] \
+                other = None  # being written right now, or garbage
+            if other is None:
+                with contextlib.suppress(OSError):
+                    if time.time() - path.stat().st_mtime < 10:
+                        raise _Busy(f"run folder {d} is being locked by another process") from None
+            elif other.get("host") == me["host"] and other.get("pid") != me["pid"] \
                     and _pid_alive(int(other.get("pid", -1))):
                 raise _Busy(f"run folder {d} is being trained by process {other['pid']}") from None
             with contextlib.suppress(FileNotFoundError):
@@ -418,6 +432,8 @@ def _run_lock(d: Path):
         with os.fdopen(fd, "w") as f:
             json.dump(me, f)
         break
+    else:
+        raise _Busy(f"could not lock run folder {d}")
     try:
         yield
     finally:
@@ -645,7 +661,8 @@ class SweepReport:
 
         return pd.DataFrame([{"run": r.run_id, "label": r.label, "status": r.status,
                               "seconds": round(r.seconds, 1), "error": r.error or ""}
-                             for r in self.results])
+                             for r in self.results],
+                            columns=["run", "label", "status", "seconds", "error"])
 
     def __str__(self) -> str:
         counts = {s: len(self.by_status(s)) for s in ("finished", "skipped", "failed", "busy")}
@@ -803,3 +820,187 @@ def hyperparameter_table(runs: Sequence[Run]):
                                                         len({r.seed for r in runs})]},
                                              index=["dataset sizes (transitions)", "seeds"])])
     return common, per
+
+
+# --------------------------------------------------------------------------------------------
+# The data-scaling study (notebooks/data_scaling.ipynb)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class DataScalingConfig:
+    """Parameters of ``notebooks/data_scaling.ipynb``. Defaults are the ``cpu`` preset.
+
+    The grid is ``methods x tasks x sizes x seeds`` plus ``easy_methods x easy_tasks x sizes x
+    seeds`` (figure ``flat_easy``); runs the two grids share are run once. ``sizes`` are numbers
+    of shards of ``episodes_per_shard`` episodes of ``episode_length`` rows (the paper: 1000 x
+    1001, so 1, 10, 100, 1000 shards are 1M .. 1B); ``task_sizes`` / ``task_data`` override
+    them per task and ``data_folders`` points a task at user-provided OGBench files (needed for
+    humanoidmaze, whose data cannot be generated here). ``steps = None`` is each task's paper
+    value (5M; 2.5M for cube-double and puzzle-4x4). ``early_step`` is the evaluation of table
+    ``results_1`` (the paper's 1M); ``results_2`` and the scaling curves use the mean of the
+    last three evaluations.
+    """
+
+    preset: str = "cpu"
+    tasks: tuple[str, ...] = ("puzzle-3x3",)
+    methods: tuple[str, ...] = ("fbc", "sacbc", "nsacbc", "sharsa")
+    easy_tasks: tuple[str, ...] = ()
+    easy_methods: tuple[str, ...] = ("fbc", "iql", "crl", "sacbc")
+    sizes: tuple[int, ...] = (1, 3, 10)
+    task_sizes: dict = dataclasses.field(default_factory=dict)
+    seeds: int = 2
+    steps: int | None = 30_000
+    eval_interval: int = 6_000
+    early_step: int = 6_000
+    eval_episodes: int = 3
+    eval_max_steps: int | None = None
+    batch_size: int = 256
+    hidden: tuple[int, ...] | None = (128, 128, 128)
+    common_overrides: dict = dataclasses.field(default_factory=dict)
+    agent_overrides: dict = dataclasses.field(default_factory=dict)
+    train_overrides: dict = dataclasses.field(default_factory=dict)
+    episodes_per_shard: int = 100
+    episode_length: int = 1001
+    data_seed: int = 0
+    task_data: dict = dataclasses.field(default_factory=dict)
+    data_folders: dict = dataclasses.field(default_factory=dict)
+    dataset_root: str = "cache/datasets"
+    runs_root: str = "cache/runs"
+    backend: str = "local"
+    workers: int = 2
+    threads_per_run: int | None = 1
+    generate_workers: int = 2
+    ray_address: str | None = None
+    ray_resources: dict = dataclasses.field(default_factory=lambda: {"num_cpus": 1})
+    eval_workers: int = 1
+    max_runs: int | None = None
+    require_complete: bool = True
+    results_root: str = "results"
+
+    def validate(self) -> None:
+        from hr.agents import AGENTS
+        from hr.config import require
+
+        for name in ("tasks", "methods", "sizes"):
+            require(len(getattr(self, name)) > 0, name, "must not be empty")
+        for name in ("methods", "easy_methods"):
+            unknown = [m for m in getattr(self, name) if m not in AGENTS]
+            require(not unknown, name, f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
+        for name, values in (("sizes", self.sizes), *((f"task_sizes.{t}", v) for t, v in self.task_sizes.items())):
+            require(all(isinstance(k, int) and k >= 1 for k in values), name,
+                    f"must be numbers of shards >= 1, got {list(values)}")
+        require(self.seeds >= 1, "seeds", f"must be >= 1, got {self.seeds}")
+        require(self.steps is None or self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
+        require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
+        require(self.early_step >= 1 and self.early_step % self.eval_interval == 0, "early_step",
+                f"must be a multiple of eval_interval ({self.eval_interval}), got {self.early_step}")
+        if self.steps is not None:
+            require(self.steps // self.eval_interval >= 3, "steps",
+                    f"must allow three evaluations after step 1 (steps {self.steps} / eval_interval "
+                    f"{self.eval_interval} < 3): the scaling points average the last three")
+            require(self.early_step <= self.steps, "early_step",
+                    f"must be at most steps ({self.steps}), got {self.early_step}")
+        require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
+        require(self.batch_size >= 1, "batch_size", "must be >= 1")
+        require(self.hidden is None or (len(self.hidden) > 0 and all(w > 0 for w in self.hidden)),
+                "hidden", f"must be positive widths, got {self.hidden}")
+        require(self.backend in ("local", "ray"), "backend", f"must be 'local' or 'ray', got {self.backend!r}")
+        require(self.workers >= 1, "workers", f"must be >= 1, got {self.workers}")
+        require(self.generate_workers >= 1, "generate_workers", "must be >= 1")
+        require(self.max_runs is None or self.max_runs >= 0, "max_runs", "must be >= 0")
+        for t in self.task_sizes:
+            require(t in self.tasks or t in self.easy_tasks, "task_sizes", f"names a task not in the grid: '{t}'")
+        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders)):
+            for t in mapping:
+                require(t in self.tasks or t in self.easy_tasks, name, f"names a task not in the grid: '{t}'")
+        for t, d in self.task_data.items():
+            bad = set(d) - {"episodes_per_shard", "episode_length"}
+            require(not bad, f"task_data.{t}", f"has unknown key(s) {sorted(bad)}; "
+                    "known: episodes_per_shard, episode_length")
+        for name in ("task_sizes", "common_overrides", "agent_overrides", "train_overrides", "task_data",
+                     "data_folders", "ray_resources"):
+            require(isinstance(getattr(self, name), Mapping), name,
+                    f"must be a mapping, got {getattr(self, name)!r}")
+        for a in self.agent_overrides:
+            require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
+
+    def resources(self) -> dict:
+        return dict(self.ray_resources)
+
+
+def study_runs(cfg: DataScalingConfig) -> list[Run]:
+    """The runs of the data-scaling study, main grid then easy grid, each run once."""
+    train = {"eval_interval": cfg.eval_interval, "save_interval": cfg.eval_interval,
+             "log_interval": max(1, min(cfg.eval_interval // 4, 10_000)),
+             "eval_episodes": cfg.eval_episodes, "eval_max_steps": cfg.eval_max_steps,
+             "batch_size": cfg.batch_size, **cfg.train_overrides}
+    if cfg.steps is not None:
+        train["steps"] = cfg.steps
+    common = dict(cfg.common_overrides)
+    if cfg.hidden is not None:
+        common.setdefault("actor_hidden", list(cfg.hidden))
+        common.setdefault("value_hidden", list(cfg.hidden))
+    execution = {"progress": False, "eval_workers": cfg.eval_workers}
+    runs: dict[str, Run] = {}
+    for methods, tasks in ((cfg.methods, cfg.tasks), (cfg.easy_methods, cfg.easy_tasks)):
+        for task in tasks:
+            data = {"episodes_per_shard": cfg.episodes_per_shard, "episode_length": cfg.episode_length,
+                    "seed": cfg.data_seed, **cfg.task_data.get(task, {})}
+            for r in expand(list(methods), [task], list(cfg.task_sizes.get(task, cfg.sizes)),
+                            list(range(cfg.seeds)), common_overrides=common,
+                            agent_overrides=cfg.agent_overrides, train=train, data=data,
+                            data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
+                            dataset_root=cfg.dataset_root, execution=execution):
+                runs.setdefault(r.id, r)
+    return list(runs.values())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m hr.sweep --preset cpu [--max-runs N] [--status] [key=value ...]``: advance
+    (or show) the data-scaling sweep of a preset without drawing anything. The notebook run
+    afterwards reuses every finished run."""
+    import argparse
+    import sys
+
+    from hr import workbook
+    from hr.config import build, parse_override
+
+    ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
+    ap.add_argument("--preset", default="cpu", help="preset of notebooks/data_scaling (default: cpu)")
+    ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
+    ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebook")
+    args = ap.parse_intermixed_args(argv)
+    try:
+        params = workbook.load_preset("data_scaling", args.preset)
+        params.update(dict(parse_override(o) for o in args.overrides))
+        if args.max_runs is not None:
+            params["max_runs"] = args.max_runs
+        params.pop("results_root", None)
+        cfg = build(DataScalingConfig, params)
+        runs = study_runs(cfg)
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    root = workbook.resolve(cfg.runs_root)
+    status = {r.id: run_status(root, r) for r in runs}
+    counts = {s: sum(v == s for v in status.values()) for s in ("finished", "partial", "new")}
+    print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    if args.status:
+        for r in runs:
+            print(f"  {status[r.id]:8s} {r.id} {r.label}")
+        return 0
+    report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
+                       resources=cfg.resources(), threads_per_run=cfg.threads_per_run,
+                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs)
+    print(report)
+    return 1 if report.failed else 0
+
+
+if __name__ == "__main__":
+    # Run the imported module's main, so that runs and functions sent to worker processes are
+    # hr.sweep's own (not __main__'s).
+    from hr.sweep import main as _main
+
+    raise SystemExit(_main())

@@ -26,6 +26,10 @@ import pandas as pd
 
 __all__ = [
     "RUN_KEYS",
+    "METHOD_LABELS",
+    "FLAT_METHODS",
+    "HORIZON_REDUCTION_METHODS",
+    "method_label",
     "last_k_average",
     "at_step",
     "seed_stats",
@@ -40,6 +44,20 @@ __all__ = [
 
 RUN_KEYS = ("task", "method", "size", "seed")
 BOLD_FRACTION = 0.95
+
+# The paper's names of the agents (hr.agents.AGENTS keys), standard methods first.
+METHOD_LABELS = {
+    "fbc": "flow BC", "iql": "IQL", "crl": "CRL", "sacbc": "SAC+BC", "fql": "FQL",
+    "nsacbc": "n-SAC+BC", "hfbc": "HFBC", "hiql": "HIQL", "sharsa": "SHARSA",
+    "dsharsa": "double SHARSA",
+}
+FLAT_METHODS = ("fbc", "iql", "crl", "sacbc", "fql")
+HORIZON_REDUCTION_METHODS = ("nsacbc", "hfbc", "hiql", "sharsa", "dsharsa")
+
+
+def method_label(name: str) -> str:
+    """The paper's name of an agent (``'sacbc' -> 'SAC+BC'``); unknown names unchanged."""
+    return METHOD_LABELS.get(name, name)
 
 
 def _check_columns(df: pd.DataFrame, cols: Sequence[str], what: str) -> None:

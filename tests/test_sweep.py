@@ -354,3 +354,30 @@ def test_real_two_run_sweep_on_a_local_ray_instance(tmp_path, local_ray):
     assert report.ok and len(report.ran) == 2, str(report)
     evals = sweep.load_evals(runs, tmp_path / "runs")
     assert set(evals.method) == {"fbc", "sharsa"} and len(evals) == 6
+
+
+def test_command_line_shows_and_checks_a_preset(tmp_path, capsys):
+    assert sweep.main(["--status", "--preset", "ci", f"runs_root={tmp_path}"]) == 0
+    out = capsys.readouterr().out
+    assert "4 runs in" in out and "0 finished" in out and out.count(" new ") >= 4
+    assert sweep.main(["--preset", "ci", "stepz=3"]) == 2
+    assert "'stepz'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_run_locked_by_a_live_process_is_left_alone_and_a_stale_lock_is_taken_over(tmp_path):
+    import socket
+
+    (run,) = toy_runs(tmp_path, agents=("fbc",))
+    root = tmp_path / "runs"
+    d = sweep.run_dir(root, run)
+    d.mkdir(parents=True)
+    (d / ".lock").write_text(json.dumps({"host": socket.gethostname(), "pid": os.getppid()}))
+    report = sweep.run_sweep([run], root, run_fn=toy_train, progress=False)
+    assert [r.status for r in report.results] == ["busy"] and not report.ok
+    assert f"process {os.getppid()}" in report.results[0].error and not (d / "train.csv").exists()
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (d / ".lock").write_text(json.dumps({"host": socket.gethostname(), "pid": dead.pid}))
+    report = sweep.run_sweep([run], root, run_fn=toy_train, progress=False)
+    assert [r.status for r in report.results] == ["finished"] and not (d / ".lock").exists()

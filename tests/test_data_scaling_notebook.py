@@ -1,0 +1,156 @@
+"""data_scaling as a user meets it: presets, the paper's grid, bad parameters, a full `ci` run."""
+
+import json
+
+import pandas as pd
+import papermill
+import pytest
+import yaml
+
+from hr import sweep, workbook
+from hr.config import ConfigError, build
+from hr.sweep import DataScalingConfig
+
+NB = workbook.ROOT / "notebooks" / "data_scaling.ipynb"
+FIGURES = ["teaser", "flat_data", "hrl_data", "flat_main", "hrl_main", "flat_easy", "flat_easy_curves"]
+TABLES = ["results_1", "results_2"]
+
+
+def test_notebook_parameters_are_the_config_fields():
+    assert workbook.notebook_parameters(NB) == set(DataScalingConfig.__dataclass_fields__)
+
+
+def test_cpu_preset_is_the_notebook_default():
+    defaults = {k: v["default"] for k, v in papermill.inspect_notebook(str(NB)).items()}
+    cpu = yaml.safe_load(workbook.preset_path("data_scaling", "cpu").read_text())
+    for key, value in cpu.items():
+        assert build(DataScalingConfig, {key: value}) == build(DataScalingConfig, {key: eval(defaults[key])}), key
+    assert build(DataScalingConfig, {k: eval(v) for k, v in defaults.items()}) == DataScalingConfig()
+
+
+@pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
+def test_presets_are_valid_and_resolve_to_runs(preset):
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
+    runs = sweep.study_runs(cfg)
+    assert len({r.id for r in runs}) == len(runs) > 0
+
+
+def test_cpu_preset_is_a_real_small_grid():
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
+    runs = sweep.study_runs(cfg)
+    assert len(runs) == 4 * 3 * 2
+    assert sorted({r.size for r in runs}) == [100_100, 300_300, 1_001_000]  # 0.1M .. 1M
+    assert {r.agent for r in runs} & set(("fbc", "sacbc")) and {r.agent for r in runs} & {"nsacbc", "sharsa"}
+    assert all(max(r.agent_config["value_hidden"]) <= 256 and len(r.agent_config["value_hidden"]) <= 4
+               for r in runs)
+
+
+def test_paper_preset_is_the_papers_grid():
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "paper"))
+    runs = sweep.study_runs(cfg)
+    main = [r for r in runs if r.task in cfg.tasks]
+    assert len(main) == 9 * 4 * 4 * 4
+    assert len(runs) == len(main) + 4 * 2 * 4 * 4  # + flat methods on the two easier tasks
+    by = {(r.task, r.agent): r for r in runs}
+    assert {r.size for r in runs if r.task == "puzzle-4x5"} == {1001 * 1000 * k for k in (1, 10, 100, 1000)}
+    assert by["puzzle-4x5", "sharsa"].agent_config["subgoal_steps"] == 25
+    assert by["cube-octuple", "sharsa"].agent_config["subgoal_steps"] == 50
+    assert by["humanoidmaze-giant", "sharsa"].agent_config["q_agg"] == "mean"
+    assert by["humanoidmaze-giant", "sharsa"].train["replace_interval"] == 4000
+    assert by["humanoidmaze-giant", "sharsa"].data.generate is False
+    assert by["cube-octuple", "sacbc"].agent_config["alpha"] == 10
+    assert by["puzzle-4x6", "nsacbc"].agent_config["alpha"] == 0.1
+    assert by["cube-double", "iql"].agent_config["alpha"] == 3
+    assert by["puzzle-4x5", "iql"].train["steps"] == 5_000_000
+    assert by["cube-double", "iql"].train["steps"] == 2_500_000
+    assert by["cube-double", "iql"].agent_config["discount"] == 0.99
+    assert by["puzzle-4x5", "crl"].agent_config["value_goals"] == [0.0, 1.0, 0.0, 0.0]
+    for r in runs:
+        assert r.agent_config["value_hidden"] == [1024] * 4 and r.agent_config["actor_hidden"] == [1024] * 4
+        assert (r.train["batch_size"], r.train["eval_interval"], r.train["eval_episodes"]) == (1024, 250_000, 15)
+        assert r.seed in range(4)
+    assert cfg.early_step == 1_000_000 and cfg.backend == "ray"
+
+
+@pytest.mark.parametrize("values,name", [
+    ({"sizes": [0]}, "sizes"),
+    ({"sizes": 3}, "sizes"),
+    ({"methods": ["sharssa"]}, "methods"),
+    ({"methods": []}, "methods"),
+    ({"seeds": 0}, "seeds"),
+    ({"steps": 100, "eval_interval": 50}, "steps"),
+    ({"early_step": 5_000}, "early_step"),
+    ({"backend": "slurm"}, "backend"),
+    ({"workers": 0}, "workers"),
+    ({"hidden": [0, 3]}, "hidden"),
+    ({"task_data": {"puzzle-3x3": {"episodes": 3}}}, "task_data.puzzle-3x3"),
+    ({"data_folders": {"cube-single": "x"}}, "data_folders"),
+    ({"agent_overrides": {"nope": {}}}, "agent_overrides"),
+    ({"step": 3}, "step"),  # a typo of 'steps'
+])
+def test_bad_parameters_name_the_parameter(values, name):
+    with pytest.raises(ConfigError, match=f"'{name}"):
+        build(DataScalingConfig, values)
+
+
+def test_bad_override_of_a_method_fails_before_any_work(tmp_path):
+    cfg = build(DataScalingConfig, {"agent_overrides": {"fbc": {"alpha": 3}}, "dataset_root": str(tmp_path)})
+    with pytest.raises(ConfigError, match="fbc on puzzle-3x3.*'alpha'"):
+        sweep.study_runs(cfg)
+    assert not any(tmp_path.iterdir())
+
+
+def test_runner_rejects_unknown_parameter_before_any_work(tmp_path):
+    with pytest.raises(ConfigError, match="'stepz'"):
+        workbook.run("data_scaling", "ci", {"stepz": 3, "results_root": str(tmp_path)})
+    assert not any(tmp_path.iterdir())
+
+
+def test_failed_run_leaves_results_untouched(tmp_path):
+    old = tmp_path / "data_scaling" / "ci"
+    old.mkdir(parents=True)
+    (old / "results_2.csv").write_text("earlier results\n")
+    # Passes the runner's key check, fails the notebook's range check.
+    with pytest.raises(papermill.PapermillExecutionError, match="early_step"):
+        workbook.run("data_scaling", "ci", {"early_step": 70, "results_root": str(tmp_path)}, progress=False)
+    assert (old / "results_2.csv").read_text() == "earlier results\n"
+    assert sorted(p.name for p in (tmp_path / "data_scaling").iterdir()) == ["ci"]
+
+
+@pytest.mark.slow
+def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
+    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
+              "dataset_root": str(tmp_path / "datasets")}
+    out = workbook.run("data_scaling", "ci", params, progress=False)
+    assert out == tmp_path / "results" / "data_scaling" / "ci"
+    for fig in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "ci"))
+    n_runs = len(cfg.methods) * len(cfg.sizes) * cfg.seeds
+    for name in TABLES:
+        long = pd.read_csv(out / f"{name}.csv")
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert len(long) == len(cfg.sizes) * len(cfg.methods)
+        assert long["mean"].between(0, 1).all() and long.bold.any()
+        md = (out / f"{name}.md").read_text()
+        assert "| task | size | flow BC | SHARSA |" in md and md.count("**") >= 2
+        assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
+    evals = pd.read_csv(out / "evals.csv")
+    assert evals.run.nunique() == n_runs
+    assert sorted(set(evals.step)) == [1, 50, 100, 150, 200]
+    points = pd.read_csv(out / "points.csv")
+    assert len(points) == n_runs and (points.first_step == 100).all() and (points.last_step == 200).all()
+    hyp = pd.read_csv(out / "hyperparameters_per_method.csv", index_col=0)
+    assert hyp.loc["agent.subgoal_steps", "puzzle-3x3 / sharsa"] == "25"
+    status = pd.read_csv(out / "sweep_status.csv")
+    assert (status.status == "finished").all() and (status["this call"] == "finished").all()
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["preset"] == "ci" and prov["wall_time_s"] > 0 and len(prov["run_ids"]) == n_runs
+    assert {"commit", "versions", "device"} <= set(prov)
+    assert (out / "data_scaling.ipynb").exists()
+    # A second run reuses every finished run: nothing is trained again.
+    out = workbook.run("data_scaling", "ci", params, progress=False)
+    status = pd.read_csv(out / "sweep_status.csv")
+    assert (status["this call"] == "skipped").all()
+    assert len(list((tmp_path / "runs").glob("*/done.json"))) == n_runs
