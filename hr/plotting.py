@@ -95,14 +95,14 @@ def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
     return fig
 
 
-def _bars(df, x, hue, metrics, title=None, order=None):
+def _bars(df, x, hue, metrics, title=None, order=None, xlabel=""):
     fig, axes = plt.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.0))
     for ax, (col, label) in zip(np.atleast_1d(axes), metrics):
         sns.barplot(df, x=x, y=col, hue=hue, errorbar=CI, ax=ax, capsize=0.1, order=order)
         sns.stripplot(df, x=x, y=col, hue=hue, dodge=True, ax=ax, color="k", size=3,
                       legend=False, alpha=0.6, order=order)
         ax.set_ylabel(label)
-        ax.set_xlabel("")
+        ax.set_xlabel(xlabel)
         for tick in ax.get_xticklabels():
             tick.set_rotation(25)
             tick.set_ha("right")
@@ -129,7 +129,7 @@ def toy_data_abl(summary: pd.DataFrame, n_step: int):
     df = summary[summary.study == "dataset"].copy()
     df["dataset"] = df.dataset.map({"1step": "1-step uniform", "nstep": f"{n_step}-step uniform"})
     return _bars(df, "horizon", "dataset", [("success", "success rate"), ("q_error", "Q error")],
-                 title="1-step DQN")
+                 title="1-step DQN", xlabel="horizon H")
 
 
 # --------------------------------------------------------------------------------------------

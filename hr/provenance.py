@@ -27,9 +27,9 @@ def git_commit(root: Path | None = None) -> dict:
     def git(*args):
         return subprocess.run(
             ["git", *args], cwd=root, capture_output=True, text=True, check=False
-        ).stdout.strip()
+        ).stdout
 
-    commit = git("rev-parse", "HEAD") or "unknown"
+    commit = git("rev-parse", "HEAD").strip() or "unknown"
     changed = git("status", "--porcelain", "--untracked-files=no", "--", "hr", "notebooks",
                   "papermill_params", "pyproject.toml")
     files = [line[3:] for line in changed.splitlines() if line.strip()]
