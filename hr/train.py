@@ -292,7 +292,10 @@ class CsvLog:
     def truncate(self, last_step: int) -> None:
         if not self.path.exists():
             return
-        keep = [r for r in self.rows() if r.get("step") and int(r["step"]) <= last_step]
+        # Complete rows only (a kill can cut the last line short), up to ``last_step``.
+        keep = [r for r in self.rows()
+                if None not in r.values() and None not in r and (r.get("step") or "").isdigit()
+                and int(r["step"]) <= last_step]
         tmp = self.path.with_name(f".{self.path.name}.tmp")
         with tmp.open("w", newline="") as f:
             if self.fields:

@@ -209,3 +209,19 @@ def test_cli_trains_from_the_command_line(data_dir, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "5 steps" in proc.stdout
     assert [r["step"] for r in read_csv(out / "train.csv")] == ["5"]
+
+
+def test_csv_log_truncates_and_drops_cut_off_rows(tmp_path):
+    from hr.train import CsvLog
+
+    path = tmp_path / "t.csv"
+    log = CsvLog(path)
+    for step in (1, 10, 20):
+        log.write({"step": step, "loss": step / 10})
+    with path.open("a") as f:
+        f.write("2")  # a row cut short by a kill
+    log = CsvLog(path)
+    log.truncate(10)
+    assert [r["step"] for r in log.rows()] == ["1", "10"]
+    log.write({"step": 20, "loss": 2.0})
+    assert [r["step"] for r in CsvLog(path).rows()] == ["1", "10", "20"]
