@@ -74,6 +74,11 @@ class Manager:
         ))
         return template.with_state(out["agent"]), dict(out["loop"])
 
+    def raw_state(self, step: int):
+        """The saved agent state of ``step`` as plain arrays (no template needed)."""
+        return self._mgr.restore(step, args=ocp.args.Composite(
+            agent=ocp.args.StandardRestore()))["agent"]
+
     def close(self) -> None:
         self._mgr.close()
 

@@ -225,3 +225,39 @@ def test_csv_log_truncates_and_drops_cut_off_rows(tmp_path):
     assert [r["step"] for r in log.rows()] == ["1", "10"]
     log.write({"step": 20, "loss": 2.0})
     assert [r["step"] for r in CsvLog(path).rows()] == ["1", "10", "20"]
+
+
+@pytest.mark.slow
+def test_sigkill_at_any_moment_then_restart_matches(data_dir, tmp_path):
+    """The real thing: ``kill -9`` a command-line run mid-way, start it again, compare."""
+    import os
+    import signal
+    import time
+
+    from hr.checkpoints import Manager
+
+    def command(out):
+        return [sys.executable, "-m", "hr.train", "--env", ENV, "--data", str(data_dir),
+                "--agent", "fbc", "--out", str(out), "steps=300", "log_interval=10",
+                "save_interval=50", "eval_interval=0", "batch_size=16", "steps_per_call=10",
+                "replace_interval=70", "actor_hidden=[16]", "progress=false"]
+
+    whole, cut = tmp_path / "whole", tmp_path / "cut"
+    subprocess.run(command(whole), check=True, capture_output=True, timeout=600)
+    proc = subprocess.Popen(command(cut), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 600
+    while not (cut / "checkpoints" / "100").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # somewhere after the checkpoint of 100, mid-chunk or mid-write
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert (cut / "checkpoints").exists()
+    subprocess.run(command(cut), check=True, capture_output=True, timeout=600)
+
+    assert read_csv(whole / "train.csv") == read_csv(cut / "train.csv")
+    steps = [int(r["step"]) for r in read_csv(cut / "train.csv")]
+    assert steps == list(range(10, 301, 10))
+    a, b = Manager(whole / "checkpoints"), Manager(cut / "checkpoints")
+    la = jax.tree_util.tree_leaves(a.raw_state(300))
+    lb = jax.tree_util.tree_leaves(b.raw_state(300))
+    assert len(la) == len(lb) and all(np.array_equal(x, y) for x, y in zip(la, lb))
