@@ -850,10 +850,10 @@ class DataScalingConfig:
     sizes: tuple[int, ...] = (1, 3, 10)
     task_sizes: dict = dataclasses.field(default_factory=dict)
     seeds: int = 2
-    steps: int | None = 30_000
-    eval_interval: int = 6_000
-    early_step: int = 6_000
-    eval_episodes: int = 3
+    steps: int | None = 25_000
+    eval_interval: int = 5_000
+    early_step: int = 5_000
+    eval_episodes: int = 2
     eval_max_steps: int | None = None
     batch_size: int = 256
     hidden: tuple[int, ...] | None = (128, 128, 128)
