@@ -79,7 +79,7 @@ def test_paper_preset_is_the_papers_grid():
     ({"methods": []}, "methods"),
     ({"seeds": 0}, "seeds"),
     ({"steps": 100, "eval_interval": 50}, "steps"),
-    ({"early_step": 5_000}, "early_step"),
+    ({"early_step": 4_000}, "early_step"),
     ({"backend": "slurm"}, "backend"),
     ({"workers": 0}, "workers"),
     ({"hidden": [0, 3]}, "hidden"),
