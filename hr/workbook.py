@@ -161,7 +161,7 @@ def main(argv=None) -> int:
     ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
     ap.add_argument("--kernel", default=None, help="Jupyter kernel (default: the notebook's)")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
-    args = ap.parse_args(argv)
+    args = ap.parse_intermixed_args(argv)
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel)

@@ -107,3 +107,11 @@ def test_ci_preset_runs_and_writes_everything(tmp_path):
     workbook.run("toy_horizon", "ci", {"results_root": str(tmp_path / "results"),
                                        "cache_dir": str(tmp_path / "cache")}, progress=False)
     assert len(list((tmp_path / "cache").glob("*.done.pkl"))) >= 2 * len(cfg.horizons)
+
+
+def test_cli_overrides_after_the_preset(monkeypatch):
+    seen = {}
+    monkeypatch.setattr(workbook, "run", lambda nb, preset, overrides, kernel=None: seen.update(
+        nb=nb, preset=preset, overrides=overrides) or workbook.ROOT)
+    assert workbook.main(["toy_horizon", "--preset", "ci", "steps=800", "horizons=[8,16]"]) == 0
+    assert seen == {"nb": "toy_horizon", "preset": "ci", "overrides": {"steps": 800, "horizons": [8, 16]}}
