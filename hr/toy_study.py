@@ -198,7 +198,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
         done_path, ckpt_path = cache_dir / f"{gid}.done.pkl", cache_dir / f"{gid}.ckpt.pkl"
         if done_path.exists():
             with open(done_path, "rb") as f:
-                return pickle.load(f)
+                return {**pickle.load(f), "from_cache": True}
 
     t0 = time.time()
     n_chunks = cfg.steps // cfg.eval_interval
@@ -275,11 +275,12 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     bar = tqdm(total=cfg.steps * len(groups), unit="step", desc="toy_horizon groups",
                disable=not progress, smoothing=0.05)
     summary, positions, curves = [], [], []
-    train_seconds = 0.0
+    train_seconds, from_cache = 0.0, 0
     for key, members in groups.items():
         bar.set_postfix_str(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)}")
         out = train_group(cfg, key, members, cache, progress=bar)
         train_seconds += out.get("train_seconds", float("nan"))
+        from_cache += bool(out.get("from_cache"))
         for run, row, err, cur in zip(out["members"], out["rows"], out["per_position"], out["curves"]):
             base = {"method": run.method, "n_step": run.n_step, "horizon": run.horizon,
                     "seed": run.seed, "width": run.width, "depth": run.depth, "lr": run.lr,
@@ -298,6 +299,7 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     # Training time of every group, also when it was read back from the cache.
     summary.attrs["train_seconds"] = train_seconds
     summary.attrs["groups"] = len(groups)
+    summary.attrs["groups_from_cache"] = from_cache
     return summary, pd.concat(positions, ignore_index=True), pd.concat(curves, ignore_index=True)
 
 
