@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 
 import jax
@@ -29,7 +30,7 @@ import _record  # noqa: E402
 
 from hr.agents import AGENTS, agent_config  # noqa: E402
 from hr.envs.ogbench_envs import env_dims, episode_length, parse_dataset_name  # noqa: E402
-from hr.evaluation import agent_policy, evaluate, evaluate_sequential  # noqa: E402
+from hr.evaluation import VecEnv, agent_policy, evaluate, evaluate_sequential  # noqa: E402
 
 
 def make_agent(name, env, width):
@@ -64,7 +65,16 @@ def main(argv=None):
         evaluate(policy, args.env, key, episodes=args.episodes, max_steps=2)
         seq = evaluate_sequential(policy, args.env, key, **kw)
         bat = evaluate(policy, args.env, key, **kw)
-        wrk = evaluate(policy, args.env, key, workers=2, **kw)
+        # Workers are started once per run (hr.train reuses them across rounds): time their
+        # start-up apart from the round.
+        t = time.perf_counter()
+        venv = VecEnv(args.env, len(seq.task_ids) * args.episodes, workers=2)
+        venv.reset(np.zeros(venv.num_envs, int), np.repeat(seq.task_ids, args.episodes))
+        startup = time.perf_counter() - t
+        try:
+            wrk = evaluate(policy, args.env, key, venv=venv, **kw)
+        finally:
+            venv.close()
         same = bool(np.array_equal(seq.success, bat.success)
                     and np.array_equal(seq.success, wrk.success))
         row = dict(agent=name, episodes=int(seq.success.size), env_steps=seq.env_steps,
@@ -72,9 +82,9 @@ def main(argv=None):
                    workers2_eps=wrk.episodes_per_second,
                    batched_speedup=bat.episodes_per_second / seq.episodes_per_second,
                    workers2_speedup=wrk.episodes_per_second / seq.episodes_per_second,
-                   same_successes=same, seconds=dict(sequential=seq.wall_seconds,
-                                                     batched=bat.wall_seconds,
-                                                     workers2=wrk.wall_seconds))
+                   same_successes=same, workers2_startup_s=startup,
+                   seconds=dict(sequential=seq.wall_seconds, batched=bat.wall_seconds,
+                                workers2=wrk.wall_seconds))
         rows.append(row)
         print(f"{name}: sequential {row['sequential_eps']:.3f} ep/s, batched "
               f"{row['batched_eps']:.3f} (x{row['batched_speedup']:.1f}), 2 workers "
@@ -87,18 +97,19 @@ def main(argv=None):
         f"`{args.env}`, {args.episodes} episodes per goal, horizon {horizon}, agents at "
         f"[{args.width}]*4 (untrained: every episode runs to the horizon). Sequential: one "
         "episode at a time, one policy call per step. Batched: all episodes in lockstep, one "
-        "batched policy call per step (environments in-process, or in 2 worker processes; "
-        "the workers' start-up is included).",
+        "batched policy call per step (environments in-process, or in 2 worker processes, "
+        "started once per run as the training loop does; their start-up time is listed "
+        "apart).",
         "",
         "| agent | episodes | sequential ep/s | batched ep/s | ratio | 2 workers ep/s | ratio "
-        "| same successes |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
+        "| workers start-up s | same successes |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |",
     ]
     for r in rows:
         lines.append(f"| {r['agent']} | {r['episodes']} | {r['sequential_eps']:.3f} "
                      f"| {r['batched_eps']:.3f} | {r['batched_speedup']:.1f} "
                      f"| {r['workers2_eps']:.3f} | {r['workers2_speedup']:.1f} "
-                     f"| {r['same_successes']} |")
+                     f"| {r['workers2_startup_s']:.1f} | {r['same_successes']} |")
     _record.write("eval", {"rows": rows, "args": vars(args), "horizon": horizon},
                   "\n".join(lines))
 

@@ -106,13 +106,78 @@ def _make(dataset_name: str):
     return make_env(dataset_name)
 
 
+def clone_env(env):
+    """A copy of an OGBench environment that shares its read-only parts.
+
+    A manipulation env holds two MuJoCo models (the scene's, ~63 MB, and its IK controller's)
+    and a dm_control MJCF tree; a fresh env costs ~190 MB, so 75 of them (one evaluation
+    round) would not fit in memory. The copy shares the models and MJCF objects, gets new
+    ``MjData`` (all state is set by ``reset``) and deep copies of everything else (task state,
+    random generators, spaces). tests/test_evaluation.py checks that clones and fresh envs
+    give the same episodes.
+    """
+    import copy
+
+    import mujoco
+
+    if getattr(env.unwrapped, "_never_compiled", False):
+        env.reset(seed=0)  # OGBench compiles the model on the first reset: share that one
+    memo: dict = {}
+    seen: set = set()
+
+    def visit(v, depth=0):
+        if id(v) in seen or depth > 12:
+            return
+        seen.add(id(v))
+        module = type(v).__module__
+        if isinstance(v, mujoco.MjModel) or module.startswith("dm_control"):
+            memo[id(v)] = v
+        elif isinstance(v, mujoco.MjData):
+            memo[id(v)] = mujoco.MjData(v.model)
+        elif isinstance(v, list | tuple):
+            for x in v:
+                visit(x, depth + 1)
+        elif isinstance(v, dict):
+            for x in v.values():
+                visit(x, depth + 1)
+        elif module.startswith(("ogbench", "gymnasium")) and hasattr(v, "__dict__"):
+            for x in vars(v).values():
+                visit(x, depth + 1)
+
+    visit(env)
+    models = [v for v in memo.values() if isinstance(v, mujoco.MjModel)]
+    for v in list(memo.values()):  # a MjData made above must belong to a shared model
+        if isinstance(v, mujoco.MjData) and not any(v.model is m for m in models):
+            raise RuntimeError("clone_env: MjData of an unshared model")
+    return copy.deepcopy(env, memo)
+
+
 class _Slice:
-    """Environments ``[lo, hi)`` of a batch, stepped in this process."""
+    """Environments ``[lo, hi)`` of a batch, stepped in this process.
+
+    OGBench manipulation envs keep state across resets (puzzle's first observation after a
+    reset can differ by a whole feature depending on the previous episode), so every round
+    starts from fresh copies of one template env (:func:`clone_env`, shared models, ~1 MB
+    each): an episode depends only on its seed and its actions, in any evaluator and any
+    round (up to MuJoCo's ~1e-17 dependence on memory alignment). Envs that cannot be cloned
+    (gymnasium's EzPickle maze envs, small) are built once and reused.
+    """
 
     def __init__(self, dataset_name: str, n: int):
-        self.envs = [_make(dataset_name) for _ in range(n)]
+        self.dataset_name, self.n = dataset_name, n
+        self.template = _make(dataset_name)
+        try:
+            self.envs = [clone_env(self.template) for _ in range(n)]
+            self.clonable = True
+        except Exception:  # noqa: BLE001
+            self.envs = [self.template] + [_make(dataset_name) for _ in range(n - 1)]
+            self.clonable = False
+        self._used = False
 
     def reset(self, seeds, task_ids):
+        if self._used and self.clonable:
+            self.envs = [clone_env(self.template) for _ in range(self.n)]
+        self._used = True
         obs, goals = [], []
         for env, s, k in zip(self.envs, seeds, task_ids):
             ob, info = seeded_reset(env, int(s), int(k))
@@ -135,7 +200,7 @@ class _Slice:
         return obs, success, done
 
     def close(self):
-        for env in self.envs:
+        for env in {id(e): e for e in [self.template, *self.envs]}.values():
             env.close()
 
 
@@ -303,7 +368,7 @@ def evaluate_sequential(
     """The common loop: one episode at a time, one policy call (batch of 1) per step; the
     same environment seeds and policy keys as :func:`evaluate` (the reference to match)."""
     task_ids, horizon = _setup(dataset_name, task_ids, max_steps)
-    env = _make(dataset_name)
+    envs = _Slice(dataset_name, 1)  # a fresh (cloned) env per episode, as in evaluate
     ep_keys = episode_keys(key, task_ids, episodes)
     success = np.zeros((len(task_ids), episodes), bool)
     lengths = np.zeros((len(task_ids), episodes), int)
@@ -312,8 +377,8 @@ def evaluate_sequential(
     try:
         for a, k in enumerate(task_ids):
             for j in range(episodes):
-                ob, info = seeded_reset(env, episode_seed(seed, k, j), k)
-                goal = np.asarray(info["goal"], np.float32)
+                obs, goals = envs.reset([episode_seed(seed, k, j)], [k])
+                ob, goal, env = obs[0], goals[0], envs.envs[0]
                 for t in range(horizon):
                     keys = step_keys(ep_keys[a, j][None], t)
                     action = np.asarray(policy(np.asarray(ob, np.float32)[None], goal[None],
@@ -325,7 +390,7 @@ def evaluate_sequential(
                         break
                 success[a, j] = bool(info.get("success", False))
     finally:
-        env.close()
+        envs.close()
     return EvalResult(task_ids, success, lengths, time.perf_counter() - t0, steps)
 
 

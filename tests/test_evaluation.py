@@ -102,3 +102,37 @@ def test_agent_policy_rows_use_their_own_keys():
     np.testing.assert_allclose(one[0], noisy[1], rtol=1e-5, atol=1e-6)
     mode = agent_policy(agent, temperature=0.0)(np.ones((3, 4)), np.ones((3, 2)), keys)
     np.testing.assert_allclose(mode[0], mode[2], rtol=1e-6)  # no noise at temperature 0
+
+
+@pytest.mark.parametrize("name", ["cube-single-play-oraclerep-v0", "puzzle-3x3-play-oraclerep-v0"])
+def test_cloned_envs_share_models_and_match_fresh_ones(name):
+    """A round keeps one env per episode (75 in the paper); manipulation envs are cloned from
+    one (shared MuJoCo models, ~1 MB each instead of ~190 MB) and must act like fresh ones.
+    (Up to ~1e-17: MuJoCo's results depend on the memory alignment of each MjData, so two
+    fresh envs differ at that level too.)"""
+    from hr.envs.ogbench_envs import make_env
+    from hr.evaluation import clone_env, seeded_reset
+
+    base = make_env(name)
+    clones = [clone_env(base) for _ in range(2)]
+    assert clones[0].unwrapped._model is base.unwrapped._model
+    assert clones[0].unwrapped._data is not base.unwrapped._data
+    dim = base.action_space.shape[0]
+    for k, env in enumerate(clones, start=1):
+        fresh = make_env(name)  # envs carry state across episodes: compare first episodes
+        ob_c, info_c = seeded_reset(env, 20 + k, k)
+        ob_f, info_f = seeded_reset(fresh, 20 + k, k)
+        np.testing.assert_array_equal(ob_c, ob_f)
+        np.testing.assert_array_equal(info_c["goal"], info_f["goal"])
+        rng = np.random.default_rng(k)
+        for _ in range(40):
+            a = rng.uniform(-1, 1, dim)
+            np.testing.assert_allclose(env.step(a)[0], fresh.step(a)[0], rtol=0, atol=1e-9)
+    # stepping one clone leaves the others alone
+    first, second, other = (clone_env(base) for _ in range(3))
+    seeded_reset(first, 5, 2)
+    x = first.step(np.zeros(dim))[0]
+    seeded_reset(second, 5, 2)
+    seeded_reset(other, 7, 1)
+    other.step(np.ones(dim))
+    np.testing.assert_allclose(second.step(np.zeros(dim))[0], x, rtol=0, atol=1e-9)
