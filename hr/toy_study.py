@@ -27,6 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 import pandas as pd
 
+from hr import provenance
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
@@ -232,6 +233,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
 
     out = summarize_group(cfg, lock, members, np.stack(hist["loss"], 1), np.stack(hist["q"], 1))
     out["train_seconds"] = time.time() - t0
+    out["trained_at"] = provenance.git_commit()["commit"]
     if done_path is not None:
         _atomic_pickle(out, done_path)
         ckpt_path.unlink(missing_ok=True)
@@ -275,12 +277,13 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     bar = tqdm(total=cfg.steps * len(groups), unit="step", desc="toy_horizon groups",
                disable=not progress, smoothing=0.05)
     summary, positions, curves = [], [], []
-    train_seconds, from_cache = 0.0, 0
+    train_seconds, from_cache, trained_at = 0.0, 0, set()
     for key, members in groups.items():
         bar.set_postfix_str(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)}")
         out = train_group(cfg, key, members, cache, progress=bar)
         train_seconds += out.get("train_seconds", float("nan"))
         from_cache += bool(out.get("from_cache"))
+        trained_at.add(out.get("trained_at", "unknown (cached before commits were recorded)"))
         for run, row, err, cur in zip(out["members"], out["rows"], out["per_position"], out["curves"]):
             base = {"method": run.method, "n_step": run.n_step, "horizon": run.horizon,
                     "seed": run.seed, "width": run.width, "depth": run.depth, "lr": run.lr,
@@ -300,6 +303,7 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     summary.attrs["train_seconds"] = train_seconds
     summary.attrs["groups"] = len(groups)
     summary.attrs["groups_from_cache"] = from_cache
+    summary.attrs["trained_at_commits"] = sorted(trained_at)
     return summary, pd.concat(positions, ignore_index=True), pd.concat(curves, ignore_index=True)
 
 
