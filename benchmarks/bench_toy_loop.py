@@ -36,6 +36,7 @@ def main():
     ap.add_argument("--chunk", type=int, default=500)
     ap.add_argument("--per-step-steps", type=int, default=300)
     ap.add_argument("--trials", type=int, default=3)
+    ap.add_argument("--name", default="toy_loop", help="record name under results/benchmarks/")
     args = ap.parse_args()
 
     lock = cl.make_lock(args.horizon, 0)
@@ -101,7 +102,7 @@ def main():
         f"| per-step Python loop over a jitted update, one seed at a time | {step_rate:.0f} |\n\n"
         f"Ratio: **{fused_rate / step_rate:.2f}x** (median of {args.trials} alternating trials).\n"
     )
-    _record.write("toy_loop", record, md)
+    _record.write(args.name, record, md)
 
 
 if __name__ == "__main__":
