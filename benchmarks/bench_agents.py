@@ -76,22 +76,18 @@ class _HostBatches:
         return b
 
 
-def bench_agent(name, width, batch, arrays, ds, steps, key):
+def bench_agent(name, width, batch, arrays, ds, steps, key, trials=3):
     cls = AGENTS[name]
     cfg = agent_config(name, "puzzle-4x5", actor_hidden=(width,) * 4, value_hidden=(width,) * 4)
     sample = make_sampler(cls, cfg, batch)
     agent = cls.create(key, jax.jit(sample)(key, ds), cfg)
 
-    # Fused: compile on a 1-step call (the trip count is traced), then time `steps` steps.
+    # Fused: compile on a 1-step call (the trip count is traced).
     chunk = make_chunk(sample)
     t = time.perf_counter()
-    out = chunk(agent, ds, key, jnp.int32(0), jnp.int32(1))
-    jax.block_until_ready(out)
+    fused_agent = chunk(agent, ds, key, jnp.int32(0), jnp.int32(1))[0]
+    jax.block_until_ready(fused_agent)
     compile_s = time.perf_counter() - t
-    t = time.perf_counter()
-    out = chunk(out[0], ds, key, jnp.int32(1), jnp.int32(steps))
-    jax.block_until_ready(out)
-    fused = steps / (time.perf_counter() - t)
 
     # Per step: host NumPy sampling + transfer + jitted update. The compiled update also
     # gives the FLOPs of a step (XLA's cost analysis; the sampler's gathers add ~none).
@@ -100,16 +96,29 @@ def bench_agent(name, width, batch, arrays, ds, steps, key):
     first = jax.device_put(host())
     update = jax.jit(lambda a, b: a.update(b)).lower(agent, first).compile()
     flops = _flops(update)
-    a2, info = update(agent, first)
+    host_agent, info = update(agent, first)
     jax.block_until_ready(info)
-    t = time.perf_counter()
-    for _ in range(steps):
-        a2, info = update(a2, jax.device_put(host()))
-    jax.block_until_ready((a2, info))
-    per_step = steps / (time.perf_counter() - t)
-    return dict(agent=name, width=width, batch=batch, steps=steps, fused_steps_per_s=fused,
-                per_step_steps_per_s=per_step, speedup=fused / per_step,
-                flops_per_step=flops, compile_s=compile_s)
+
+    # Alternate the two loops `trials` times (the machine is shared: its load drifts).
+    fused, per_step = [], []
+    done = 1
+    for _ in range(trials):
+        t = time.perf_counter()
+        fused_agent = chunk(fused_agent, ds, key, jnp.int32(done), jnp.int32(steps))[0]
+        jax.block_until_ready(fused_agent)
+        fused.append(steps / (time.perf_counter() - t))
+        done += steps
+        t = time.perf_counter()
+        for _ in range(steps):
+            host_agent, info = update(host_agent, jax.device_put(host()))
+        jax.block_until_ready((host_agent, info))
+        per_step.append(steps / (time.perf_counter() - t))
+    fused_med, per_med = float(np.median(fused)), float(np.median(per_step))
+    return dict(agent=name, width=width, batch=batch, steps=steps, trials=trials,
+                fused_steps_per_s=fused_med, per_step_steps_per_s=per_med,
+                speedup=fused_med / per_med, fused_trials=fused, per_step_trials=per_step,
+                speedup_best=max(fused) / max(per_step), flops_per_step=flops,
+                compile_s=compile_s)
 
 
 def main(argv=None):
@@ -119,6 +128,7 @@ def main(argv=None):
     p.add_argument("--episodes", type=int, default=200, help="episodes of 1001 rows")
     p.add_argument("--steps-256", type=int, default=40)
     p.add_argument("--steps-1024", type=int, default=4)
+    p.add_argument("--trials", type=int, default=3, help="alternating trials of each loop")
     args = p.parse_args(argv)
 
     arrays = make_arrays(args.episodes, 1001, OBS, GOAL, ACT)
@@ -130,7 +140,7 @@ def main(argv=None):
     for width in (int(w) for w in args.sizes.split(",")):
         steps = args.steps_1024 if width >= 1024 else args.steps_256
         for name in args.agents.split(","):
-            r = bench_agent(name, width, width, arrays, ds, steps, key)
+            r = bench_agent(name, width, width, arrays, ds, steps, key, args.trials)
             r["fraction_of_matmul_peak"] = (
                 r["flops_per_step"] * r["fused_steps_per_s"] / peak if r["flops_per_step"] else None)
             rows.append(r)
@@ -148,18 +158,19 @@ def main(argv=None):
         f"({args.episodes} episodes x 1001 rows, puzzle-4x5 widths), same process. "
         f"Dense matmul throughput measured here: {peak / 1e9:.1f} GFLOP/s (2048x2048 float32).",
         "",
-        "| agent | network / batch | fused steps/s | per-step steps/s | ratio | GFLOP/step "
-        "| % of matmul peak |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+        "| agent | network / batch | fused steps/s | per-step steps/s | ratio (medians) "
+        "| ratio (best of each) | GFLOP/step | % of matmul peak |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
         lines.append(
             f"| {r['agent']} | [{r['width']}]*4 / {r['batch']} | {r['fused_steps_per_s']:.2f} "
-            f"| {r['per_step_steps_per_s']:.2f} | {r['speedup']:.2f} "
+            f"| {r['per_step_steps_per_s']:.2f} | {r['speedup']:.2f} | {r['speedup_best']:.2f} "
             f"| {(r['flops_per_step'] or 0) / 1e9:.2f} "
             f"| {100 * (r['fraction_of_matmul_peak'] or 0):.0f} |")
-    lines += ["", "Timed steps per measurement: "
-              f"{args.steps_256} at width 256, {args.steps_1024} at width 1024 (after compiling)."]
+    lines += ["", f"Each loop timed {args.trials} times, alternating with the other (the machine "
+              "is shared and its load drifts); the table gives medians. Steps per timing: "
+              f"{args.steps_256} at width 256, {args.steps_1024} at width 1024, after compiling."]
     _record.write("agents", {"rows": rows, "matmul_flops_per_s": peak, "args": vars(args)},
                   "\n".join(lines))
 
