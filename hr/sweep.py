@@ -64,6 +64,9 @@ __all__ = [
     "expand",
     "run_dir",
     "run_status",
+    "finished_dir",
+    "archive_run",
+    "NEUTRAL_SETTINGS",
     "execute_run",
     "train_run",
     "default_train_config",
@@ -73,6 +76,7 @@ __all__ = [
     "load_train",
     "hyperparameter_table",
     "DataScalingConfig",
+    "StudyConfig",
     "study_runs",
 ]
 
@@ -85,6 +89,22 @@ ERROR = "error.txt"
 LOCK = ".lock"
 
 RunFn = Callable[["Run", Path], Any]
+
+# Settings added to the configs after runs were first made, with the value that reproduces the
+# earlier behaviour: at that value a setting is left out of a run's identity, so runs finished
+# (and archived in git) before it existed keep their ids. When you add a config field whose
+# default changes nothing, list it here; never change the default of a field listed here.
+NEUTRAL_SETTINGS: dict[str, dict[str, Any]] = {
+    "agent_config": {
+        # SHARSA options of the ablations (notebooks/sharsa_ablations.ipynb).
+        "value_learning": "sarsa", "value_expectile": 0.7, "high_extraction": "rejection",
+        "high_alpha": 1.0,
+    },
+    "train": {},
+}
+# The small files of a finished run that are archived (the checkpoints are not).
+ARCHIVED_FILES = ("run.json", "done.json", "provenance.json", "config.json", "train.csv",
+                  "eval.csv")
 
 
 # --------------------------------------------------------------------------------------------
@@ -139,6 +159,11 @@ def _jsonable(x):
     return x
 
 
+def _without_neutral(section: str, settings: Mapping[str, Any]) -> dict:
+    neutral = _jsonable(NEUTRAL_SETTINGS.get(section, {}))
+    return {k: v for k, v in _jsonable(settings).items() if not (k in neutral and v == neutral[k])}
+
+
 def _digest(obj) -> str:
     text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -163,8 +188,8 @@ class Run:
     def identity(self) -> dict:
         return {"sweep_version": SWEEP_VERSION, "agent": self.agent, "task": self.task,
                 "num_shards": int(self.num_shards), "seed": int(self.seed),
-                "agent_config": _jsonable(self.agent_config), "train": _jsonable(self.train),
-                "data": self.data.identity()}
+                "agent_config": _without_neutral("agent_config", self.agent_config),
+                "train": _without_neutral("train", self.train), "data": self.data.identity()}
 
     @property
     def id(self) -> str:
@@ -379,13 +404,42 @@ def run_dir(root: str | os.PathLike, run: Run) -> Path:
     return Path(root) / run.id
 
 
-def run_status(root: str | os.PathLike, run: Run) -> str:
-    """``'finished'`` (has ``done.json``), ``'partial'`` (started: its folder exists) or
-    ``'new'``."""
-    d = run_dir(root, run)
-    if (d / DONE).is_file():
+def finished_dir(root: str | os.PathLike, run: Run, archive: str | os.PathLike | None = None):
+    """The folder holding the finished run: ``<root>/<id>`` or else ``<archive>/<id>`` (the
+    copy of its small files kept in git, see :func:`archive_run`); None if it is not
+    finished."""
+    for base in (root, archive):
+        if base is not None and (run_dir(base, run) / DONE).is_file():
+            return run_dir(base, run)
+    return None
+
+
+def run_status(root: str | os.PathLike, run: Run, archive: str | os.PathLike | None = None) -> str:
+    """``'finished'`` (has ``done.json`` under ``root`` or ``archive``), ``'partial'`` (started:
+    its folder exists) or ``'new'``."""
+    if finished_dir(root, run, archive) is not None:
         return "finished"
-    return "partial" if d.exists() else "new"
+    return "partial" if run_dir(root, run).exists() else "new"
+
+
+def archive_run(root: str | os.PathLike, run: Run, archive: str | os.PathLike) -> Path | None:
+    """Copy the small files of a finished run (:data:`ARCHIVED_FILES`: spec, CSVs, provenance;
+    no checkpoints) to ``<archive>/<id>/``, atomically (``done.json`` last). Committed to git,
+    the archive lets a sweep on a fresh machine (empty cache) skip the run and the notebooks
+    draw it. Returns the archived folder, or None if the run is not finished under ``root``."""
+    import shutil
+
+    src = run_dir(root, run)
+    if not (src / DONE).is_file():
+        return None
+    dst = run_dir(archive, run)
+    dst.mkdir(parents=True, exist_ok=True)
+    for name in sorted(ARCHIVED_FILES, key=lambda n: n == DONE):
+        if (src / name).is_file():
+            tmp = dst / f".{name}.{os.getpid()}.tmp"
+            shutil.copyfile(src / name, tmp)
+            os.replace(tmp, dst / name)
+    return dst
 
 
 def _write_json(path: Path, obj) -> None:
@@ -687,6 +741,7 @@ def run_sweep(
     generate_workers: int | None = None,
     max_runs: int | None = None,
     progress: bool = True,
+    archive: str | os.PathLike | None = None,
 ) -> SweepReport:
     """Run every unfinished run of ``runs`` (see the module docstring); returns the report.
 
@@ -694,6 +749,8 @@ def run_sweep(
     call), so a long sweep can be spread over sessions; finished runs are never redone.
     ``run_fn`` is the per-run training function (default :func:`train_run`), a callable or
     ``'module:function'``; it must be importable by the workers for ``workers > 1`` or Ray.
+    ``archive``: a folder (e.g. ``results/runs``, kept in git) where each run that finishes is
+    archived (:func:`archive_run`) and where finished runs are also looked up.
     """
     if backend not in ("local", "ray"):
         raise ConfigError(f"parameter 'backend' must be 'local' or 'ray', got {backend!r}")
@@ -708,8 +765,11 @@ def run_sweep(
     t0 = time.time()
     results: dict[str, RunResult] = {}
     todo = []
+    by_id = {r.id: r for r in runs}
     for r in runs:
-        if run_status(root, r) == "finished":
+        if run_status(root, r, archive) == "finished":
+            if archive is not None and finished_dir(root, r) is not None:
+                archive_run(root, r, archive)  # finished before archiving was asked for
             results[r.id] = RunResult(r.id, r.label, "skipped")
         else:
             todo.append(r)
@@ -722,6 +782,8 @@ def run_sweep(
 
     def on_result(res: RunResult):
         results[res.run_id] = res
+        if archive is not None and res.status == "finished":
+            archive_run(root, by_id[res.run_id], archive)
         bar.update(1)
         if res.status != "finished":
             bar.write(f"{res.status}: {res.label} ({res.run_id}): {res.error}")
@@ -759,14 +821,16 @@ def _key_columns(run: Run) -> dict:
             "seed": run.seed}
 
 
-def _load(runs: Iterable[Run], root, name: str, finished_only: bool):
+def _load(runs: Iterable[Run], root, name: str, finished_only: bool, archive=None):
     import pandas as pd
 
     frames = []
     for r in runs:
-        d = run_dir(root, r)
-        if finished_only and not (d / DONE).is_file():
-            continue
+        d = finished_dir(root, r, archive)
+        if d is None:
+            if finished_only:
+                continue
+            d = run_dir(root, r)
         path = d / name
         if not path.is_file():
             continue
@@ -784,17 +848,17 @@ def _load(runs: Iterable[Run], root, name: str, finished_only: bool):
 
 
 def load_evals(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
-               finished_only: bool = True):
+               finished_only: bool = True, archive: str | os.PathLike | None = None):
     """The ``eval.csv`` rows of the runs (finished ones by default), with the run's keys
     (``run, method, variant, task, dataset, num_shards, size, seed``) as columns, and
     ``success`` (the overall success, ``eval/overall_success`` of :mod:`hr.train`)."""
-    return _load(runs, root, "eval.csv", finished_only)
+    return _load(runs, root, "eval.csv", finished_only, archive)
 
 
 def load_train(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
-               finished_only: bool = True):
+               finished_only: bool = True, archive: str | os.PathLike | None = None):
     """The ``train.csv`` rows of the runs, with the run's keys as columns."""
-    return _load(runs, root, "train.csv", finished_only)
+    return _load(runs, root, "train.csv", finished_only, archive)
 
 
 def hyperparameter_table(runs: Sequence[Run]):
@@ -840,6 +904,11 @@ class DataScalingConfig:
     value (5M; 2.5M for cube-double and puzzle-4x4). ``early_step`` is the evaluation of table
     ``results_1`` (the paper's 1M); ``results_2`` and the scaling curves use the mean of the
     last three evaluations.
+
+    ``variants`` (the ablation notebooks) maps a label to ``{"methods": [...], "agent": {...},
+    "train": {...}}`` (each key optional): that variant runs ``methods`` (default: the grid's)
+    with the agent-config and training overrides given, on every task, size and seed; empty
+    (the default) is the plain grid. Variants that resolve to the same settings are one run.
     """
 
     preset: str = "cpu"
@@ -860,6 +929,7 @@ class DataScalingConfig:
     common_overrides: dict = dataclasses.field(default_factory=dict)
     agent_overrides: dict = dataclasses.field(default_factory=dict)
     train_overrides: dict = dataclasses.field(default_factory=dict)
+    variants: dict = dataclasses.field(default_factory=dict)
     episodes_per_shard: int = 100
     episode_length: int = 1001
     data_seed: int = 0
@@ -867,6 +937,7 @@ class DataScalingConfig:
     data_folders: dict = dataclasses.field(default_factory=dict)
     dataset_root: str = "cache/datasets"
     runs_root: str = "cache/runs"
+    runs_archive: str | None = "results/runs"
     backend: str = "local"
     workers: int = 2
     threads_per_run: int | None = 1
@@ -924,9 +995,21 @@ class DataScalingConfig:
                     f"must be a mapping, got {getattr(self, name)!r}")
         for a in self.agent_overrides:
             require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
+        require(isinstance(self.variants, Mapping), "variants", f"must be a mapping, got {self.variants!r}")
+        for label, v in self.variants.items():
+            require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train"},
+                    f"variants.{label}", f"must be a mapping with keys among methods, agent, train; got {v!r}")
+            unknown = [m for m in v.get("methods", ()) if m not in AGENTS]
+            require(not unknown, f"variants.{label}.methods",
+                    f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
 
     def resources(self) -> dict:
         return dict(self.ray_resources)
+
+
+# The same parameters serve every sweep notebook (data scaling, and the ablations through
+# ``variants``).
+StudyConfig = DataScalingConfig
 
 
 def study_runs(cfg: DataScalingConfig) -> list[Run]:
@@ -943,16 +1026,20 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
         common.setdefault("value_hidden", list(cfg.hidden))
     execution = {"progress": False, "eval_workers": cfg.eval_workers}
     runs: dict[str, Run] = {}
+    variants = cfg.variants or {"": {}}
     for methods, tasks in ((cfg.methods, cfg.tasks), (cfg.easy_methods, cfg.easy_tasks)):
         for task in tasks:
             data = {"episodes_per_shard": cfg.episodes_per_shard, "episode_length": cfg.episode_length,
                     "seed": cfg.data_seed, **cfg.task_data.get(task, {})}
-            for r in expand(list(methods), [task], list(cfg.task_sizes.get(task, cfg.sizes)),
-                            list(range(cfg.seeds)), common_overrides=common,
-                            agent_overrides=cfg.agent_overrides, train=train, data=data,
-                            data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
-                            dataset_root=cfg.dataset_root, execution=execution):
-                runs.setdefault(r.id, r)
+            for label, v in variants.items():
+                for r in expand(list(v.get("methods", methods)), [task],
+                                list(cfg.task_sizes.get(task, cfg.sizes)), list(range(cfg.seeds)),
+                                variants={label: dict(v.get("agent", {}))}, common_overrides=common,
+                                agent_overrides=cfg.agent_overrides,
+                                train={**train, **v.get("train", {})}, data=data,
+                                data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
+                                dataset_root=cfg.dataset_root, execution=execution):
+                    runs.setdefault(r.id, r)
     return list(runs.values())
 
 
@@ -984,7 +1071,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     root = workbook.resolve(cfg.runs_root)
-    status = {r.id: run_status(root, r) for r in runs}
+    archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
+    status = {r.id: run_status(root, r, archive) for r in runs}
     counts = {s: sum(v == s for v in status.values()) for s in ("finished", "partial", "new")}
     print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
     if args.status:
@@ -993,7 +1081,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
                        resources=cfg.resources(), threads_per_run=cfg.threads_per_run,
-                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs)
+                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs, archive=archive)
     print(report)
     return 1 if report.failed else 0
 

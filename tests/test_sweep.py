@@ -381,3 +381,37 @@ def test_a_run_locked_by_a_live_process_is_left_alone_and_a_stale_lock_is_taken_
     (d / ".lock").write_text(json.dumps({"host": socket.gethostname(), "pid": dead.pid}))
     report = sweep.run_sweep([run], root, run_fn=toy_train, progress=False)
     assert [r.status for r in report.results] == ["finished"] and not (d / ".lock").exists()
+
+
+def test_archived_runs_are_skipped_and_loaded_on_a_machine_with_an_empty_cache(tmp_path):
+    runs = toy_runs(tmp_path)
+    root, archive = tmp_path / "runs", tmp_path / "results" / "runs"
+    report = sweep.run_sweep(runs, root, run_fn=toy_train, progress=False, archive=archive)
+    assert report.ok and len(report.ran) == 2
+    for r in runs:
+        kept = {p.name for p in sweep.run_dir(archive, r).iterdir()}
+        assert {"run.json", "done.json", "provenance.json", "train.csv", "eval.csv"} <= kept
+        assert "checkpoints" not in kept and not any(n.startswith(".") for n in kept)
+    before = sweep.load_evals(runs, root)
+    # A fresh machine: the run cache is gone, the archive (in git) is there.
+    import shutil
+
+    shutil.rmtree(root)
+    assert [sweep.run_status(root, r) for r in runs] == ["new", "new"]
+    assert [sweep.run_status(root, r, archive) for r in runs] == ["finished", "finished"]
+    again = sweep.run_sweep(runs, root, run_fn=toy_train, progress=False, archive=archive)
+    assert len(again.skipped) == 2 and not again.ran
+    after = sweep.load_evals(runs, root, archive=archive)
+    pd.testing.assert_frame_equal(before, after)
+    assert sweep.load_evals(runs, root).empty  # without the archive nothing is found
+
+
+def test_a_neutral_setting_at_its_neutral_value_keeps_run_ids(tmp_path, monkeypatch):
+    runs = toy_runs(tmp_path, agents=("sharsa",))
+    run = runs[0]
+    before = run.id
+    # A setting added later at its neutral value (here: a made-up training field) is left out.
+    monkeypatch.setitem(sweep.NEUTRAL_SETTINGS, "train", {"new_option": "old behaviour"})
+    same = sweep.Run(**{**run.__dict__, "train": {**run.train, "new_option": "old behaviour"}})
+    other = sweep.Run(**{**run.__dict__, "train": {**run.train, "new_option": "new behaviour"}})
+    assert same.id == before and other.id != before

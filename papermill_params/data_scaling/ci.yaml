@@ -21,3 +21,4 @@ workers: 2
 threads_per_run: 1
 generate_workers: 1
 eval_workers: 1
+runs_archive: null  # ci runs are never kept
