@@ -39,18 +39,37 @@ OBS, GOAL, ACT = 99, 20, 5
 
 
 def matmul_flops_per_second(n: int = 2048, reps: int = 10) -> float:
+    """Dense matmul throughput: the best of a plain ``n x n`` matmul and of the gradient of a
+    4-layer ``1024``-wide GELU chain at batch 1024 (dense matmuls only, FLOPs counted by hand:
+    3 x 4 x 2 x 1024^3). XLA on the CPU runs the second faster than the first, so a plain
+    matmul alone would understate what the machine does and give fractions above 100%."""
+
+    def best_time(f, *args, reps=reps):
+        jax.block_until_ready(f(*args))
+        best = float("inf")
+        for _ in range(3):
+            t = time.perf_counter()
+            for _ in range(reps):
+                out = f(*args)
+            jax.block_until_ready(out)
+            best = min(best, (time.perf_counter() - t) / reps)
+        return best
+
     a = jax.random.normal(jax.random.PRNGKey(0), (n, n))
     b = jax.random.normal(jax.random.PRNGKey(1), (n, n))
-    f = jax.jit(lambda a, b: a @ b)
-    f(a, b).block_until_ready()
-    best = float("inf")
-    for _ in range(3):
-        t = time.perf_counter()
-        for _ in range(reps):
-            out = f(a, b)
-        out.block_until_ready()
-        best = min(best, (time.perf_counter() - t) / reps)
-    return 2 * n**3 / best
+    plain = 2 * n**3 / best_time(jax.jit(lambda a, b: a @ b), a, b)
+
+    m = 1024
+    ws = [0.03 * jax.random.normal(jax.random.PRNGKey(2 + i), (m, m)) for i in range(4)]
+    x = jax.random.normal(jax.random.PRNGKey(9), (m, m))
+
+    def chain(ws, x):
+        for w in ws:
+            x = jax.nn.gelu(x @ w)
+        return (x**2).mean()
+
+    grad = 3 * 4 * 2 * m**3 / best_time(jax.jit(jax.grad(chain)), ws, x, reps=3)
+    return max(plain, grad)
 
 
 def _flops(compiled) -> float | None:
@@ -76,18 +95,23 @@ class _HostBatches:
         return b
 
 
-def bench_agent(name, width, batch, arrays, ds, steps, key, trials=3):
+def bench_agent(name, width, batch, arrays, ds, steps, key, trials=3, warmup=100):
     cls = AGENTS[name]
     cfg = agent_config(name, "puzzle-4x5", actor_hidden=(width,) * 4, value_hidden=(width,) * 4)
     sample = make_sampler(cls, cfg, batch)
     agent = cls.create(key, jax.jit(sample)(key, ds), cfg)
 
-    # Fused: compile on a 1-step call (the trip count is traced).
+    # Fused: compile on a 1-step call (the trip count is traced), then warm up: the first
+    # tens of steps of some agents (SAC+BC) run several times slower on CPU in any loop, so
+    # both loops are timed from the same warmed-up agent.
     chunk = make_chunk(sample)
     t = time.perf_counter()
-    fused_agent = chunk(agent, ds, key, jnp.int32(0), jnp.int32(1))[0]
-    jax.block_until_ready(fused_agent)
+    agent = chunk(agent, ds, key, jnp.int32(0), jnp.int32(1))[0]
+    jax.block_until_ready(agent)
     compile_s = time.perf_counter() - t
+    agent = chunk(agent, ds, key, jnp.int32(1), jnp.int32(warmup))[0]
+    jax.block_until_ready(agent)
+    fused_agent = agent
 
     # Per step: host NumPy sampling + transfer + jitted update. The compiled update also
     # gives the FLOPs of a step (XLA's cost analysis; the sampler's gathers add ~none).
@@ -101,7 +125,7 @@ def bench_agent(name, width, batch, arrays, ds, steps, key, trials=3):
 
     # Alternate the two loops `trials` times (the machine is shared: its load drifts).
     fused, per_step = [], []
-    done = 1
+    done = 1 + warmup
     for _ in range(trials):
         t = time.perf_counter()
         fused_agent = chunk(fused_agent, ds, key, jnp.int32(done), jnp.int32(steps))[0]
@@ -129,6 +153,9 @@ def main(argv=None):
     p.add_argument("--steps-256", type=int, default=40)
     p.add_argument("--steps-1024", type=int, default=4)
     p.add_argument("--trials", type=int, default=3, help="alternating trials of each loop")
+    p.add_argument("--warmup", type=int, default=100, help="steps before timing (width 256)")
+    p.add_argument("--warmup-1024", type=int, default=10, help="steps before timing (width 1024)")
+    p.add_argument("--name", default="agents", help="record name under results/benchmarks/")
     args = p.parse_args(argv)
 
     arrays = make_arrays(args.episodes, 1001, OBS, GOAL, ACT)
@@ -140,15 +167,19 @@ def main(argv=None):
     for width in (int(w) for w in args.sizes.split(",")):
         steps = args.steps_1024 if width >= 1024 else args.steps_256
         for name in args.agents.split(","):
-            r = bench_agent(name, width, width, arrays, ds, steps, key, args.trials)
-            r["fraction_of_matmul_peak"] = (
-                r["flops_per_step"] * r["fused_steps_per_s"] / peak if r["flops_per_step"] else None)
+            peak = max(peak, matmul_flops_per_second())  # the machine is shared: best seen
+            r = bench_agent(name, width, width, arrays, ds, steps, key, args.trials,
+                            args.warmup_1024 if width >= 1024 else args.warmup)
             rows.append(r)
             print(f"{name:8s} [{width}]*4 b{width}: fused {r['fused_steps_per_s']:.2f}/s, "
                   f"per-step {r['per_step_steps_per_s']:.2f}/s (x{r['speedup']:.2f}), "
                   f"{(r['flops_per_step'] or 0) / 1e9:.2f} GFLOP/step, "
-                  f"{100 * (r['fraction_of_matmul_peak'] or 0):.0f}% of matmul peak", flush=True)
+                  f"{(r['flops_per_step'] or 0) * r['fused_steps_per_s'] / 1e9:.1f} GFLOP/s "
+                  f"(matmul so far {peak / 1e9:.1f})", flush=True)
 
+    for r in rows:  # against the best matmul rate seen over the whole run
+        r["fraction_of_matmul_peak"] = (
+            r["flops_per_step"] * r["fused_steps_per_s"] / peak if r["flops_per_step"] else None)
     lines = [
         "# Agent update speed (issue 4)",
         "",
@@ -156,7 +187,11 @@ def main(argv=None):
         "Per-step: host NumPy sampler + `device_put` + jitted `update` per step (the common "
         "loop). Same config (puzzle-4x5 paper settings, widths as listed), same data "
         f"({args.episodes} episodes x 1001 rows, puzzle-4x5 widths), same process. "
-        f"Dense matmul throughput measured here: {peak / 1e9:.1f} GFLOP/s (2048x2048 float32).",
+        f"Dense matmul throughput: {peak / 1e9:.1f} GFLOP/s (float32; the best of a 2048x2048 "
+        "matmul and a [1024]*4 forward+backward chain, measured before every agent: "
+        "`matmul_flops_per_second`). Both loops start from the "
+        f"same agent after {args.warmup} (width 256) / {args.warmup_1024} (width 1024) warm-up "
+        "steps.",
         "",
         "| agent | network / batch | fused steps/s | per-step steps/s | ratio (medians) "
         "| ratio (best of each) | GFLOP/step | % of matmul peak |",
@@ -171,7 +206,7 @@ def main(argv=None):
     lines += ["", f"Each loop timed {args.trials} times, alternating with the other (the machine "
               "is shared and its load drifts); the table gives medians. Steps per timing: "
               f"{args.steps_256} at width 256, {args.steps_1024} at width 1024, after compiling."]
-    _record.write("agents", {"rows": rows, "matmul_flops_per_s": peak, "args": vars(args)},
+    _record.write(args.name, {"rows": rows, "matmul_flops_per_s": peak, "args": vars(args)},
                   "\n".join(lines))
 
 

@@ -51,7 +51,7 @@ class TrainConfig:
     (1, 10, 100, 1000 = 1M .. 1B transitions; None: all)."""
 
     env: str = "puzzle-3x3-play-oraclerep-v0"
-    data: str = "cache/data/puzzle-3x3-play-oraclerep-v0"
+    data: str = "cache/datasets/puzzle-3x3-play-v0"  # where `python -m hr.envs.generate puzzle-3x3` writes
     agent: str = "sharsa"
     shards: int | None = None
     out: str = "cache/runs/default"
