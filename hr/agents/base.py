@@ -66,6 +66,21 @@ class AgentConfig:
 
 
 @dataclasses.dataclass(frozen=True)
+class CriticConfig(AgentConfig):
+    """Agents with an ensemble of ``num_qs`` action-value critics ``Q(s, a, g)`` trained with
+    the loss ``D = value_loss`` (BCE on logits, or squared error), whose targets aggregate the
+    ensemble by ``q_agg`` (min for cube / puzzle, mean for navigation)."""
+
+    value_loss: Literal["bce", "squared"] = "bce"
+    q_agg: Literal["min", "mean"] = "min"
+    num_qs: int = 2
+
+    def validate(self) -> None:
+        super().validate()
+        require(self.num_qs >= 2, "num_qs", "must be >= 2 (an ensemble)")
+
+
+@dataclasses.dataclass(frozen=True)
 class HierarchicalConfig(AgentConfig):
     """Agents trained on hierarchical (n-step) batches (semantics.md section 3)."""
 

@@ -13,28 +13,23 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
 
 import jax
 import jax.numpy as jnp
 
 from hr import losses
-from hr.agents.base import Agent, AgentConfig, prefix
+from hr.agents.base import Agent, CriticConfig, prefix
 from hr.config import require
 from hr.networks import GCValue, VectorField
 
 
 @dataclasses.dataclass(frozen=True)
-class FQLConfig(AgentConfig):
+class FQLConfig(CriticConfig):
     alpha: float = 3.0
-    value_loss: Literal["bce", "squared"] = "bce"
-    q_agg: Literal["min", "mean"] = "min"
-    num_qs: int = 2
     flow_steps: int = 10
 
     def validate(self) -> None:
         super().validate()
-        require(self.num_qs >= 2, "num_qs", "must be >= 2 (an ensemble)")
         require(self.flow_steps >= 1, "flow_steps", "must be >= 1")
 
 

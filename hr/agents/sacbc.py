@@ -13,30 +13,25 @@ the valid value range, a tanh-squashed Gaussian actor with state-dependent std, 
 from __future__ import annotations
 
 import dataclasses
-from typing import Literal
 
 import jax
 import jax.numpy as jnp
 
 from hr import losses
-from hr.agents.base import Agent, AgentConfig, prefix
+from hr.agents.base import Agent, CriticConfig, prefix
 from hr.config import require
 from hr.networks import GaussianActor, GCValue, LogParam
 
 
 @dataclasses.dataclass(frozen=True)
-class SACBCConfig(AgentConfig):
+class SACBCConfig(CriticConfig):
     alpha: float = 0.3  # puzzle-4x5 / 4x6
-    value_loss: Literal["bce", "squared"] = "bce"
-    q_agg: Literal["min", "mean"] = "min"
-    num_qs: int = 2
     target_entropy: float | None = None  # None: -target_entropy_multiplier * dim(A)
     target_entropy_multiplier: float = 0.5
     actor_init_scale: float = 0.01
 
     def validate(self) -> None:
         super().validate()
-        require(self.num_qs >= 2, "num_qs", "must be >= 2 (an ensemble)")
         require(self.alpha >= 0, "alpha", "must be >= 0")
 
 
