@@ -259,3 +259,146 @@ def teaser(points: pd.DataFrame, methods=None, value: str = "success"):
     sns.move_legend(ax, "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
     fig.tight_layout()
     return fig
+
+
+# --------------------------------------------------------------------------------------------
+# Ablations (appendix C: figures sacbc_size and flat_abl): one line or point per *variant*
+# (the ``variant`` column of hr.sweep.load_evals), horizon reduction as the reference.
+# --------------------------------------------------------------------------------------------
+
+REFERENCE_COLOUR = "#1f5fbf"  # the paper's blue line: horizon reduction
+
+
+def _variant_palette(labels) -> dict:
+    cols = sns.color_palette("flare", max(len(labels), 2))
+    return {lab: cols[i] for i, lab in enumerate(labels)}
+
+
+def variant_curves(evals: pd.DataFrame, rows: dict, tasks=None, reference=(), value: str = "success"):
+    """Training curves of variants: one row of panels per entry of ``rows`` (``{title: [variant
+    labels]}``), one column per task; mean and 95% CI over seeds (and dataset sizes, if
+    several). ``reference`` variants (horizon reduction) are drawn dashed blue in every panel."""
+    df = evals.copy()
+    df[value] = 100 * df[value]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    rows = {t: [v for v in labs if v in set(df["variant"])] for t, labs in rows.items()}
+    rows = {t: labs for t, labs in rows.items() if labs}
+    if not rows or not tasks:
+        raise ValueError("variant_curves: no evaluations for the requested variants")
+    reference = [v for v in reference if v in set(df["variant"])]
+    fig, axes = plt.subplots(len(rows), len(tasks), figsize=(4.2 * len(tasks) + 2.4, 2.9 * len(rows)),
+                             squeeze=False, sharey=True)
+    ref_styles = ["--", ":", "-."]
+    for i, (title, labels) in enumerate(rows.items()):
+        pal = _variant_palette(labels)
+        for j, task in enumerate(tasks):
+            ax = axes[i][j]
+            sub = df[(df["task"] == task) & df["variant"].isin(labels)]
+            if len(sub):
+                sns.lineplot(sub, x="step", y=value, hue="variant", hue_order=labels, palette=pal,
+                             errorbar=CI, seed=0, ax=ax, legend=False)
+            for k, ref in enumerate(reference):
+                r = df[(df["task"] == task) & (df["variant"] == ref)]
+                if len(r):
+                    sns.lineplot(r, x="step", y=value, color=REFERENCE_COLOUR, errorbar=CI, seed=0,
+                                 ax=ax, linestyle=ref_styles[k % len(ref_styles)], legend=False)
+            ax.set_ylim(-3, 103)
+            ax.set_title(f"{title}: {task}" if len(tasks) > 1 else title, fontsize=9)
+            ax.set_xlabel("gradient steps" if i == len(rows) - 1 else "")
+            ax.set_ylabel("success (%)" if j == 0 else "")
+        handles = [matplotlib.lines.Line2D([], [], color=pal[lab], label=lab) for lab in labels]
+        handles += [matplotlib.lines.Line2D([], [], color=REFERENCE_COLOUR, label=ref,
+                                            linestyle=ref_styles[k % len(ref_styles)])
+                    for k, ref in enumerate(reference)]
+        axes[i][-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1), frameon=False,
+                           fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def size_scaling(points: pd.DataFrame, counts: pd.DataFrame, families=None, tasks=None, reference=(),
+                 value: str = "success"):
+    """Success against parameter count (log x), one line per network family, one panel per task
+    (figure ``sacbc_size`` as a scaling curve). ``points``: one row per run with ``variant``;
+    ``counts``: ``variant, family, params`` (the parameter counts, read from the models);
+    ``reference`` variants are horizontal blue lines (their mean over seeds) over a band
+    spanning their seeds."""
+    from hr.model_size import count_label
+
+    df = points.merge(counts[["variant", "family", "params"]], on="variant", how="inner")
+    if df.empty:
+        raise ValueError("size_scaling: no points for the counted variants")
+    df[value] = 100 * df[value]
+    families = [f for f in (families or list(dict.fromkeys(counts["family"]))) if f in set(df["family"])]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.6 * len(tasks) + 2.0, 3.6), squeeze=False)
+    pal = dict(zip(families, sns.color_palette("Set2", max(len(families), 3))))
+    for ax, task in zip(axes[0], tasks):
+        sub = df[(df["task"] == task) & df["family"].isin(families)]
+        sns.lineplot(sub, x="params", y=value, hue="family", hue_order=families, palette=pal, marker="o",
+                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
+        for k, ref in enumerate(reference):
+            r = points[(points["task"] == task) & (points["variant"] == ref)][value] * 100
+            if len(r):
+                m = float(r.mean())
+                lo, hi = (float(r.min()), float(r.max())) if len(r) > 1 else (m, m)
+                ax.axhline(m, color=REFERENCE_COLOUR, ls=["--", ":", "-."][k % 3], lw=1.5,
+                           label=f"{ref} (reference)")
+                ax.axhspan(lo, hi, color=REFERENCE_COLOUR, alpha=0.08, lw=0)
+        ax.set_xscale("log")
+        ticks = sorted(set(int(p) for p in sub["params"]))
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([count_label(t) for t in ticks], rotation=35, ha="right", fontsize=8)
+        ax.minorticks_off()
+        ax.set_ylim(-3, 103)
+        ax.set_title(task)
+        ax.set_xlabel("parameters (with target networks)")
+        ax.set_ylabel("success (%), last three evaluations" if ax is axes[0][0] else "")
+    handles, labels = axes[0][-1].get_legend_handles_labels()
+    if axes[0][-1].get_legend() is not None:
+        axes[0][-1].get_legend().remove()
+    axes[0][-1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1), frameon=False, fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def variant_bars(points: pd.DataFrame, groups: dict, value: str = "success", reference=(), tasks=None,
+                 ylabel: str = "success (%), last three evaluations"):
+    """Success per variant as bars: one panel per entry of ``groups`` (``{title: [variant
+    labels]}``) and one row of panels per task; bar = mean over seeds with its 95% bootstrap
+    CI, dots = the seeds. ``reference`` variants (horizon reduction) are added to every panel
+    as blue bars. ``points``: one row per run with a ``variant`` column (e.g.
+    :func:`hr.tables.last_k_average` with ``variant`` among its keys)."""
+    df = points.copy()
+    df[value] = 100 * df[value]
+    have = set(df["variant"])
+    groups = {t: [v for v in labs if v in have] for t, labs in groups.items()}
+    groups = {t: labs for t, labs in groups.items() if labs}
+    reference = [v for v in reference if v in have]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    if not groups or not tasks:
+        raise ValueError("variant_bars: no points for the requested variants")
+    width = max(len(labs) + len(reference) for labs in groups.values())
+    fig, axes = plt.subplots(len(tasks), len(groups), squeeze=False, sharey=True,
+                             figsize=(max(2.4, 0.75 * width + 0.9) * len(groups) + 0.4, 3.5 * len(tasks)))
+    for i, task in enumerate(tasks):
+        for j, (title, labels) in enumerate(groups.items()):
+            ax = axes[i][j]
+            order = [*labels, *[r for r in reference if r not in labels]]
+            pal = {**_variant_palette(labels), **{r: REFERENCE_COLOUR for r in reference}}
+            if labels:
+                pal[labels[0]] = "#9a9a9a"  # the first of a group: the default it is compared with
+            sub = df[(df["task"] == task) & df["variant"].isin(order)]
+            sns.barplot(sub, x="variant", y=value, order=order, hue="variant", hue_order=order,
+                        palette=pal, errorbar=CI, seed=0, capsize=0.15, ax=ax, legend=False)
+            sns.stripplot(sub, x="variant", y=value, order=order, color="k", size=3, alpha=0.6,
+                          ax=ax, legend=False)
+            ax.set_ylim(0, 103)
+            ax.set_title(title if len(tasks) == 1 else f"{title}: {task}", fontsize=9)
+            ax.set_xlabel("")
+            ax.set_ylabel(ylabel if j == 0 else "")
+            ax.tick_params(axis="x", labelrotation=35, labelsize=8)
+            for tick in ax.get_xticklabels():
+                tick.set_ha("right")
+    fig.tight_layout()
+    return fig

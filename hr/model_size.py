@@ -1,0 +1,227 @@
+"""The model-size ablation (figure ``sacbc_size``, rows 1-2 of ``flat_abl``): its ladder of
+networks and parameter counts read from the models themselves.
+
+Paper, section 4 and appendix C ("Larger networks", "Transformers"): SAC+BC with wider and
+deeper MLPs "up to 35x larger models with 591M parameters", residual MLPs (ResMLPs) of the same
+widths, the largest trained with lr 1e-4 instead of 3e-4, and two Transformers on vector inputs
+with ``(T_r, T_l, T_k, T_n, T_m) = (2048, 16, 128, 4, 128)`` (3M parameters) and
+``(2048, 8, 256, 10, 1024)`` (41M; batch 256).
+
+The paper does not list the intermediate rungs; :func:`paper_ladder` is ours: the default
+``[1024] * 4``, twice and four times as wide, then twice as deep, ``[4096] * 8``. The paper's
+sizes come out when an agent's parameters are counted **with its target networks** (the
+parameters it holds, optimizer state aside): SAC+BC ``[1024] * 4`` holds 16.5M on puzzle-4x6,
+``[4096] * 8`` holds 590.7M (the paper's 591M, 35.7x), the Transformers 3.5M and 41.2M
+(:func:`param_counts` returns both this total and the trainable count without the targets).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+__all__ = ["PAPER_TRANSFORMERS", "LARGEST_LR", "ladder", "paper_ladder", "ladder_variants",
+           "task_dims", "example_batch", "param_counts", "count_label", "family_of",
+           "architecture", "count_frame", "count_tables", "FAMILIES"]
+
+# Appendix C: (T_r, T_l, T_k, T_n, T_m); the larger one ran with batch 256.
+PAPER_TRANSFORMERS = {"Transformer 3M": (2048, 16, 128, 4, 128),
+                      "Transformer 41M": (2048, 8, 256, 10, 1024)}
+LARGEST_LR = 1e-4  # appendix C: the largest (591M) model's learning rate (default 3e-4)
+_LABEL = {"mlp": "MLP", "resmlp": "ResMLP"}
+
+
+def rung_name(network: str, width: int, depth: int) -> str:
+    """``'MLP [1024]x4'``: the variant label of one rung of the ladder."""
+    return f"{_LABEL[network]} [{width}]x{depth}"
+
+
+def ladder(mlp: Sequence[Sequence[int]] = (), resmlp: Sequence[Sequence[int]] = (),
+           transformers: Mapping[str, Sequence[int]] | None = None,
+           low_lr: Sequence[str] = (), lr: float = LARGEST_LR) -> dict[str, dict]:
+    """``{name: agent overrides}`` for MLPs and ResMLPs of the given ``(width, depth)`` pairs and
+    Transformers of the given dims; the rungs named in ``low_lr`` also get ``lr``."""
+    out: dict[str, dict] = {}
+    for network, rungs in (("mlp", mlp), ("resmlp", resmlp)):
+        for width, depth in rungs:
+            hidden = [int(width)] * int(depth)
+            out[rung_name(network, width, depth)] = {"network": network, "actor_hidden": list(hidden),
+                                                     "value_hidden": list(hidden)}
+    for name, dims in (transformers or {}).items():
+        out[name] = {"network": "transformer", "transformer_dims": [int(d) for d in dims]}
+    for name in low_lr:
+        if name not in out:
+            raise KeyError(f"low_lr names '{name}', which is not a rung: {list(out)}")
+        out[name]["lr"] = float(lr)
+    return out
+
+
+def paper_ladder() -> dict[str, dict]:
+    """The paper-scale ladder: MLPs ``[1024]x4`` (the default), ``[2048]x4``, ``[4096]x4``,
+    ``[4096]x8`` (591M, lr 1e-4); ResMLPs of the same three widths, ``[W]xD`` having ``D``
+    residual blocks of two dense layers each (the reference code's convention): ``[1024]x4``
+    (43M), ``[2048]x4`` (170M) and ``[4096]x3`` (507M, lr 1e-4; four blocks would be 675M,
+    beyond the paper's largest model, 591M); and the two Transformers."""
+    return ladder(mlp=[(1024, 4), (2048, 4), (4096, 4), (4096, 8)],
+                  resmlp=[(1024, 4), (2048, 4), (4096, 3)],
+                  transformers=PAPER_TRANSFORMERS,
+                  low_lr=[rung_name("mlp", 4096, 8), rung_name("resmlp", 4096, 3)])
+
+
+def ladder_variants(rungs: Mapping[str, Mapping[str, Any]], methods: Sequence[str] = ("sacbc",),
+                    train: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, dict]:
+    """The ladder as :class:`hr.sweep.StudyConfig` ``variants``: ``{name: {"methods", "agent",
+    "train"}}`` (``train`` maps a rung's name to its training overrides, e.g. the large
+    Transformer's ``{"batch_size": 256}``)."""
+    return {name: {"methods": list(methods), "agent": dict(over),
+                   **({"train": dict(train[name])} if train and name in train else {})}
+            for name, over in rungs.items()}
+
+
+@functools.cache
+def task_dims(task: str) -> tuple[int, int, int]:
+    """``(observation, action, goal)`` dims of a task's ``oraclerep`` environment (``'puzzle-3x3'``
+    or a dataset name), from OGBench's environment and its task goals."""
+    from hr.envs.ogbench_envs import make_env
+    from hr.sweep import dataset_name_for_task
+
+    name = task if task.endswith(tuple(f"-v{k}" for k in range(10))) else dataset_name_for_task(task)
+    env = make_env(name)
+    try:
+        obs, info = env.reset(options=dict(task_id=1))
+        return int(len(obs)), int(env.action_space.shape[0]), int(len(info["goal"]))
+    finally:
+        env.close()
+
+
+def example_batch(agent: str, config, dims: tuple[int, int, int], batch_size: int = 2):
+    """A batch of the agent's own sampler (flat or hierarchical) from a small synthetic dataset
+    with the given ``(observation, action, goal)`` dims: what ``Agent.create`` is shown."""
+    import jax
+    import numpy as np
+
+    from hr.agents import AGENTS
+    from hr.data import from_episodes
+    from hr.train import make_sampler
+
+    obs_dim, act_dim, goal_dim = dims
+    episodes, length = 2, 128
+    rng = np.random.default_rng(0)
+    terminals = np.zeros(episodes * length)
+    terminals[length - 1::length] = 1
+    data = from_episodes(rng.normal(size=(episodes * length, obs_dim)), terminals,
+                         rng.uniform(-1, 1, size=(episodes * length, act_dim)),
+                         goal_reps=rng.normal(size=(episodes * length, goal_dim)))
+    return make_sampler(AGENTS[agent], config, batch_size)(jax.random.PRNGKey(0), data)
+
+
+def param_counts(agent: str, task: str, overrides: Mapping[str, Any] | None = None,
+                 dims: tuple[int, int, int] | None = None, concrete: bool = False) -> dict[str, int]:
+    """Parameters of agent ``agent`` on ``task`` with config ``overrides``, counted from the model.
+
+    The agent is created (:meth:`Agent.create`) on an example batch of the task's dims
+    (``dims`` or :func:`task_dims`) and its parameter leaves summed. By default the creation is
+    abstract (``jax.eval_shape``: shapes only, so a 591M model costs no memory); ``concrete``
+    really initialises it. Returns ``{network: count}`` for the trained networks,
+    ``{"target/<network>": count}`` for the target copies, ``trainable`` (the sum of the former)
+    and ``total`` (trainable + targets: what the paper's sizes count).
+    """
+    import jax
+
+    from hr.agents import AGENTS, agent_config
+    from hr.networks import param_count
+
+    cfg = agent_config(agent, task, **dict(overrides or {}))
+    batch = example_batch(agent, cfg, dims or task_dims(task))
+
+    def create(key):
+        return AGENTS[agent].create(key, batch, cfg)
+
+    key = jax.random.PRNGKey(0)
+    model = create(key) if concrete else jax.eval_shape(create, key)
+    counts = {name: param_count(p) for name, p in model.params.items()}
+    targets = {f"target/{name}": param_count(p) for name, p in model.target_params.items()}
+    trainable = sum(counts.values())
+    return {**counts, **targets, "trainable": trainable, "total": trainable + sum(targets.values())}
+
+
+def count_label(n: float) -> str:
+    """``590_680_079 -> '591M'``, ``3_493_000 -> '3.5M'``, ``41_000 -> '41K'``."""
+    for scale, suffix in ((1e9, "B"), (1e6, "M"), (1e3, "K")):
+        if n >= scale:
+            v = n / scale
+            return f"{v:.1f}{suffix}" if v < 10 else f"{v:.0f}{suffix}"
+    return str(int(n))
+
+
+FAMILIES = {"mlp": "MLP", "resmlp": "ResMLP", "transformer": "Transformer"}
+
+
+def family_of(agent: str, agent_config: Mapping[str, Any]) -> str:
+    """``'MLP'``, ``'ResMLP'`` or ``'Transformer'`` for SAC+BC (and any flat method) runs;
+    ``'horizon reduction'`` for the reference methods (n-SAC+BC, SHARSA, ...)."""
+    from hr.tables import HORIZON_REDUCTION_METHODS
+
+    if agent in HORIZON_REDUCTION_METHODS:
+        return "horizon reduction"
+    return FAMILIES[agent_config.get("network", "mlp")]
+
+
+def architecture(agent_config: Mapping[str, Any]) -> str:
+    """The network in words: ``'[1024]x4'`` or ``'T=(2048, 16, 128, 4, 128)'``."""
+    if agent_config.get("network", "mlp") == "transformer":
+        return "T=(" + ", ".join(str(d) for d in agent_config["transformer_dims"]) + ")"
+    hidden = list(agent_config["value_hidden"])
+    if len(set(hidden)) == 1:
+        return f"[{hidden[0]}]x{len(hidden)}"
+    return str(hidden)
+
+
+def count_frame(runs):
+    """One row per ``(task, variant)`` of the runs: method, family, architecture, learning rate,
+    and the parameter counts of :func:`param_counts` (``params`` = the total with targets)."""
+    import pandas as pd
+
+    rows, seen = [], set()
+    for r in runs:
+        if (r.task, r.variant) in seen:
+            continue
+        seen.add((r.task, r.variant))
+        counts = param_counts(r.agent, r.task, dict(r.agent_config))
+        nets = {k: v for k, v in counts.items() if k not in ("trainable", "total")}
+        rows.append({"task": r.task, "variant": r.variant, "method": r.agent,
+                     "family": family_of(r.agent, r.agent_config),
+                     "architecture": architecture(r.agent_config), "lr": r.agent_config["lr"],
+                     "batch_size": r.train["batch_size"], "params": counts["total"],
+                     "trainable": counts["trainable"],
+                     "networks": ", ".join(f"{k} {count_label(v)}" for k, v in nets.items() if v > 1)})
+    return pd.DataFrame(rows)
+
+
+def count_tables(counts) -> tuple[str, str]:
+    """The parameter counts as Markdown and LaTeX tables (exact numbers and rounded)."""
+    cols = ["task", "variant", "method", "architecture", "lr", "batch_size", "params", "trainable"]
+    head = ["task", "variant", "method", "network", "lr", "batch", "parameters (with targets)",
+            "trainable"]
+
+    def cells(row):
+        return [str(row.task), str(row.variant), str(row.method), str(row.architecture), f"{row.lr:g}",
+                str(row.batch_size), f"{row.params:,} ({count_label(row.params)})",
+                f"{row.trainable:,} ({count_label(row.trainable)})"]
+
+    body = [cells(row) for row in counts[cols].itertuples(index=False)]
+    md = "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+                   + ["| " + " | ".join(c) + " |" for c in body]) + "\n"
+
+    def esc(s):
+        return s.replace("_", r"\_").replace("%", r"\%").replace("&", r"\&").replace("#", r"\#")
+
+    tex = ["\\begin{table}[h]", "\\centering", "\\small", "\\begin{tabular}{" + "l" * 4 + "r" * 4 + "}",
+           "\\toprule", " & ".join(head) + " \\\\", "\\midrule"]
+    tex += [" & ".join(esc(c) for c in row) + " \\\\" for row in body]
+    tex += ["\\bottomrule", "\\end{tabular}",
+            "\\caption{SAC+BC networks of the model-size ablation and their parameter counts, "
+            "read from the models (with the target critics).}", "\\label{table:model_size_params}",
+            "\\end{table}"]
+    return md, "\n".join(tex) + "\n"

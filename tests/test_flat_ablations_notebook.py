@@ -1,0 +1,125 @@
+"""flat_ablations as a user meets it: presets, the paper's ablations, runs shared with
+data_scaling, a full `ci` run."""
+
+import json
+
+import pandas as pd
+import papermill
+import pytest
+import yaml
+
+from hr import sweep, workbook
+from hr.config import build
+from hr.sweep import StudyConfig
+
+NB = workbook.ROOT / "notebooks" / "flat_ablations.ipynb"
+FIGURES = ["flat_abl", "flat_abl_bars"]
+TABLES = ["results_flat_abl"]
+DATA_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size", "steps",
+             "eval_interval", "eval_episodes", "eval_max_steps", "hidden", "seeds", "common_overrides",
+             "agent_overrides", "train_overrides")
+
+
+def preset(name, notebook="flat_ablations"):
+    return build(StudyConfig, workbook.load_preset(notebook, name))
+
+
+def by_variant(runs):
+    return {r.variant: r for r in runs}
+
+
+def test_notebook_parameters_are_the_config_fields():
+    assert workbook.notebook_parameters(NB) == set(StudyConfig.__dataclass_fields__)
+
+
+def test_cpu_preset_is_the_notebook_default():
+    defaults = {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(NB)).items()}
+    cpu = yaml.safe_load(workbook.preset_path("flat_ablations", "cpu").read_text())
+    for key, value in cpu.items():
+        assert build(StudyConfig, {key: value}) == build(StudyConfig, {key: defaults[key]}), key
+    assert build(StudyConfig, defaults) == preset("cpu")
+
+
+@pytest.mark.parametrize("name", ["ci", "cpu", "paper"])
+def test_presets_are_valid_and_resolve_to_runs(name):
+    cfg = preset(name)
+    runs = sweep.study_runs(cfg)
+    assert len({r.id for r in runs}) == len(runs) > 0
+    assert {r.variant for r in runs} == set(cfg.variants)  # no two variants are the same run
+
+
+def ablation_checks(runs, default_batch, default_steps):
+    v = by_variant(runs)
+    base = v["SAC+BC (default)"]
+    assert base.agent == "sacbc" and v["FQL"].agent == "fql"
+    assert v["10 critics"].agent_config["num_qs"] == 10 and base.agent_config["num_qs"] == 2
+    assert v["weight decay 0.01"].agent_config["weight_decay"] == 0.01 and base.agent_config["weight_decay"] == 0
+    assert v["lr 1e-4"].agent_config["lr"] == 1e-4 < base.agent_config["lr"] == 3e-4
+    assert v["tau 0.001"].agent_config["tau"] == 0.001 < base.agent_config["tau"] == 0.005
+    assert base.train["batch_size"] == default_batch and base.train["steps"] == default_steps
+    larger = [r for r in runs if r.train["batch_size"] > default_batch]
+    assert len({r.variant for r in larger}) == 1 and larger[0].agent == "sacbc"
+    longer = [r for r in runs if r.train["steps"] > default_steps]
+    assert {r.train["steps"] for r in longer} == {5 * default_steps} and longer[0].agent == "sacbc"
+    # Each ablation changes one thing: its config differs from the default's only there.
+    for name in ("10 critics", "weight decay 0.01", "lr 1e-4", "tau 0.001"):
+        diff = {k for k in base.agent_config if base.agent_config[k] != v[name].agent_config[k]}
+        assert len(diff) == 1 and v[name].train == base.train, name
+    assert {v["n-SAC+BC"].agent, v["SHARSA"].agent} == {"nsacbc", "sharsa"}
+
+
+def test_cpu_preset_shares_data_scalings_runs():
+    cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
+    for key in DATA_KEYS:
+        assert getattr(cpu, key) == getattr(ds, key), key
+    assert cpu.sizes == (10,) and cpu.seeds == 2
+    runs = sweep.study_runs(cpu)
+    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
+    for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
+        mine = [r for r in runs if r.variant == v]
+        assert len(mine) == 2 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
+    ablation_checks(runs, 256, 25_000)
+
+
+def test_paper_preset_is_the_papers_ablation():
+    cfg = preset("paper")
+    runs = sweep.study_runs(cfg)
+    assert len(runs) == len(cfg.variants) * 4 * 4
+    assert {r.task for r in runs} == {"cube-octuple", "puzzle-4x5", "puzzle-4x6", "humanoidmaze-giant"}
+    assert {r.size for r in runs} == {1_001_000_000, 1_000_250_000}  # the 1B datasets
+    for task in cfg.tasks:
+        ablation_checks([r for r in runs if r.task == task and r.seed == 0], 1024, 5_000_000)
+    for r in runs:
+        assert r.agent_config["value_hidden"] == [1024] * 4
+        assert (r.train["eval_interval"], r.train["eval_episodes"]) == (250_000, 15)
+    fql = [r for r in runs if r.agent == "fql"]
+    assert {r.agent_config["alpha"] for r in fql} == {3}
+    assert max(r.train["steps"] for r in runs) == 25_000_000
+
+
+@pytest.mark.slow
+def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
+    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
+              "dataset_root": str(tmp_path / "datasets")}
+    out = workbook.run("flat_ablations", "ci", params, progress=False)
+    assert out == tmp_path / "results" / "flat_ablations" / "ci"
+    for fig in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    cfg = preset("ci")
+    for name in TABLES:
+        long = pd.read_csv(out / f"{name}.csv")
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert set(long.method) == set(cfg.variants) and long["mean"].between(0, 1).all()
+        assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
+        assert "| task | size |" in (out / f"{name}.md").read_text()
+    evals = pd.read_csv(out / "evals.csv")
+    assert evals.run.nunique() == len(cfg.variants)
+    points = pd.read_csv(out / "points.csv")
+    assert len(points) == len(cfg.variants)
+    assert points.set_index("variant").loc["5x steps (1K)", "last_step"] == 1000
+    status = pd.read_csv(out / "sweep_status.csv")
+    assert (status.status == "finished").all()
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["preset"] == "ci" and len(prov["run_ids"]) == len(cfg.variants)
+    assert (out / "flat_ablations.ipynb").exists()

@@ -1,0 +1,119 @@
+"""model_size as a user meets it: presets, the paper's ladder, runs shared with data_scaling,
+a full `ci` run."""
+
+import json
+
+import pandas as pd
+import papermill
+import pytest
+import yaml
+
+from hr import model_size, sweep, workbook
+from hr.config import build
+from hr.sweep import StudyConfig
+
+NB = workbook.ROOT / "notebooks" / "model_size.ipynb"
+FIGURES = ["size_scaling", "sacbc_size", "flat_abl_size", "model_size_bars"]
+TABLES = ["results_model_size"]
+DATA_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size", "steps",
+             "eval_interval", "eval_episodes", "eval_max_steps", "hidden", "seeds", "common_overrides",
+             "agent_overrides", "train_overrides")
+
+
+def preset(name, notebook="model_size"):
+    return build(StudyConfig, workbook.load_preset(notebook, name))
+
+
+def test_notebook_parameters_are_the_config_fields():
+    assert workbook.notebook_parameters(NB) == set(StudyConfig.__dataclass_fields__)
+
+
+def test_cpu_preset_is_the_notebook_default():
+    defaults = {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(NB)).items()}
+    cpu = yaml.safe_load(workbook.preset_path("model_size", "cpu").read_text())
+    for key, value in cpu.items():
+        assert build(StudyConfig, {key: value}) == build(StudyConfig, {key: defaults[key]}), key
+    assert build(StudyConfig, defaults) == preset("cpu")
+
+
+@pytest.mark.parametrize("name", ["ci", "cpu", "paper"])
+def test_presets_are_valid_and_resolve_to_runs(name):
+    cfg = preset(name)
+    runs = sweep.study_runs(cfg)
+    assert len({r.id for r in runs}) == len(runs) > 0
+    assert {r.variant for r in runs} == set(cfg.variants)  # no two variants are the same run
+
+
+def test_cpu_preset_shares_data_scalings_runs():
+    cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
+    for key in DATA_KEYS:
+        assert getattr(cpu, key) == getattr(ds, key), key
+    assert cpu.sizes == (10,) and cpu.seeds == 2
+    runs = sweep.study_runs(cpu)
+    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
+    default = [r for r in runs if r.variant == "MLP [128]x3"]
+    assert len(default) == 2
+    for r in default:
+        assert r.id == ds_ids["sacbc", 10, r.seed]
+    for v, agent in (("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
+        for r in (r for r in runs if r.variant == v):
+            assert r.id == ds_ids[agent, 10, r.seed]
+    # A ladder of small networks: MLPs, ResMLPs and Transformers, all SAC+BC.
+    networks = {r.agent_config["network"] for r in runs if r.agent == "sacbc"}
+    assert networks == {"mlp", "resmlp", "transformer"}
+    assert all(max(r.agent_config["value_hidden"]) <= 512 for r in runs)
+
+
+def test_paper_preset_is_the_papers_ablation():
+    cfg = preset("paper")
+    expected = model_size.ladder_variants(model_size.paper_ladder(), train={"Transformer 41M": {"batch_size": 256}})
+    expected.update({"n-SAC+BC": {"methods": ["nsacbc"]}, "SHARSA": {"methods": ["sharsa"]}})
+    assert cfg.variants == expected
+    runs = sweep.study_runs(cfg)
+    assert len(runs) == len(expected) * 4 * 4
+    assert {r.task for r in runs} == {"cube-octuple", "puzzle-4x5", "puzzle-4x6", "humanoidmaze-giant"}
+    assert {r.size for r in runs} == {1_001_000_000, 1_000_250_000}  # the 1B datasets
+    by = {(r.task, r.variant): r for r in runs}
+    for r in runs:
+        assert (r.train["eval_interval"], r.train["eval_episodes"], r.train["steps"]) == (250_000, 15, 5_000_000)
+        assert r.train["batch_size"] == (256 if r.variant == "Transformer 41M" else 1024)
+        assert r.agent_config["lr"] == (1e-4 if r.variant in ("MLP [4096]x8", "ResMLP [4096]x3") else 3e-4)
+    assert by["puzzle-4x6", "MLP [1024]x4"].agent_config["value_hidden"] == [1024] * 4
+    assert by["puzzle-4x6", "SHARSA"].agent_config["value_hidden"] == [1024] * 4
+    assert by["cube-octuple", "MLP [4096]x8"].agent_config["alpha"] == 10
+    big = model_size.param_counts("sacbc", "puzzle-4x6", by["puzzle-4x6", "MLP [4096]x8"].agent_config,
+                                  dims=(115, 5, 24))
+    assert round(big["total"] / 1e6) == 591
+
+
+@pytest.mark.slow
+def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
+    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
+              "dataset_root": str(tmp_path / "datasets")}
+    out = workbook.run("model_size", "ci", params, progress=False)
+    assert out == tmp_path / "results" / "model_size" / "ci"
+    for fig in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    cfg = preset("ci")
+    for name in TABLES:
+        long = pd.read_csv(out / f"{name}.csv")
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert set(long.method) == set(cfg.variants) and long["mean"].between(0, 1).all()
+        assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
+        assert "| task | size |" in (out / f"{name}.md").read_text()
+    counts = pd.read_csv(out / "param_counts.csv")
+    assert list(counts.variant) == list(cfg.variants)
+    row = counts.set_index("variant").loc["MLP [32]x2"]
+    assert row.params == model_size.param_counts("sacbc", "puzzle-3x3", {"actor_hidden": [32, 32],
+                                                                        "value_hidden": [32, 32]})["total"]
+    assert "MLP [32]x2" in (out / "param_counts.md").read_text()
+    assert r"\begin{tabular}" in (out / "param_counts.tex").read_text()
+    evals = pd.read_csv(out / "evals.csv")
+    assert evals.run.nunique() == len(cfg.variants)
+    status = pd.read_csv(out / "sweep_status.csv")
+    assert (status.status == "finished").all()
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["preset"] == "ci" and len(prov["run_ids"]) == len(cfg.variants)
+    assert prov["param_counts"]["puzzle-3x3 / MLP [32]x2"] == row.params
+    assert (out / "model_size.ipynb").exists()
