@@ -81,6 +81,36 @@ def expectile_loss(diff: jnp.ndarray, expectile: float, adv: jnp.ndarray | None 
     return weight * jnp.square(diff)
 
 
+def expectile_value_loss(pred: jnp.ndarray, target: jnp.ndarray, kind: str,
+                         expectile: float) -> jnp.ndarray:
+    """IQL's value loss in either value parameterisation (SHARSA's ``value_learning='iql'``):
+
+    - ``kind='squared'``: ``E[ l^2_kappa(Q - V) ] = E[ |kappa - 1[Q < V]| (Q - V)^2 ]``;
+    - ``kind='bce'`` (``pred`` a logit, ``V = sigma(pred)``, ``Q`` a probability):
+      ``E[ |kappa - 1[Q < V]| BCE(V, Q) ]``, the expectile-weighted BCE.
+
+    Why the weighted BCE: ``d BCE(sigma(x), Q) / dx = sigma(x) - Q = V - Q``, so the weighted
+    loss's stationary point, ``E[|kappa - 1[Q < V]| (V - Q)] = 0``, is that of the expectile
+    regression on probabilities: ``V`` goes to the ``kappa``-expectile of ``Q`` over the data,
+    as in IQL, while keeping BCE's emphasis on small values. ``kappa = 0.5`` is half of
+    :func:`value_loss` (plain SARSA). The weight's side is ``Q >= V`` (weight ``kappa``), with
+    ``V`` a constant there (as in :func:`expectile_loss`, ``diff = Q - V``). ``pred`` may carry
+    a leading ensemble axis (summed over members, averaged over the batch, as
+    :func:`value_loss`).
+    """
+    if kind == "bce":
+        v = jax.lax.stop_gradient(jax.nn.sigmoid(pred))
+        weight = jnp.where(target >= v, expectile, 1.0 - expectile)
+        per = weight * bce_with_logits(pred, target)
+    elif kind == "squared":
+        per = expectile_loss(target - pred, expectile)
+    else:
+        raise ValueError(f"unknown value loss '{kind}' (known: bce, squared)")
+    if pred.ndim > jnp.ndim(target):
+        return per.mean(axis=tuple(range(1, per.ndim))).sum()
+    return per.mean()
+
+
 # --------------------------------------------------------------------------------------------
 # Targets
 # --------------------------------------------------------------------------------------------

@@ -10,6 +10,10 @@ with low-level goals ``w`` drawn with the value ratios but geometric offsets at
 ``gamma_tilde`` and the one-step reward / mask of section 2 (``low_value_goals``,
 ``low_value_rewards``, ``low_value_masks``; semantics.md section 3). Acting: rejection
 sampling at both levels, ``N`` subgoals scored by ``Q^h`` then ``N`` actions scored by ``Q^l``.
+
+SHARSA's ablation options carry over: ``value_learning='iql'`` fits both ``V^h`` and ``V^l``
+with the expectile-weighted loss (:meth:`SHARSA.fit_value`), and ``high_extraction`` replaces
+the high level's rejection sampling (the low level keeps its own).
 """
 
 from __future__ import annotations
@@ -51,15 +55,16 @@ class DSHARSA(SHARSA):
                                   config.transformer_dims),
         }
         low_args = {"low_value": (obs, goal), "low_critic": (obs, goal, act)}
-        return cls._build(key, config, {**nets, **value_nets, **low_nets},
-                          {**args, **value_args, **low_args}, dims)
+        ext_nets, ext_args = cls._extraction_nets(example_batch, config)
+        return cls._build(key, config, {**nets, **value_nets, **low_nets, **ext_nets},
+                          {**args, **value_args, **low_args, **ext_args}, dims)
 
     def low_value_loss(self, params, batch):
         """``D(V^l(s_h, w), Q_bar^l(s_h, a_h, w))``: towards the target low critic."""
         s, w, a = batch["observations"], batch["low_value_goals"], batch["actions"]
         q = losses.aggregate(self.value_of(self.target("low_critic", s, w, a)), self.config.q_agg)
         v = self.net("low_value", s, w, params=params)
-        loss = losses.value_loss(v, q, self.config.value_loss)
+        loss = self.fit_value(v, q)
         return loss, {"loss": loss, "v_mean": self.value_of(v).mean()}
 
     def low_critic_loss(self, params, batch):
@@ -81,7 +86,7 @@ class DSHARSA(SHARSA):
 
     def sample_actions(self, observations, goals, key, temperature: float = 1.0):
         high_key, low_key = jax.random.split(key)
-        subgoals = self.best_subgoal(observations, goals, high_key)
+        subgoals = self.choose_subgoal(observations, goals, high_key, temperature)
         n = self.config.num_samples
         candidates = self.sample_low_actions(observations, subgoals, low_key, n)
         s = jnp.broadcast_to(observations, (n, *observations.shape))
