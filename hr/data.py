@@ -19,6 +19,7 @@ Nothing here writes to a dataset folder.
 
 from __future__ import annotations
 
+import functools
 import re
 import threading
 import time
@@ -47,6 +48,7 @@ __all__ = [
     "final_indices",
     "to_device",
     "from_episodes",
+    "singletask_components",
 ]
 
 ACTION_CLIP = 1.0 - 1e-5
@@ -256,6 +258,32 @@ def compact(terminals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(t + shifted, 1.0).astype(np.float32), valids.astype(np.float32)
 
 
+@functools.cache
+def _relabel_env(dataset_name: str):
+    """The single-task env whose fixed task labels a shard's rewards (made once per name) and
+    a lock: ``relabel_dataset`` resets it, and shards are prepared in a worker thread."""
+    from hr.envs.ogbench_envs import make_env
+
+    return make_env(dataset_name), threading.Lock()
+
+
+def singletask_components(dataset_name: str) -> int:
+    """``K``, the number of parts a single-task reward counts (OGBench ``relabel_dataset``):
+    the reward of a row is ``(number of parts at their target) - K`` in ``[-K, 0]``; puzzle
+    ``RxC``: ``R * C`` buttons, cube: the number of cubes, ``*maze``: 1 (at the goal or not)."""
+    from hr.envs.ogbench_envs import parse_dataset_name
+
+    parsed = parse_dataset_name(dataset_name)
+    if parsed.domain == "puzzle":
+        rows, cols = parsed.task.split("-")[1].split("x")
+        return int(rows) * int(cols)
+    if parsed.domain == "cube":
+        return _num_cubes(dataset_name)
+    if parsed.domain.endswith("maze"):
+        return 1
+    raise DatasetError(f"{dataset_name}: no single-task reward defined for '{parsed.domain}'")
+
+
 def load_shard(
     path: str | Path,
     dataset_name: str | None = None,
@@ -303,11 +331,13 @@ def load_shard(
     if dataset_name is not None and "singletask" in dataset_name.split("-"):
         from ogbench.relabel_utils import relabel_dataset
 
-        from hr.envs.ogbench_envs import make_env
-
-        env = env if env is not None else make_env(dataset_name)
         info = {k: raw[k] for k in ("qpos", "button_states") if k in raw}
-        relabel_dataset(dataset_name, env, info)  # the name only selects the domain
+        if env is not None:
+            relabel_dataset(dataset_name, env, info)  # the name only selects the domain
+        else:  # one env per name and process: a shard rotation would otherwise make one per shard
+            env, lock = _relabel_env(dataset_name)
+            with lock:
+                relabel_dataset(dataset_name, env, info)
         out["rewards"], out["masks"] = info["rewards"], info["masks"]
     if compact_form:
         out["terminals"], out["valids"] = compact(raw["terminals"])
@@ -345,6 +375,11 @@ class DeviceDataset:
     goal_reps: jax.Array  # [N, goal_dim] float32
     final_idx: jax.Array  # [N] int32
     valid_idx: jax.Array  # [num_valid] int32
+    # Single-task (``*-singletask-*``) shards only: OGBench's per-row reward of the fixed task
+    # (``relabel_dataset``: ``#parts at target - K``, of the row's own state) and
+    # ``mask = 1 - success``; None for goal-conditioned data (hr.sampling.sample_reward_*).
+    rewards: jax.Array | None = None  # [N] float32
+    masks: jax.Array | None = None  # [N] float32
 
     @property
     def size(self) -> int:
@@ -384,6 +419,9 @@ def to_device(arrays: dict[str, np.ndarray], device=None) -> DeviceDataset:
     }
     if "oracle_reps" in arrays:
         host["goal_reps"] = arrays["oracle_reps"]
+    for k in ("rewards", "masks"):
+        if k in arrays:
+            host[k] = np.asarray(arrays[k], np.float32)
     dev = jax.device_put(host, device)
     goal = dev.pop("goal_reps", dev["observations"])
     ds = DeviceDataset(goal_reps=goal, **dev)
@@ -396,10 +434,13 @@ def from_episodes(
     terminals: np.ndarray,
     actions: np.ndarray | None = None,
     goal_reps: np.ndarray | None = None,
+    rewards: np.ndarray | None = None,
+    masks: np.ndarray | None = None,
 ) -> DeviceDataset:
     """A :class:`DeviceDataset` from raw arrays in the file layout (for tests and toy data).
 
-    ``terminals`` is the file's (1 on the last row of every episode); ``actions`` default to 0.
+    ``terminals`` is the file's (1 on the last row of every episode); ``actions`` default to 0;
+    ``rewards`` / ``masks``: per-row single-task rewards and masks (both or neither).
     """
     observations = np.asarray(observations, np.float32)
     if observations.ndim == 1:
@@ -412,6 +453,10 @@ def from_episodes(
     if goal_reps is not None:
         g = np.asarray(goal_reps, np.float32)
         arrays["oracle_reps"] = g[:, None] if g.ndim == 1 else g
+    if (rewards is None) != (masks is None):
+        raise DatasetError("give both rewards and masks, or neither")
+    if rewards is not None:
+        arrays["rewards"], arrays["masks"] = np.asarray(rewards), np.asarray(masks)
     return to_device(arrays)
 
 

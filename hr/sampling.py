@@ -17,6 +17,13 @@ hierarchical (:func:`sample_hierarchical`): the flat keys plus
 
 Reward conventions (``gc_negative``): False gives 0/1 rewards (BCE value losses), True gives
 -1/0 rewards (regression losses).
+
+Reward-based (``*-singletask-*``) batches (:func:`sample_reward_flat`,
+:func:`sample_reward_hierarchical`) have the same keys, but rewards and masks come from the
+shard's single-task labels (``DeviceDataset.rewards`` / ``masks``, OGBench's
+``relabel_dataset``) instead of hindsight goals, and every goal key holds a constant zero goal
+(width 0 for flat batches; the subgoal width for hierarchical ones, whose agents size their
+subgoal networks from the goal width), so the agents get no goal information.
 """
 
 from __future__ import annotations
@@ -40,6 +47,11 @@ __all__ = [
     "sample_hierarchical",
     "FLAT_KEYS",
     "HIERARCHICAL_KEYS",
+    "RewardSamplingConfig",
+    "step_rewards",
+    "reward_n_step_targets",
+    "sample_reward_flat",
+    "sample_reward_hierarchical",
 ]
 
 FLAT_KEYS = (
@@ -320,5 +332,180 @@ def sample_hierarchical(
         low_value_goals=data.goal_reps[low_goal],
         low_value_rewards=low_rew,
         low_value_masks=low_mask,
+    )
+    return batch
+
+
+# --------------------------------------------------------------------------------------------
+# Reward-based (single-task) batches
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class RewardSamplingConfig:
+    """Settings of reward-based batches (``*-singletask-*`` tasks: no hindsight relabelling).
+
+    ``reward_form``:
+
+    - ``'raw'``: OGBench's rewards and masks as they are: ``r_i = (#parts at target) - K`` of
+      row ``i``'s state, ``m_i = 1 - success_i``, target ``r_i + gamma m_i V(s_{i+1})``, so
+      values lie in ``[-K / (1 - gamma), 0]`` (regression losses: IQL, SARSA);
+    - ``'unit'``: the same values mapped affinely into ``[0, 1]`` for BCE losses,
+      ``V' = 1 + (1 - gamma) V / K``. ``V = r + gamma m V_next`` holds for every policy's value
+      exactly when ``V' = r' + gamma m V'_next`` with ``r' = 1 + (1 - gamma) r / K - gamma m``
+      (so ``r' = 1`` at success, ``0`` with every part wrong); masks are unchanged. An affine
+      map with positive slope leaves the order of values, hence every argmax, unchanged.
+
+    ``num_components`` is ``K`` (:func:`hr.data.singletask_components`); ``subgoal_steps`` is
+    ``n`` of the n-step targets, ``actor_subgoal_steps`` (default ``n``) that of the high-level
+    actor targets. Frozen and hashable (a static argument of ``jax.jit``).
+    """
+
+    discount: float = 0.99
+    subgoal_steps: int = 25
+    actor_subgoal_steps: int | None = None
+    reward_form: str = "raw"
+    num_components: int = 1
+
+    def __post_init__(self):
+        require(0.0 < self.discount <= 1.0, "discount", f"must be in (0, 1], got {self.discount}")
+        require(self.reward_form in ("raw", "unit"), "reward_form",
+                f"must be 'raw' or 'unit', got {self.reward_form!r}")
+        require(self.reward_form == "raw" or self.discount < 1.0, "reward_form",
+                "'unit' needs discount < 1")
+        require(self.num_components >= 1, "num_components", "must be >= 1")
+        require(self.subgoal_steps >= 1, "subgoal_steps", f"must be >= 1, got {self.subgoal_steps}")
+        require(self.actor_subgoal_steps is None or self.actor_subgoal_steps >= 1,
+                "actor_subgoal_steps", "must be >= 1")
+
+    @property
+    def actor_steps(self) -> int:
+        return self.subgoal_steps if self.actor_subgoal_steps is None else self.actor_subgoal_steps
+
+
+def _require_rewards(data: DeviceDataset) -> None:
+    if data.rewards is None or data.masks is None:
+        raise ValueError("reward-based sampling needs a single-task dataset (rewards and masks: "
+                         "load the shard with a '*-singletask-*' name)")
+
+
+def step_rewards(data: DeviceDataset, rows: jax.Array, config: RewardSamplingConfig):
+    """One-step ``(reward, mask)`` of ``rows`` in ``config.reward_form`` (see the config)."""
+    _require_rewards(data)
+    r, m = data.rewards[rows], data.masks[rows]
+    if config.reward_form == "unit":
+        g = config.discount
+        r = 1.0 + (1.0 - g) * r / config.num_components - g * m
+    return r, m
+
+
+def reward_n_step_targets(data: DeviceDataset, idx: jax.Array, n: int,
+                          config: RewardSamplingConfig):
+    """The n-step segment of rows ``idx`` with the single-task rewards: the one-step target
+    ``y_i = r_i + gamma m_i y_{i+1}`` unrolled ``L = min(n, final(i) + 1 - i)`` times::
+
+        reward = sum_{k<L} gamma^k (prod_{j<k} m_{i+j}) r_{i+k}
+        mask   = prod_{k<L} m_{i+k}
+        target = reward + gamma^L mask V(s_{i+L})
+
+    The segment stops at the episode end (``s_{final(i)+1}``, the episode's last row, is
+    bootstrapped: play episodes are cut by time, not ended by the task) and at the first
+    success row ``j`` (``m_j = 0``: nothing after it counts). ``next`` is ``i + L``, or ``j``
+    when the task is solved inside the segment (the subgoal then is the success state).
+    Returns ``(steps int32, next int32, reward float32, mask float32)``; ``steps`` is ``L``
+    (``j - i + 1`` when solved; unused then, as the mask is 0).
+    """
+    final = data.final_idx[idx]
+    length = jnp.minimum(n, final + 1 - idx)  # >= 1 for a valid row
+    ks = jnp.arange(n, dtype=jnp.int32)
+    rows = jnp.minimum(idx[:, None] + ks[None, :], final[:, None])
+    r, m = step_rewards(data, rows, config)
+    inside = ks[None, :] < length[:, None]
+    m_in = jnp.where(inside, m, 1.0)
+    alive_after = jnp.cumprod(m_in, axis=1)
+    alive = jnp.concatenate([jnp.ones_like(alive_after[:, :1]), alive_after[:, :-1]], axis=1)
+    disc = jnp.float32(config.discount) ** ks.astype(jnp.float32)
+    reward = jnp.sum(jnp.where(inside, disc[None, :] * alive * r, 0.0), axis=1)
+    mask = alive_after[:, -1]
+    solved = inside & (m == 0)
+    has = solved.any(axis=1)
+    first = jnp.argmax(solved, axis=1).astype(jnp.int32)
+    steps = jnp.where(has, first + 1, length)
+    nxt = jnp.where(has, idx + first, idx + length)
+    return steps.astype(jnp.int32), nxt.astype(jnp.int32), reward, mask
+
+
+def _zero_goals(batch_size: int, width: int) -> jax.Array:
+    return jnp.zeros((batch_size, width), jnp.float32)
+
+
+def _reward_flat(key, data, config, batch_size, idx, goal_width):
+    if idx is None:
+        idx = sample_rows(key, data, batch_size)
+    rewards, masks = step_rewards(data, idx, config)
+    goals = _zero_goals(idx.shape[0], goal_width)
+    batch = {
+        "observations": data.observations[idx],
+        "actions": data.actions[idx],
+        "next_observations": data.observations[idx + 1],
+        "value_goals": goals,
+        "actor_goals": goals,
+        "rewards": rewards,
+        "masks": masks,
+    }
+    return batch, idx
+
+
+def sample_reward_flat(
+    key: jax.Array,
+    data: DeviceDataset,
+    config: RewardSamplingConfig,
+    batch_size: int,
+    idx: jax.Array | None = None,
+) -> dict[str, jax.Array]:
+    """A flat reward-based batch: uniform valid rows (or ``idx``), their successors, the
+    one-step single-task ``rewards`` / ``masks`` (:func:`step_rewards`), and zero-width
+    ``value_goals`` / ``actor_goals`` (no goal)."""
+    return _reward_flat(key, data, config, batch_size, idx, 0)[0]
+
+
+def sample_reward_hierarchical(
+    key: jax.Array,
+    data: DeviceDataset,
+    config: RewardSamplingConfig,
+    batch_size: int,
+    idx: jax.Array | None = None,
+) -> dict[str, jax.Array]:
+    """A hierarchical reward-based batch: the keys of :func:`sample_hierarchical`, with
+
+    - ``high_value_*`` from :func:`reward_n_step_targets` with ``n``
+      (``high_value_subgoals``: the goal rep of ``next``);
+    - ``high_actor_targets``: the goal rep of ``next`` with ``n_a`` (clipped at the success
+      state like the value's); ``low_actor_goals``: that of ``i + min(n_a, final(i) + 1 - i)``,
+      never clipped at success;
+    - every goal key (``value_goals``, ``actor_goals``, ``high_*_goals``, ``low_*_goals``) a
+      constant zero goal of the goal-rep width; ``low_value_rewards / _masks`` the one-step
+      ones.
+    """
+    width = data.goal_reps.shape[-1]
+    batch, idx = _reward_flat(key, data, config, batch_size, idx, width)
+    final = data.final_idx[idx]
+    steps, nxt, h_rew, h_mask = reward_n_step_targets(data, idx, config.subgoal_steps, config)
+    _, actor_next, _, _ = reward_n_step_targets(data, idx, config.actor_steps, config)
+    low_next = idx + jnp.minimum(config.actor_steps, final + 1 - idx)
+    goals = batch["value_goals"]
+    batch.update(
+        high_value_goals=goals,
+        high_value_subgoals=data.goal_reps[nxt],
+        high_value_next_observations=data.observations[nxt],
+        high_value_steps=steps,
+        high_value_rewards=h_rew,
+        high_value_masks=h_mask,
+        high_actor_goals=goals,
+        high_actor_targets=data.goal_reps[actor_next],
+        low_actor_goals=data.goal_reps[low_next],
+        low_value_goals=goals,
+        low_value_rewards=batch["rewards"],
+        low_value_masks=batch["masks"],
     )
     return batch

@@ -61,6 +61,7 @@ __all__ = [
     "SweepReport",
     "dataset_for_task",
     "dataset_name_for_task",
+    "split_singletask",
     "expand",
     "run_dir",
     "run_status",
@@ -78,6 +79,7 @@ __all__ = [
     "DataScalingConfig",
     "StudyConfig",
     "study_runs",
+    "singletask_runs",
 ]
 
 # Bump when the meaning of a run folder changes (what the training function writes): every run
@@ -226,14 +228,34 @@ _GOAL_CONDITIONED_TYPE = {"cube": "play", "puzzle": "play", "pointmaze": "naviga
                           "antmaze": "navigate", "humanoidmaze": "navigate"}
 
 
+def split_singletask(task: str) -> tuple[str, str | None]:
+    """``'puzzle-4x5-singletask-task1' -> ('puzzle-4x5', 'singletask-task1')``;
+    ``'puzzle-4x5-singletask' -> ('puzzle-4x5', 'singletask')`` (OGBench's default task);
+    a goal-conditioned task gives ``(task, None)``."""
+    parts = task.split("-")
+    if "singletask" not in parts:
+        return task, None
+    pos = parts.index("singletask")
+    tail = parts[pos + 1:]
+    if pos == 0 or len(tail) > 1 or (tail and not (tail[0].startswith("task") and tail[0][4:].isdigit())):
+        raise ConfigError(f"task '{task}': a reward-based task is '<task>-singletask[-taskN]', "
+                          "e.g. 'puzzle-4x5-singletask-task1'")
+    return "-".join(parts[:pos]), "-".join(parts[pos:])
+
+
 def dataset_name_for_task(task: str) -> str:
     """OGBench's goal-conditioned dataset name of ``task`` with oracle goal representations:
     ``'puzzle-4x5' -> 'puzzle-4x5-play-oraclerep-v0'``, ``'humanoidmaze-giant' ->
-    'humanoidmaze-giant-navigate-oraclerep-v0'``."""
-    domain = task.split("-")[0]
+    'humanoidmaze-giant-navigate-oraclerep-v0'``; a reward-based task names OGBench's
+    single-task dataset: ``'puzzle-4x5-singletask-task1' -> 'puzzle-4x5-play-singletask-task1-v0'``
+    (trained on the base task's play shards with the fixed task's rewards)."""
+    base, single = split_singletask(task)
+    domain = base.split("-")[0]
     if domain not in _GOAL_CONDITIONED_TYPE:
         raise ConfigError(f"task '{task}': unknown domain '{domain}' "
                           f"(known: {', '.join(_GOAL_CONDITIONED_TYPE)})")
+    if single is not None:
+        return f"{base}-{_GOAL_CONDITIONED_TYPE[domain]}-{single}-v0"
     return f"{task}-{_GOAL_CONDITIONED_TYPE[domain]}-oraclerep-v0"
 
 
@@ -241,10 +263,13 @@ def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/dataset
                      episodes_per_shard: int = 1000, episode_length: int = 1001, seed: int = 0,
                      folder: str | os.PathLike | None = None) -> DataSpec:
     """The dataset of ``task`` (``'puzzle-3x3'``): OGBench's oraclerep dataset name, and its
-    folder ``<dataset_root>/<task>-<type>-v0`` (a suffix names non-default generation settings
+    folder ``<dataset_root>/<task>-<type>-v0`` (for ``'puzzle-3x3-singletask-task1'``: the
+    single-task name and the *same* folder as ``'puzzle-3x3'``, whose rewards are computed when
+    a shard is loaded) (a suffix names non-default generation settings
     so that different settings never share a folder). ``humanoidmaze`` / ``antmaze`` cannot be
     generated here: give ``folder`` holding OGBench's files."""
     dataset_name = dataset_name_for_task(task)
+    task = split_singletask(task)[0]  # a single-task run reads its base task's play shards
     domain, kind = task.split("-")[0], _GOAL_CONDITIONED_TYPE[task.split("-")[0]]
     generate = domain not in ("antmaze", "humanoidmaze")
     if not generate and folder is None:
@@ -583,7 +608,8 @@ def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local
     need: dict[str, tuple[DataSpec, int]] = {}
     for r in runs:
         spec, k = need.get(r.data.folder, (r.data, 0))
-        if spec != r.data:
+        # The goal-conditioned and single-task names of a task read the same shards.
+        if dataclasses.replace(spec, dataset_name="") != dataclasses.replace(r.data, dataset_name=""):
             raise ConfigError(f"dataset folder {r.data.folder} is used with two different "
                               f"settings: {spec} and {r.data}")
         need[r.data.folder] = (spec, max(k, int(r.num_shards)))
@@ -1040,6 +1066,30 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
                                 data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
                                 dataset_root=cfg.dataset_root, execution=execution):
                     runs.setdefault(r.id, r)
+    return list(runs.values())
+
+
+# Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
+# appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
+SINGLETASK_BC_ALPHA = {"humanoidmaze": 0.01}
+SINGLETASK_BC_ALPHA_DEFAULT = 0.1
+
+
+def singletask_runs(cfg: DataScalingConfig) -> list[Run]:
+    """The runs of the reward-based study (notebooks/singletask.ipynb): :func:`study_runs` per
+    task, with the paper's single-task BC ``alpha`` of SAC+BC and n-SAC+BC for that task's
+    domain as their default (``cfg.agent_overrides`` and the variants' settings win)."""
+    runs: dict[str, Run] = {}
+    for task in list(cfg.tasks):
+        alpha = SINGLETASK_BC_ALPHA.get(task.split("-")[0], SINGLETASK_BC_ALPHA_DEFAULT)
+        over = {a: {"alpha": alpha, **dict(cfg.agent_overrides.get(a, {}))} for a in ("sacbc", "nsacbc")}
+        over = {**dict(cfg.agent_overrides), **over}
+        keep = {k: v for k, v in (("task_sizes", cfg.task_sizes), ("task_data", cfg.task_data),
+                                  ("data_folders", cfg.data_folders))}
+        one = dataclasses.replace(cfg, tasks=(task,), easy_tasks=(), agent_overrides=over,
+                                  **{k: {t: v for t, v in m.items() if t == task} for k, m in keep.items()})
+        for r in study_runs(one):
+            runs.setdefault(r.id, r)
     return list(runs.values())
 
 

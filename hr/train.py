@@ -47,7 +47,9 @@ from hr.config import ConfigError, build, parse_override, require, to_dict
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
     """A training run. ``env`` is the OGBench dataset name (it picks the evaluation env and
-    the task's paper settings), ``data`` the folder of shards, ``shards`` how many of them
+    the task's paper settings; a ``*-singletask-*`` name such as
+    ``puzzle-3x3-play-singletask-task1-v0`` trains on the play shards' single-task rewards
+    with no goals and evaluates the fixed task), ``data`` the folder of shards, ``shards`` how many of them
     (1, 10, 100, 1000 = 1M .. 1B transitions; None: all)."""
 
     env: str = "puzzle-3x3-play-oraclerep-v0"
@@ -166,11 +168,40 @@ def sampling_config(cfg: AgentConfig):
     return SamplingConfig(**kwargs)
 
 
-def make_sampler(agent_cls, cfg: AgentConfig, batch_size: int) -> Callable:
+def is_reward_based(env: str) -> bool:
+    """Is ``env`` a reward-based OGBench name (``*-singletask-*``)? Its runs train on the
+    shards' single-task rewards with no goals (:func:`hr.sampling.sample_reward_flat`)."""
+    from hr.envs.ogbench_envs import parse_dataset_name
+
+    return parse_dataset_name(env).singletask
+
+
+def reward_sampling_config(cfg: AgentConfig, env: str):
+    """The reward-based sampler's settings for an agent on a single-task ``env``: the agent's
+    discount and ``n``, and the reward form its value loss needs (``'unit'`` values in [0, 1]
+    for BCE critics, OGBench's raw rewards for regression ones; see
+    :class:`hr.sampling.RewardSamplingConfig`)."""
+    from hr.data import singletask_components
+    from hr.sampling import RewardSamplingConfig
+
+    kwargs = dict(discount=cfg.discount, num_components=singletask_components(env),
+                  reward_form="unit" if getattr(cfg, "value_loss", None) == "bce" else "raw")
+    if isinstance(cfg, HierarchicalConfig):
+        kwargs.update(subgoal_steps=cfg.subgoal_steps, actor_subgoal_steps=cfg.actor_subgoal_steps)
+    return RewardSamplingConfig(**kwargs)
+
+
+def make_sampler(agent_cls, cfg: AgentConfig, batch_size: int, reward=None) -> Callable:
     """``sample(key, data) -> batch``: the data layer's flat or hierarchical sampler with the
-    agent's goal ratios; pure and jittable."""
+    agent's goal ratios; pure and jittable. ``reward`` (a
+    :class:`hr.sampling.RewardSamplingConfig`) gives the reward-based (single-task) samplers
+    instead."""
     from hr import sampling
 
+    if reward is not None:
+        fn = (sampling.sample_reward_hierarchical if agent_cls.HIERARCHICAL
+              else sampling.sample_reward_flat)
+        return lambda key, data: fn(key, data, reward, batch_size)
     scfg = sampling_config(cfg)
     fn = sampling.sample_hierarchical if agent_cls.HIERARCHICAL else sampling.sample_flat
     needs_actor_next = getattr(agent_cls, "NEEDS_ACTOR_NEXT_OBSERVATIONS", False)
@@ -205,6 +236,16 @@ def _actor_next_observations(key, data, scfg, batch_size):
                                            scfg.discount, scfg.gc_negative,
                                            scfg.bootstrap_at_episode_end)
     return data.observations[nxt]
+
+
+def without_goals(policy: Callable, width: int) -> Callable:
+    """A policy that ignores the environment's goal and passes the constant zero goal of
+    ``width`` columns the reward-based batches gave the agent."""
+
+    def no_goal_policy(observations, goals, keys):
+        return policy(observations, np.zeros((len(observations), width), np.float32), keys)
+
+    return no_goal_policy
 
 
 def step_key(base_key, step):
@@ -258,11 +299,12 @@ def make_validation(sample: Callable):
 
 
 @functools.lru_cache(maxsize=16)
-def compiled_functions(agent_cls, agent_cfg, batch_size: int):
+def compiled_functions(agent_cls, agent_cfg, batch_size: int, reward=None):
     """``(sample, jitted sample, chunk, validation)`` for an agent class, config and batch
-    size; cached, so runs of the same agent in one process (resume, sweeps, notebooks) reuse
-    the compiled programs instead of compiling them again."""
-    sample = make_sampler(agent_cls, agent_cfg, batch_size)
+    size (and reward-based sampling settings); cached, so runs of the same agent in one
+    process (resume, sweeps, notebooks) reuse the compiled programs instead of compiling them
+    again."""
+    sample = make_sampler(agent_cls, agent_cfg, batch_size, reward)
     return sample, jax.jit(sample), make_chunk(sample), make_validation(sample)
 
 
@@ -443,9 +485,17 @@ def train(
 
     key = jax.random.PRNGKey(cfg.seed)
     init_key, batch_key, val_key, eval_key = jax.random.split(key, 4)
-    sample, sample_jit, chunk, validate = compiled_functions(agent_cls, agent_cfg, cfg.batch_size)
+    reward = reward_sampling_config(agent_cfg, cfg.env) if is_reward_based(cfg.env) else None
+    sample, sample_jit, chunk, validate = compiled_functions(agent_cls, agent_cfg, cfg.batch_size,
+                                                             reward)
     data, val_data = rotator.current
-    agent = agent_cls.create(init_key, sample_jit(init_key, data), agent_cfg)
+    example = sample_jit(init_key, data)
+    agent = agent_cls.create(init_key, example, agent_cfg)
+    # Reward-based runs: the agent saw constant zero goals; the env's goal is not shown to it.
+    goal_width = None
+    if reward is not None:
+        goal_width = int(example["high_actor_goals" if agent_cls.HIERARCHICAL
+                                 else "actor_goals"].shape[-1])
     if resumed_from is not None:
         agent, _ = ckpts.restore(resumed_from, agent)
     is_event = _events(cfg, rotation)
@@ -489,7 +539,10 @@ def train(
                 train_log.write(row)
                 last_log_time, last_log_step = now, step
             if cfg.eval_interval > 0 and (step == 1 or step % cfg.eval_interval == 0):
-                result = evaluate(agent_policy(agent, cfg.eval_temperature), cfg.env,
+                policy = agent_policy(agent, cfg.eval_temperature)
+                if goal_width is not None:
+                    policy = without_goals(policy, goal_width)
+                result = evaluate(policy, cfg.env,
                                   jax.random.fold_in(eval_key, step), episodes=cfg.eval_episodes,
                                   seed=cfg.seed * 7919 + step, workers=cfg.eval_workers,
                                   max_steps=cfg.eval_max_steps, venv=venv)

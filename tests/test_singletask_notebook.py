@@ -1,0 +1,109 @@
+"""singletask as a user meets it: presets, the paper's table, a full `ci` run."""
+
+import json
+
+import pandas as pd
+import papermill
+import pytest
+import yaml
+
+from hr import sweep, workbook
+from hr.config import build
+from hr.sweep import StudyConfig
+
+NB = workbook.ROOT / "notebooks" / "singletask.ipynb"
+FIGURES = ["singletask_bars", "singletask_curves"]
+TABLES = ["singletask", "singletask_last3"]
+
+
+def _defaults():
+    return {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(NB)).items()}
+
+
+def _cfg(preset):
+    return build(StudyConfig, {**_defaults(), **workbook.load_preset("singletask", preset)})
+
+
+def test_notebook_parameters_are_the_config_fields():
+    assert workbook.notebook_parameters(NB) == set(StudyConfig.__dataclass_fields__)
+
+
+def test_cpu_preset_is_the_notebook_default():
+    defaults = _defaults()
+    cpu = yaml.safe_load(workbook.preset_path("singletask", "cpu").read_text())
+    for key, value in cpu.items():
+        assert build(StudyConfig, {key: value}) == build(StudyConfig, {key: defaults[key]}), key
+
+
+@pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
+def test_presets_are_valid_and_resolve_to_runs(preset):
+    runs = sweep.singletask_runs(_cfg(preset))
+    assert len({r.id for r in runs}) == len(runs) > 0
+    assert all(r.data.dataset_name.split("-")[-3] == "singletask" or "singletask" in r.data.dataset_name
+               for r in runs)
+
+
+def test_cpu_preset_uses_the_data_scaling_cpu_play_data():
+    runs = sweep.singletask_runs(_cfg("cpu"))
+    ds = build(sweep.DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
+    gc = [r for r in sweep.study_runs(ds) if r.num_shards == 10]
+    assert {r.data.folder for r in runs} == {gc[0].data.folder}
+    assert {dataclasses_without_name(r.data) for r in runs} == {dataclasses_without_name(gc[0].data)}
+    assert {r.size for r in runs} == {1_001_000} and len(runs) == 6 * 2
+    assert all(max(r.agent_config["value_hidden"]) <= 256 for r in runs)
+
+
+def dataclasses_without_name(spec):
+    import dataclasses
+
+    return dataclasses.replace(spec, dataset_name="")
+
+
+def test_paper_preset_is_the_papers_table():
+    cfg = _cfg("paper")
+    runs = sweep.singletask_runs(cfg)
+    assert len(runs) == 4 * 6 * 4
+    assert {r.data.dataset_name for r in runs} == {
+        "cube-quadruple-play-singletask-task1-v0", "puzzle-4x5-play-singletask-task1-v0",
+        "puzzle-4x6-play-singletask-task1-v0", "humanoidmaze-giant-navigate-singletask-task1-v0"}
+    by = {(r.task.split("-")[0], r.variant): r for r in runs}
+    assert by["cube", "SAC+BC"].size == 100 * 1001 * 1000  # 100M
+    assert by["puzzle", "SAC+BC"].size == 1000 * 1001 * 1000  # 1B
+    assert by["humanoidmaze", "SAC+BC"].size == 250 * 4001 * 1000
+    assert by["humanoidmaze", "SAC+BC"].agent_config["alpha"] == 0.01
+    assert by["humanoidmaze", "n-SAC+BC"].agent_config["alpha"] == 0.01
+    assert by["puzzle", "n-SAC+BC"].agent_config["alpha"] == 0.1
+    for dom in ("cube", "puzzle", "humanoidmaze"):
+        sarsa, iql = by[dom, "SARSA"].agent_config, by[dom, "IQL"].agent_config
+        assert (sarsa["expectile"], sarsa["actor_loss"], sarsa["alpha"]) == (0.5, "awr", 10.0)
+        assert (iql["expectile"], iql["actor_loss"], iql["alpha"]) == (0.7, "awr", 10.0)
+        assert by[dom, "SHARSA (κ 0.7)"].agent_config["value_learning"] == "iql"
+        assert by[dom, "SHARSA (κ 0.7)"].agent_config["value_expectile"] == 0.7
+    for r in runs:
+        assert r.train["steps"] == 1_000_000 and r.agent_config["value_hidden"] == [1024] * 4
+        assert (r.train["batch_size"], r.train["eval_episodes"]) == (1024, 15)
+    assert cfg.early_step == 1_000_000 and cfg.seeds == 4
+
+
+@pytest.mark.slow
+def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
+    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
+              "dataset_root": str(tmp_path / "datasets")}
+    out = workbook.run("singletask", "ci", params, progress=False)
+    assert out == tmp_path / "results" / "singletask" / "ci"
+    for fig in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    cfg = _cfg("ci")
+    for name in TABLES:
+        long = pd.read_csv(out / f"{name}.csv")
+        assert len(long) == len(cfg.variants) and long["mean"].between(0, 1).all()
+        assert "SARSA" in (out / f"{name}.md").read_text()
+        assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
+    evals = pd.read_csv(out / "evals.csv")
+    assert evals.run.nunique() == len(cfg.variants)
+    assert sorted(set(evals.step)) == [1, 25, 50, 75, 100]
+    assert list((tmp_path / "datasets").iterdir())[0].name == "puzzle-3x3-play-v0-e2-l101-s0"
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["preset"] == "ci" and len(prov["run_ids"]) == len(cfg.variants)
+    assert (out / "singletask.ipynb").exists()
