@@ -945,10 +945,10 @@ class DataScalingConfig:
     sizes: tuple[int, ...] = (1, 3, 10)
     task_sizes: dict = dataclasses.field(default_factory=dict)
     seeds: int = 2
-    steps: int | None = 25_000
+    steps: int | None = 20_000
     eval_interval: int = 5_000
     early_step: int = 5_000
-    eval_episodes: int = 2
+    eval_episodes: int = 1
     eval_max_steps: int | None = None
     batch_size: int = 256
     hidden: tuple[int, ...] | None = (128, 128, 128)

@@ -80,7 +80,7 @@ def test_cpu_default_variant_is_data_scalings_sharsa_run():
     for seed, r in theirs.items():
         assert ours["SARSA", seed].id == r.id
     assert all(r.size == 1_001_000 and r.task == "puzzle-3x3" for r in ours.values())
-    assert {r.train["steps"] for r in ours.values()} == {25_000}
+    assert {r.train["steps"] for r in ours.values()} == {r.train["steps"] for r in scaling}
 
 
 def test_paper_preset_is_the_papers():

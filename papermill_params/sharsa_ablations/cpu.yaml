@@ -5,8 +5,8 @@
 # shards (same run ids, shared through cache/runs and results/runs) and is trained once.
 # 6 distinct settings x 2 seeds = 12 runs, 2 of them data_scaling's, two at a time.
 # Expected cost on the shared 2-core machine: no data to generate once data_scaling has made
-# its 1M transitions (else ~35 min); a SHARSA run of 25K steps with its six evaluations is
-# ~10-15 min (the FQL variant ~1.5x: ten Euler steps of the high-level flow per training
+# its 1M transitions (else ~35 min); a SHARSA run of 20K steps with its five evaluations is
+# ~5-10 min (the FQL variant ~1.5x: ten Euler steps of the high-level flow per training
 # step), so the 10 new runs are about 1-1.5 hours. Spread it over sessions with max_runs=N
 # (`python -m hr.workbook sharsa_ablations max_runs=4 require_complete=false`); finished runs
 # are kept and an interrupted run resumes from its last checkpoint.
@@ -16,10 +16,10 @@ methods: [sharsa]
 easy_tasks: []
 sizes: [10]
 seeds: 2
-steps: 25000
+steps: 20000
 eval_interval: 5000
 early_step: 5000
-eval_episodes: 2
+eval_episodes: 1
 batch_size: 256
 hidden: [128, 128, 128]
 variants:
