@@ -78,7 +78,7 @@ def test_cpu_preset_shares_data_scalings_runs():
     for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         mine = [r for r in runs if r.variant == v]
         assert len(mine) == 2 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
-    ablation_checks(runs, 256, 25_000)
+    ablation_checks(runs, 256, 20_000)
 
 
 def test_paper_preset_is_the_papers_ablation():
