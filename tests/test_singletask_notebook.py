@@ -31,8 +31,9 @@ def test_notebook_parameters_are_the_config_fields():
 def test_cpu_preset_is_the_notebook_default():
     defaults = _defaults()
     cpu = yaml.safe_load(workbook.preset_path("singletask", "cpu").read_text())
-    for key, value in cpu.items():
-        assert build(StudyConfig, {key: value}) == build(StudyConfig, {key: defaults[key]}), key
+    assert set(cpu) <= set(defaults)
+    assert build(StudyConfig, {**defaults, **cpu}) == build(StudyConfig, defaults)
+    assert all(build(StudyConfig, {**defaults, k: v}) == build(StudyConfig, defaults) for k, v in cpu.items())
 
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
