@@ -236,6 +236,12 @@ def n_step_targets(
     return steps.astype(jnp.int32), nxt.astype(jnp.int32), reward, 1.0 - success
 
 
+def _transitions(data: DeviceDataset, idx: jax.Array) -> dict[str, jax.Array]:
+    """``(s_i, a_i, s_{i+1})`` of valid rows ``idx`` (compact form: valid ``i`` has ``i + 1``)."""
+    return {"observations": data.observations[idx], "actions": data.actions[idx],
+            "next_observations": data.observations[idx + 1]}
+
+
 def _flat(key, data: DeviceDataset, config: SamplingConfig, batch_size: int, idx):
     k_idx, k_value, k_actor = jax.random.split(key, 3)
     if idx is None:
@@ -250,9 +256,7 @@ def _flat(key, data: DeviceDataset, config: SamplingConfig, batch_size: int, idx
     )
     rewards, masks = one_step_reward_mask(idx, value_goal, config.gc_negative)
     batch = {
-        "observations": data.observations[idx],
-        "actions": data.actions[idx],
-        "next_observations": data.observations[idx + 1],  # compact form: valid i has i + 1
+        **_transitions(data, idx),
         "value_goals": data.goal_reps[value_goal],
         "actor_goals": data.goal_reps[actor_goal],
         "rewards": rewards,
@@ -445,9 +449,7 @@ def _reward_flat(key, data, config, batch_size, idx, goal_width):
     rewards, masks = step_rewards(data, idx, config)
     goals = _zero_goals(idx.shape[0], goal_width)
     batch = {
-        "observations": data.observations[idx],
-        "actions": data.actions[idx],
-        "next_observations": data.observations[idx + 1],
+        **_transitions(data, idx),
         "value_goals": goals,
         "actor_goals": goals,
         "rewards": rewards,

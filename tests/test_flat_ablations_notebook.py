@@ -3,16 +3,15 @@ data_scaling, a full `ci` run."""
 
 import json
 
+import notebook_checks as checks
 import pandas as pd
-import papermill
 import pytest
-import yaml
 
 from hr import sweep, workbook
 from hr.config import build
 from hr.sweep import StudyConfig
 
-NB = workbook.ROOT / "notebooks" / "flat_ablations.ipynb"
+NAME = "flat_ablations"
 FIGURES = ["flat_abl", "flat_abl_bars"]
 TABLES = ["results_flat_abl"]
 DATA_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size", "steps",
@@ -29,23 +28,17 @@ def by_variant(runs):
 
 
 def test_notebook_parameters_are_the_config_fields():
-    assert workbook.notebook_parameters(NB) == set(StudyConfig.__dataclass_fields__)
+    checks.check_parameters_are_the_config_fields(NAME)
 
 
 def test_cpu_preset_is_the_notebook_default():
-    defaults = {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(NB)).items()}
-    cpu = yaml.safe_load(workbook.preset_path("flat_ablations", "cpu").read_text())
-    for key, value in cpu.items():
-        assert build(StudyConfig, {key: value}) == build(StudyConfig, {key: defaults[key]}), key
-    assert build(StudyConfig, defaults) == preset("cpu")
+    checks.check_cpu_preset_is_the_notebook_default(NAME)
 
 
 @pytest.mark.parametrize("name", ["ci", "cpu", "paper"])
 def test_presets_are_valid_and_resolve_to_runs(name):
-    cfg = preset(name)
-    runs = sweep.study_runs(cfg)
-    assert len({r.id for r in runs}) == len(runs) > 0
-    assert {r.variant for r in runs} == set(cfg.variants)  # no two variants are the same run
+    runs = checks.check_preset_resolves_to_distinct_runs(NAME, name)
+    assert {r.variant for r in runs} == set(preset(name).variants)  # no two variants are the same run
 
 
 def ablation_checks(runs, default_batch, default_steps):
@@ -99,13 +92,7 @@ def test_paper_preset_is_the_papers_ablation():
 
 @pytest.mark.slow
 def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
-    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
-              "dataset_root": str(tmp_path / "datasets")}
-    out = workbook.run("flat_ablations", "ci", params, progress=False)
-    assert out == tmp_path / "results" / "flat_ablations" / "ci"
-    for fig in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    out = checks.run_ci(NAME, tmp_path, FIGURES)
     cfg = preset("ci")
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")

@@ -2,10 +2,9 @@
 
 import json
 
+import notebook_checks as checks
 import pandas as pd
-import papermill
 import pytest
-import yaml
 
 from hr import sweep, workbook
 from hr.config import build
@@ -17,7 +16,7 @@ TABLES = ["singletask", "singletask_last3"]
 
 
 def _defaults():
-    return {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(NB)).items()}
+    return checks.notebook_defaults("singletask")
 
 
 def _cfg(preset):
@@ -25,15 +24,11 @@ def _cfg(preset):
 
 
 def test_notebook_parameters_are_the_config_fields():
-    assert workbook.notebook_parameters(NB) == set(StudyConfig.__dataclass_fields__)
+    checks.check_parameters_are_the_config_fields("singletask")
 
 
 def test_cpu_preset_is_the_notebook_default():
-    defaults = _defaults()
-    cpu = yaml.safe_load(workbook.preset_path("singletask", "cpu").read_text())
-    assert set(cpu) <= set(defaults)
-    assert build(StudyConfig, {**defaults, **cpu}) == build(StudyConfig, defaults)
-    assert all(build(StudyConfig, {**defaults, k: v}) == build(StudyConfig, defaults) for k, v in cpu.items())
+    checks.check_cpu_preset_is_the_notebook_default("singletask", complete=False)
 
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
@@ -88,13 +83,7 @@ def test_paper_preset_is_the_papers_table():
 
 @pytest.mark.slow
 def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
-    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
-              "dataset_root": str(tmp_path / "datasets")}
-    out = workbook.run("singletask", "ci", params, progress=False)
-    assert out == tmp_path / "results" / "singletask" / "ci"
-    for fig in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    out = checks.run_ci("singletask", tmp_path, FIGURES)
     cfg = _cfg("ci")
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
