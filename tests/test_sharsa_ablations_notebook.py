@@ -3,6 +3,7 @@ grid, a full `ci` run writing every figure and table."""
 
 import json
 
+import notebook_checks as checks
 import pandas as pd
 import pytest
 import yaml
@@ -107,13 +108,7 @@ def test_paper_preset_is_the_papers():
 
 @pytest.mark.slow
 def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
-    params = {"results_root": str(tmp_path / "results"), "runs_root": str(tmp_path / "runs"),
-              "dataset_root": str(tmp_path / "datasets")}
-    out = workbook.run(NAME, "ci", params, progress=False)
-    assert out == tmp_path / "results" / NAME / "ci"
-    for fig in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    out = checks.run_ci(NAME, tmp_path, FIGURES)
     cfg = _cfg("ci")
     labels = list(cfg.variants)
     for name in TABLES:
