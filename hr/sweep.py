@@ -1093,30 +1093,59 @@ def singletask_runs(cfg: DataScalingConfig) -> list[Run]:
     return list(runs.values())
 
 
+# The notebooks whose runs `python -m hr.sweep` can advance, and how each builds its runs.
+SWEEP_NOTEBOOKS = {"data_scaling": "study_runs", "flat_ablations": "study_runs",
+                   "model_size": "study_runs", "sharsa_ablations": "study_runs",
+                   "singletask": "singletask_runs"}
+
+
+def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, Any] | None = None):
+    """``(cfg, runs)`` of a sweep notebook's preset (plus ``key=value`` overrides) on top of
+    its parameters cell's defaults, as the notebook itself builds them."""
+    from hr import workbook
+    from hr.config import build
+
+    if notebook not in SWEEP_NOTEBOOKS:
+        raise ConfigError(f"notebook '{notebook}' has no sweep; choose from {sorted(SWEEP_NOTEBOOKS)}")
+    params = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset),
+              **(overrides or {})}
+    params.pop("results_root", None)
+    cfg = build(DataScalingConfig, params)
+    return cfg, globals()[SWEEP_NOTEBOOKS[notebook]](cfg)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hr.sweep --preset cpu [--max-runs N] [--status] [key=value ...]``: advance
-    (or show) the data-scaling sweep of a preset without drawing anything. The notebook run
-    afterwards reuses every finished run."""
+    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
+    [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
+    data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
+    are run once. Each notebook run afterwards reuses every finished run. Execution settings
+    (workers, backend, threads, archive) are the first notebook's."""
     import argparse
     import sys
 
     from hr import workbook
-    from hr.config import build, parse_override
+    from hr.config import parse_override
 
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
-    ap.add_argument("--preset", default="cpu", help="preset of notebooks/data_scaling (default: cpu)")
+    ap.add_argument("--notebook", action="append", default=None,
+                    help=f"notebook whose runs to advance, repeatable (default: data_scaling; "
+                         f"one of {', '.join(SWEEP_NOTEBOOKS)})")
+    ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
     ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
     ap.add_argument("--status", action="store_true", help="only list the runs and their status")
-    ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebook")
+    ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
     args = ap.parse_intermixed_args(argv)
     try:
-        params = workbook.load_preset("data_scaling", args.preset)
-        params.update(dict(parse_override(o) for o in args.overrides))
+        overrides = dict(parse_override(o) for o in args.overrides)
         if args.max_runs is not None:
-            params["max_runs"] = args.max_runs
-        params.pop("results_root", None)
-        cfg = build(DataScalingConfig, params)
-        runs = study_runs(cfg)
+            overrides["max_runs"] = args.max_runs
+        cfg, runs_by_id = None, {}
+        for nb in args.notebook or ["data_scaling"]:
+            nb_cfg, nb_runs = notebook_runs(nb, args.preset, overrides)
+            cfg = cfg or nb_cfg
+            for r in nb_runs:
+                runs_by_id.setdefault(r.id, r)
+        runs = list(runs_by_id.values())
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -49,6 +49,16 @@ def notebook_parameters(nb_path: Path) -> set[str]:
     return set(papermill.inspect_notebook(str(nb_path)))
 
 
+def notebook_defaults(notebook: str) -> dict:
+    """The values of a notebook's parameters cell (our own notebooks' Python literals and
+    simple expressions such as ``[128] * 3``)."""
+    import papermill
+
+    nb = ROOT / "notebooks" / f"{notebook}.ipynb"
+    return {k: eval(v["default"], {"__builtins__": {}})  # noqa: S307 (our notebooks' cells)
+            for k, v in papermill.inspect_notebook(str(nb)).items()}
+
+
 def check_keys(nb_path: Path, params: dict) -> None:
     """Fail before any work when a parameter is not in the notebook's parameters cell."""
     import difflib

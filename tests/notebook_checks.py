@@ -4,17 +4,19 @@ folders writes each figure (PNG and PDF)."""
 
 from __future__ import annotations
 
-import papermill
 import yaml
 
 from hr import sweep, workbook
 from hr.config import build
 from hr.sweep import StudyConfig
 
+notebook_defaults = workbook.notebook_defaults
 
-def notebook_defaults(notebook: str) -> dict:
-    nb = workbook.ROOT / "notebooks" / f"{notebook}.ipynb"
-    return {k: eval(v["default"]) for k, v in papermill.inspect_notebook(str(nb)).items()}
+# The settings an ablation's cpu preset keeps equal to data_scaling's so that its default runs
+# are data_scaling's runs (seeds may be fewer: the shared runs are then a subset).
+SHARED_RUN_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size",
+                   "steps", "eval_interval", "eval_episodes", "eval_max_steps", "hidden",
+                   "common_overrides", "agent_overrides", "train_overrides")
 
 
 def preset(notebook: str, name: str) -> StudyConfig:

@@ -14,9 +14,7 @@ from hr.sweep import StudyConfig
 NAME = "flat_ablations"
 FIGURES = ["flat_abl", "flat_abl_bars"]
 TABLES = ["results_flat_abl"]
-DATA_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size", "steps",
-             "eval_interval", "eval_episodes", "eval_max_steps", "hidden", "seeds", "common_overrides",
-             "agent_overrides", "train_overrides")
+DATA_KEYS = checks.SHARED_RUN_KEYS
 
 
 def preset(name, notebook="flat_ablations"):
@@ -65,12 +63,12 @@ def test_cpu_preset_shares_data_scalings_runs():
     cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
-    assert cpu.sizes == (10,) and cpu.seeds == 2
+    assert cpu.sizes == (10,) and cpu.seeds == 1
     runs = sweep.study_runs(cpu)
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
     for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         mine = [r for r in runs if r.variant == v]
-        assert len(mine) == 2 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
+        assert len(mine) == 1 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
     ablation_checks(runs, 256, 20_000)
 
 

@@ -14,9 +14,7 @@ from hr.sweep import StudyConfig
 NAME = "model_size"
 FIGURES = ["size_scaling", "sacbc_size", "flat_abl_size", "model_size_bars"]
 TABLES = ["results_model_size"]
-DATA_KEYS = ("tasks", "episodes_per_shard", "episode_length", "data_seed", "batch_size", "steps",
-             "eval_interval", "eval_episodes", "eval_max_steps", "hidden", "seeds", "common_overrides",
-             "agent_overrides", "train_overrides")
+DATA_KEYS = checks.SHARED_RUN_KEYS
 
 
 def preset(name, notebook="model_size"):
@@ -41,11 +39,11 @@ def test_cpu_preset_shares_data_scalings_runs():
     cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
-    assert cpu.sizes == (10,) and cpu.seeds == 2
+    assert cpu.sizes == (10,) and cpu.seeds == 1
     runs = sweep.study_runs(cpu)
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
     default = [r for r in runs if r.variant == "MLP [128]x3"]
-    assert len(default) == 2
+    assert len(default) == 1
     for r in default:
         assert r.id == ds_ids["sacbc", 10, r.seed]
     for v, agent in (("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):

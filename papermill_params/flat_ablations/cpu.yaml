@@ -6,18 +6,19 @@
 # The ablations (appendix C, rows 3-9 of figure flat_abl), each changing one setting of SAC+BC:
 # FQL (flow policy, alpha 3), 10 critics, weight decay 0.01 (AdamW), lr 1e-4 (from 3e-4),
 # tau 0.001 (from 0.005), batch 1024 (4x), 5x longer training (100K steps, evaluated every 20K
-# to keep the evaluation cost of the default runs). 14 new runs.
-# Expected cost on the 2 cores (one thread per run, two at a time), estimated from
-# data_scaling's measured runs: an evaluation ~20 s (5 per run), a [128]x3 SAC+BC step at batch
-# 256 a few ms (20K steps ~1-2 min; FQL and 10 critics ~2-3x that; batch 1024 ~4x; 100K steps
-# ~6-8 min): ~1-1.5 h of run time, ~30-45 min of wall time on free cores, 3-4x that under
-# load, plus the shared runs if data_scaling has not finished them.
+# to keep the evaluation cost of the default runs). One seed (seed 0; the shared runs have two):
+# 7 new runs.
+# Cost: XLA's count of one update (batch 256 unless named) is 0.35 GFLOP for SAC+BC [128]x3,
+# 0.44 FQL, 1.4 with 10 critics or batch 1024, so the 7 new runs are ~120 TFLOP of training
+# (~45 core-minutes at the ~45 GFLOP/s one core reaches here) plus ~2 min of evaluation each:
+# ~30-40 min of wall time on the 2 free cores. Two seeds would double that, which did not fit
+# the session that ran the four ablation notebooks (`seeds=2` on the command line adds them).
 preset: cpu
 tasks: [puzzle-3x3]
 methods: [sacbc]
 easy_tasks: []
 sizes: [10]
-seeds: 2
+seeds: 1
 steps: 20000
 eval_interval: 5000
 early_step: 5000
