@@ -45,7 +45,7 @@ def test_cpu_preset_uses_the_data_scaling_cpu_play_data():
     gc = [r for r in sweep.study_runs(ds) if r.num_shards == 10]
     assert {r.data.folder for r in runs} == {gc[0].data.folder}
     assert {dataclasses_without_name(r.data) for r in runs} == {dataclasses_without_name(gc[0].data)}
-    assert {r.size for r in runs} == {1_001_000} and len(runs) == 6 * 2
+    assert {r.size for r in runs} == {1_001_000} and len(runs) == 6  # six methods, one seed
     assert all(max(r.agent_config["value_hidden"]) <= 256 for r in runs)
 
 

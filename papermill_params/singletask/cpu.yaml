@@ -3,18 +3,19 @@
 # play data of the data_scaling cpu preset (the same 10 shards of 100 episodes x 1001 rows,
 # cache/datasets/puzzle-3x3-play-v0-e100-l1001-s0: nothing new is generated when that sweep
 # has run), the six methods of table singletask, [128] * 3 networks, batch 256, 25K steps,
-# evaluations every 5K with 5 episodes of the one task, 2 seeds: 12 runs, two at a time.
+# evaluations every 5K with 5 episodes of the one task, 1 seed: 6 runs, two at a time.
 # Expected cost on the 2 cores: ~8 TFLOP of training per run (~3 core-minutes) and six
-# evaluations of 5 episodes (~20 s each): ~5 core-minutes a run, ~30-40 min of wall time for
-# the 12 runs, plus ~40 min to generate the data if it does not exist yet. (10 episodes per
-# evaluation, the earlier setting, did not fit the session that ran the ablation notebooks.)
+# evaluations of 5 episodes (~20 s each): ~5 core-minutes a run, ~15-20 min of wall time for
+# the 6 runs, plus ~40 min to generate the data if it does not exist yet. (2 seeds and 10
+# episodes per evaluation, the earlier setting, did not fit the session that ran the ablation
+# notebooks; `seeds=2 eval_episodes=10` on the command line restores them.)
 # The run cache lets it be spread over sessions (finished runs are kept, an interrupted run
 # resumes from its last checkpoint).
 preset: cpu
 tasks: [puzzle-3x3-singletask-task1]
 methods: [iql]
 sizes: [10]
-seeds: 2
+seeds: 1
 steps: 25000
 eval_interval: 5000
 early_step: 25000
