@@ -645,8 +645,26 @@ def _thread_env(threads: int | None) -> dict[str, str]:
             "OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
 
 
-def _init_worker(env: Mapping[str, str]) -> None:
+def _init_worker(env: Mapping[str, str], parent_pid: int | None = None) -> None:
+    """A local worker's set-up: the thread settings, and a watchdog that ends the worker when
+    the sweep process that started it is gone (killed, or stopped with Ctrl-C): without it the
+    orphaned workers would go on through the runs queued for them. A run stopped this way
+    resumes from its last checkpoint next time."""
     os.environ.update(env)
+    if parent_pid is None:
+        return
+    import threading
+
+    def watch():
+        while True:
+            time.sleep(_WATCHDOG_S)
+            if os.getppid() != parent_pid:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="sweep-parent-watchdog", daemon=True).start()
+
+
+_WATCHDOG_S = 1.0  # how often a local worker checks that its sweep process is alive
 
 
 def _run_local(runs, root, run_fn, workers, env, on_result):
@@ -659,7 +677,7 @@ def _run_local(runs, root, run_fn, workers, env, on_result):
 
     ctx = mp.get_context("spawn")  # JAX and MuJoCo must not be forked
     with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx,
-                             initializer=_init_worker, initargs=(dict(env),)) as pool:
+                             initializer=_init_worker, initargs=(dict(env), os.getpid())) as pool:
         futures = {pool.submit(execute_run, r, str(root), run_fn): r for r in runs}
         for f in as_completed(futures):
             r = futures[f]

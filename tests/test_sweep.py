@@ -243,6 +243,45 @@ def test_a_run_killed_midway_is_resumed_not_restarted(tmp_path):
     assert a == b
 
 
+WORKERS_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {here!r})
+    import test_sweep as t
+    from pathlib import Path
+    from hr import sweep
+    if __name__ == "__main__":
+        runs = t.toy_runs(Path({tmp!r}), agents=("fbc", "sacbc"), sleep=0.05, steps=4000)
+        sweep.run_sweep(runs, Path({tmp!r}) / "runs", workers=2, run_fn=t.toy_train, progress=False)
+""")
+
+
+def test_workers_stop_when_the_sweep_process_is_killed(tmp_path):
+    script = tmp_path / "sweep_two.py"
+    script.write_text(WORKERS_SCRIPT.format(here=str(HERE), tmp=str(tmp_path)))
+    runs = toy_runs(tmp_path, agents=("fbc", "sacbc"), sleep=0.05, steps=4000)
+    proc = subprocess.Popen([sys.executable, str(script)])
+    pid_files = [sweep.run_dir(tmp_path / "runs", r) / "pid.txt" for r in runs]
+    deadline = time.time() + 120
+    while time.time() < deadline and not all(p.exists() for p in pid_files):
+        time.sleep(0.05)
+    workers = [int(p.read_text()) for p in pid_files]
+    os.kill(proc.pid, signal.SIGKILL)  # no chance to clean up: only the watchdog can stop them
+    proc.wait()
+
+    def alive(pid):
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    deadline = time.time() + 30
+    while time.time() < deadline and any(alive(w) for w in workers):
+        time.sleep(0.1)
+    assert not any(alive(w) for w in workers)
+    assert all(sweep.run_status(tmp_path / "runs", r) == "partial" for r in runs)
+
+
 def test_local_worker_processes(tmp_path):
     runs = toy_runs(tmp_path)
     report = sweep.run_sweep(runs, tmp_path / "runs", workers=2, run_fn=toy_train, progress=False)
