@@ -1112,9 +1112,9 @@ def singletask_runs(cfg: DataScalingConfig) -> list[Run]:
 
 
 # The notebooks whose runs `python -m hr.sweep` can advance, and how each builds its runs.
-SWEEP_NOTEBOOKS = {"data_scaling": "study_runs", "flat_ablations": "study_runs",
-                   "model_size": "study_runs", "sharsa_ablations": "study_runs",
-                   "singletask": "singletask_runs"}
+SWEEP_NOTEBOOKS = {"data_scaling": study_runs, "flat_ablations": study_runs,
+                   "model_size": study_runs, "sharsa_ablations": study_runs,
+                   "singletask": singletask_runs}
 
 
 def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, Any] | None = None):
@@ -1129,7 +1129,7 @@ def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, An
               **(overrides or {})}
     params.pop("results_root", None)
     cfg = build(DataScalingConfig, params)
-    return cfg, globals()[SWEEP_NOTEBOOKS[notebook]](cfg)
+    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
