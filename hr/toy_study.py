@@ -240,6 +240,21 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
     return out
 
 
+CONVERGED_TD_CHANGE = 0.10  # a learner has levelled off when its TD loss moves less than this
+
+
+def td_change(loss, step, steps: int) -> float:
+    """Relative change of the TD loss over the last 20% of training: the mean chunk loss over
+    steps ``(0.9T, T]`` against ``(0.8T, 0.9T]``, as ``(late - early) / early`` (negative while
+    it still falls). ``loss`` and ``step`` are per-chunk arrays of one run."""
+    loss, step = np.asarray(loss, float), np.asarray(step)
+    early = loss[(step > 0.8 * steps) & (step <= 0.9 * steps)]
+    late = loss[step > 0.9 * steps]
+    if len(early) == 0 or len(late) == 0:
+        return float("nan")
+    return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
+
+
 def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
     """Metrics from per-chunk losses ``[R, C]`` and Q values ``[R, C, H, 2]``."""
     qstar = np.asarray(cl.q_star(lock))

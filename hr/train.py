@@ -62,6 +62,7 @@ class TrainConfig:
     batch_size: int = 1024
     log_interval: int = 10_000
     eval_interval: int = 250_000  # 0: no evaluation
+    eval_from: int = 1  # evaluate at step 1 (if eval_from <= 1) and every eval_interval from this step on
     save_interval: int = 250_000
     replace_interval: int | None = None  # None: the task's (1000, 4000 for humanoidmaze)
     steps_per_call: int = 1000  # K: gradient steps fused in one jitted call (at most)
@@ -80,6 +81,7 @@ class TrainConfig:
                      "eval_episodes"):
             require(getattr(self, name) >= 1, name, f"must be >= 1, got {getattr(self, name)}")
         require(self.eval_interval >= 0, "eval_interval", "must be >= 0")
+        require(self.eval_from >= 1, "eval_from", f"must be >= 1, got {self.eval_from}")
         require(self.eval_workers >= 0, "eval_workers", "must be >= 0")
         require(self.replace_interval is None or self.replace_interval >= 0, "replace_interval",
                 "must be >= 0")
@@ -379,6 +381,16 @@ class RunResult:
     seconds: float
 
 
+def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
+    """Evaluations: step 1 (unless ``eval_from`` is later) and every ``eval_interval`` steps from
+    ``eval_from`` on (figures that read only late evaluations need not pay for early ones)."""
+    if cfg.eval_interval <= 0:
+        return False
+    if step == 1:
+        return cfg.eval_from <= 1
+    return step >= cfg.eval_from and step % cfg.eval_interval == 0
+
+
 def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
     def is_event(step: int) -> bool:
         return (step == 1 or step == cfg.steps or step % cfg.log_interval == 0
@@ -538,7 +550,7 @@ def train(
                        "shard": rotator.index}
                 train_log.write(row)
                 last_log_time, last_log_step = now, step
-            if cfg.eval_interval > 0 and (step == 1 or step % cfg.eval_interval == 0):
+            if _is_eval_step(step, cfg):
                 policy = agent_policy(agent, cfg.eval_temperature)
                 if goal_width is not None:
                     policy = without_goals(policy, goal_width)

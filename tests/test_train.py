@@ -261,3 +261,17 @@ def test_sigkill_at_any_moment_then_restart_matches(data_dir, tmp_path):
     la = jax.tree_util.tree_leaves(a.raw_state(300))
     lb = jax.tree_util.tree_leaves(b.raw_state(300))
     assert len(la) == len(lb) and all(np.array_equal(x, y) for x, y in zip(la, lb))
+
+
+def test_evaluations_start_at_eval_from():
+    from hr.train import _is_eval_step
+
+    def steps(**kw):
+        cfg = TrainConfig(env=ENV, steps=100, eval_interval=20, **kw)
+        return [s for s in range(1, 101) if _is_eval_step(s, cfg)]
+
+    assert steps() == [1, 20, 40, 60, 80, 100]
+    assert steps(eval_from=50) == [60, 80, 100]
+    assert steps(eval_from=60) == [60, 80, 100]
+    with pytest.raises(ConfigError, match="eval_from"):
+        TrainConfig(env=ENV, eval_from=0).validate()
