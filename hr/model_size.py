@@ -201,6 +201,8 @@ def count_frame(runs):
 
 def count_tables(counts) -> tuple[str, str]:
     """The parameter counts as Markdown and LaTeX tables (exact numbers and rounded)."""
+    from hr.tables import tex_escape
+
     cols = ["task", "variant", "method", "architecture", "lr", "batch_size", "params", "trainable"]
     head = ["task", "variant", "method", "network", "lr", "batch", "parameters (with targets)",
             "trainable"]
@@ -214,12 +216,9 @@ def count_tables(counts) -> tuple[str, str]:
     md = "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
                    + ["| " + " | ".join(c) + " |" for c in body]) + "\n"
 
-    def esc(s):
-        return s.replace("_", r"\_").replace("%", r"\%").replace("&", r"\&").replace("#", r"\#")
-
     tex = ["\\begin{table}[h]", "\\centering", "\\small", "\\begin{tabular}{" + "l" * 4 + "r" * 4 + "}",
            "\\toprule", " & ".join(head) + " \\\\", "\\midrule"]
-    tex += [" & ".join(esc(c) for c in row) + " \\\\" for row in body]
+    tex += [" & ".join(tex_escape(c) for c in row) + " \\\\" for row in body]
     tex += ["\\bottomrule", "\\end{tabular}",
             "\\caption{SAC+BC networks of the model-size ablation and their parameter counts, "
             "read from the models (with the target critics).}", "\\label{table:model_size_params}",

@@ -2,26 +2,32 @@
 
 Input is a long frame of evaluations, one row per run and evaluation step, with the run's
 key columns (by default ``task, method, size, seed``), ``step`` and ``success`` (the overall
-success rate of that evaluation, in [0, 1]). The reductions follow semantics.md section 5:
+success rate of that evaluation, in [0, 1]). The reductions are the paper's (appendix,
+"Evaluation"):
 
 - a data-scaling point of a run is the mean success over its **last three evaluations**
   (:func:`last_k_average`; the paper's 4.5M, 4.75M and 5M);
 - table ``results_1`` takes each run at one evaluation step (:func:`at_step`; the paper's 1M);
 - seeds are then averaged (:func:`seed_stats`), and a table (:func:`results_table`) has one
-  row per ``(task, size)`` and one column per method; every value at or above 95% of its
-  row's best is bold (:func:`bold_mask`).
+  row per ``(task, size)`` and one column per method.
+
+Bold marks a best that the numbers support (:func:`bold_mask`, :data:`BOLD_RULE`): the paper
+bolds every value within 95% of its row's best, which bolds a whole row of zeros and every
+value of a single-seed run; here a cell is bold only when it is near the best, above 0, and
+above every other cell beyond both cells' spread (mean ± standard deviation over seeds). The
+spread of a single seed is unknown and printed ``n/a``.
 
 Writers give the same table as CSV (long form, numbers), Markdown and LaTeX
-(:func:`write_table`). Nothing here draws or trains.
+(:func:`write_table`; labels are escaped for LaTeX, Greek letters and other non-ASCII
+characters included). Nothing here draws or trains.
 """
 
 from __future__ import annotations
 
-import math
+import unicodedata
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 __all__ = [
@@ -29,7 +35,10 @@ __all__ = [
     "METHOD_LABELS",
     "FLAT_METHODS",
     "HORIZON_REDUCTION_METHODS",
+    "HORIZON_REDUCTION_TYPE",
+    "BOLD_RULE",
     "method_label",
+    "horizon_reduction_type",
     "last_k_average",
     "at_step",
     "seed_stats",
@@ -39,6 +48,7 @@ __all__ = [
     "format_cells",
     "to_markdown",
     "to_latex",
+    "tex_escape",
     "write_table",
 ]
 
@@ -53,11 +63,27 @@ METHOD_LABELS = {
 }
 FLAT_METHODS = ("fbc", "iql", "crl", "sacbc", "fql")
 HORIZON_REDUCTION_METHODS = ("nsacbc", "hfbc", "hiql", "sharsa", "dsharsa")
+# Which horizon each method reduces (the paper's "Horizon Reduction Type" row of table singletask):
+# n-step returns shorten the value horizon, a hierarchy the policy horizon; SHARSA does both.
+HORIZON_REDUCTION_TYPE = {"nsacbc": "value", "hfbc": "policy", "hiql": "policy",
+                          "sharsa": "value & policy", "dsharsa": "value & policy"}
+BOLD_RULE = ("bold: a value above 0, within 95% of its row's best, and above every other value of "
+             "the row beyond both values' spread (mean ± std over seeds); none when the best is 0, "
+             "when every value is near the best, or when a spread is unknown (one seed)")
 
 
 def method_label(name: str) -> str:
     """The paper's name of an agent (``'sacbc' -> 'SAC+BC'``); unknown names unchanged."""
     return METHOD_LABELS.get(name, name)
+
+
+def horizon_reduction_type(methods: Sequence[str]) -> str:
+    """The horizon a column's method(s) reduce: ``'value'``, ``'policy'``, ``'value & policy'``
+    or ``'-'`` (a flat method). Several methods in one column must agree."""
+    types = {HORIZON_REDUCTION_TYPE.get(m, "-") for m in methods}
+    if len(types) != 1:
+        raise ValueError(f"methods {list(methods)} reduce different horizons: {sorted(types)}")
+    return types.pop()
 
 
 def _check_columns(df: pd.DataFrame, cols: Sequence[str], what: str) -> None:
@@ -125,13 +151,14 @@ def at_step(evals: pd.DataFrame, at: int, keys: Sequence[str] = RUN_KEYS, step: 
 
 def seed_stats(points: pd.DataFrame, by: Sequence[str] = ("task", "method", "size"),
                value: str = "success") -> pd.DataFrame:
-    """Mean, standard deviation (ddof 1; 0 for one seed) and count over seeds, per ``by``."""
+    """Mean, standard deviation (ddof 1) and count over seeds, per ``by``.
+
+    The standard deviation of a single seed is unknown, not 0: it is NaN (printed ``n/a``).
+    """
     by = list(by)
     _check_columns(points, [*by, value], "seed_stats")
     g = points.groupby(by, sort=True)[value]
-    out = g.agg(mean="mean", std="std", n="count").reset_index()
-    out["std"] = out["std"].fillna(0.0)
-    return out
+    return g.agg(mean="mean", std="std", n="count").reset_index()
 
 
 def results_table(stats: pd.DataFrame, rows: Sequence[str] = ("task", "size"), cols: str = "method",
@@ -164,20 +191,53 @@ def results_table(stats: pd.DataFrame, rows: Sequence[str] = ("task", "size"), c
     return means, errs
 
 
-def bold_mask(means: pd.DataFrame, fraction: float = BOLD_FRACTION) -> pd.DataFrame:
-    """True where a value is at or above ``fraction`` (95%) of the best value of its row.
+def bold_mask(means: pd.DataFrame, errs: pd.DataFrame | None = None,
+              fraction: float = BOLD_FRACTION) -> pd.DataFrame:
+    """True where a value is a best that the numbers support (:data:`BOLD_RULE`).
 
-    NaN is never bold; a row of NaN has no bold value. Values are success rates (>= 0); with a
-    best of 0, every 0 in the row is "at or above 95% of it" and is bold, as the rule reads.
+    Per row, with ``best`` the largest value and ``s(x)`` the spread of cell ``x`` (its entry
+    in ``errs``; 0 for every cell when ``errs`` is None, i.e. exact values):
+
+    - the *top* cells are those at or above ``fraction * best`` (the paper's 95% rule); the
+      *others* are the remaining non-NaN cells;
+    - a top cell ``t`` is bold when ``best > 0``, there is at least one other cell, and for
+      every other cell ``o``: ``t - s(t) > o + s(o)`` (the mean ± spread intervals do not
+      touch), with both spreads known.
+
+    So a row whose best is 0 has no bold value, nor does a row where every value is near the
+    best (nothing was beaten), nor a row where a compared spread is NaN (one seed: unknown).
+    NaN values are never bold.
     """
     if not 0 < fraction <= 1:
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
     values = means.astype(float)
     if (values < 0).any().any():
-        raise ValueError("bold_mask: the 95%-of-best rule needs non-negative values")
-    best = values.max(axis=1, skipna=True)
-    # A small tolerance so that 0.95 * best computed in floating point does not miss a tie.
-    return values.ge(best * fraction - 1e-12, axis=0) & values.notna()
+        raise ValueError("bold_mask: the rule is for success rates (non-negative values)")
+    if errs is None:
+        spread = values * 0.0
+    else:
+        spread = errs.reindex(index=values.index, columns=values.columns).astype(float)
+    bold = pd.DataFrame(False, index=values.index, columns=values.columns)
+    for r in values.index:
+        row, s = values.loc[r], spread.loc[r]
+        present = row.notna()
+        if not present.any():
+            continue
+        best = row[present].max()
+        if not best > 0:
+            continue
+        # A small tolerance so that 0.95 * best computed in floating point does not miss a tie.
+        top = present & (row >= best * fraction - 1e-12)
+        others = present & ~top
+        if not others.any():
+            continue
+        ceiling = (row[others] + s[others]).max()  # NaN when any other spread is unknown
+        if s[others].isna().any():
+            continue
+        for c in row.index[top]:
+            if not pd.isna(s[c]) and row[c] - s[c] > ceiling + 1e-12:  # touching is no win
+                bold.at[r, c] = True
+    return bold
 
 
 def size_label(n: float) -> str:
@@ -203,13 +263,13 @@ def format_cells(means: pd.DataFrame, errs: pd.DataFrame | None = None, style: s
                  fraction: float = BOLD_FRACTION, scale: float = 100.0, digits: int = 1) -> pd.DataFrame:
     """Cells as strings, ``mean ± err`` in percent by default, bold per :func:`bold_mask`.
 
-    ``style``: ``'plain'`` (a ``*`` after bold values), ``'markdown'`` (``**...**``) or
-    ``'latex'`` (``\\textbf{...}``, ``$\\pm$``). Missing values are ``'-'``.
+    ``style``: ``'plain'`` (a ``*`` after a bold mean), ``'markdown'`` (``**mean** ± err``) or
+    ``'latex'`` (``\\textbf{mean} {\\tiny $\\pm$ err}``). Bold covers the mean only. A missing
+    value is ``'-'``; an unknown spread (NaN, one seed) is ``n/a``.
     """
     if style not in ("plain", "markdown", "latex"):
         raise ValueError(f"style must be 'plain', 'markdown' or 'latex', got {style!r}")
-    bold = bold_mask(means, fraction)
-    pm = {"plain": " ± ", "markdown": " ± ", "latex": r" {\tiny $\pm$ "}[style]
+    bold = bold_mask(means, errs, fraction)
     out = pd.DataFrame(index=means.index, columns=means.columns, dtype=object)
     for r in means.index:
         for c in means.columns:
@@ -218,12 +278,12 @@ def format_cells(means: pd.DataFrame, errs: pd.DataFrame | None = None, style: s
                 out.at[r, c] = "-"
                 continue
             text = _fmt(v, scale, digits)
-            if errs is not None and not pd.isna(errs.at[r, c]):
-                e = _fmt(errs.at[r, c], scale, digits)
-                text = f"{text}{pm}{e}}}" if style == "latex" else f"{text}{pm}{e}"
             if bold.at[r, c]:
-                text = {"plain": f"{text} *", "markdown": f"**{text}**",
-                        "latex": rf"\textbf{{{text}}}"}[style]
+                text = {"plain": f"{text}*", "markdown": f"**{text}**", "latex": rf"\textbf{{{text}}}"}[style]
+            if errs is not None:
+                e = errs.at[r, c]
+                e = "n/a" if pd.isna(e) else _fmt(e, scale, digits)
+                text = rf"{text} {{\tiny $\pm$ {e}}}" if style == "latex" else f"{text} ± {e}"
             out.at[r, c] = text
     return out
 
@@ -237,30 +297,104 @@ def _row_labels(index: pd.Index) -> list[list[str]]:
     return labels
 
 
-def to_markdown(means: pd.DataFrame, errs: pd.DataFrame | None = None, **kw) -> str:
-    """A GitHub Markdown table (bold per :func:`bold_mask`)."""
+def _header_cells(header_rows: dict | None, columns) -> list[tuple[str, list[str]]]:
+    """``{label: {column: text}}`` -> ``[(label, [text per column])]``; missing columns ``'-'``."""
+    out = []
+    for label, cells in (header_rows or {}).items():
+        unknown = [c for c in cells if c not in columns]
+        if unknown:
+            raise ValueError(f"header row {label!r} names column(s) {unknown} not in the table {list(columns)}")
+        out.append((str(label), [str(cells.get(c, "-")) for c in columns]))
+    return out
+
+
+def _md_escape(s: str) -> str:
+    return s.replace("|", r"\|")
+
+
+def to_markdown(means: pd.DataFrame, errs: pd.DataFrame | None = None,
+                header_rows: dict | None = None, **kw) -> str:
+    """A GitHub Markdown table (bold per :func:`bold_mask`).
+
+    ``header_rows`` (``{label: {column: text}}``) adds descriptive rows above the values, as
+    the paper's "Horizon Reduction Type" row of table ``singletask``.
+    """
     cells = format_cells(means, errs, style="markdown", **kw)
     names = [n or "" for n in means.index.names]
     head = names + [str(c) for c in means.columns]
-    lines = ["| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
+    lines = ["| " + " | ".join(_md_escape(h) for h in head) + " |",
+             "| " + " | ".join(["---"] * len(head)) + " |"]
+    for label, texts in _header_cells(header_rows, means.columns):
+        lead = [f"*{label}*"] + [""] * (len(names) - 1)
+        lines.append("| " + " | ".join(_md_escape(t) for t in lead + texts) + " |")
     for labels, (_, row) in zip(_row_labels(means.index), cells.iterrows()):
-        lines.append("| " + " | ".join(labels + list(row)) + " |")
+        lines.append("| " + " | ".join([_md_escape(x) for x in labels] + list(row)) + " |")
     return "\n".join(lines) + "\n"
 
 
-def _tex_escape(s: str) -> str:
-    for a, b in (("\\", r"\textbackslash{}"), ("&", r"\&"), ("%", r"\%"), ("_", r"\_"), ("#", r"\#")):
-        s = s.replace(a, b)
-    return s
+# LaTeX for characters pdflatex does not take as text (without extra packages).
+_TEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "_": r"\_", "#": r"\#", "$": r"\$",
+                "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}", "^": r"\textasciicircum{}",
+                "<": r"\textless{}", ">": r"\textgreater{}", "|": r"\textbar{}"}
+_GREEK = ("alpha beta gamma delta epsilon zeta eta theta iota kappa lambda mu nu xi omicron pi rho "
+          "final_sigma sigma tau upsilon phi chi psi omega").split()
+_TEX_UNICODE = {chr(0x3B1 + i): (rf"$\{name}$" if name not in ("omicron", "final_sigma") else
+                                 ("o" if name == "omicron" else r"$\varsigma$"))
+                for i, name in enumerate(_GREEK)}
+_TEX_UNICODE.update({"Γ": r"$\Gamma$", "Δ": r"$\Delta$", "Θ": r"$\Theta$", "Λ": r"$\Lambda$",
+                     "Ξ": r"$\Xi$", "Π": r"$\Pi$", "Σ": r"$\Sigma$", "Φ": r"$\Phi$", "Ψ": r"$\Psi$",
+                     "Ω": r"$\Omega$", "µ": r"$\mu$", "±": r"$\pm$", "×": r"$\times$", "÷": r"$\div$",
+                     "≤": r"$\leq$", "≥": r"$\geq$", "≠": r"$\neq$", "≈": r"$\approx$", "→": r"$\rightarrow$",
+                     "←": r"$\leftarrow$", "·": r"$\cdot$", "∞": r"$\infty$", "°": r"$^\circ$",
+                     "²": r"$^2$", "³": r"$^3$", "–": "--", "—": "---", "‘": "`", "’": "'", "“": "``",
+                     "”": "''", "…": r"\ldots{}", "\u00a0": "~", "§": r"\S{}", "ß": r"\ss{}", "æ": r"\ae{}",
+                     "ø": r"\o{}", "å": r"\aa{}", "Æ": r"\AE{}", "Ø": r"\O{}", "Å": r"\AA{}"})
+# Combining accents (after Unicode decomposition) and their LaTeX accent commands.
+_TEX_ACCENTS = {"\u0301": "'", "\u0300": "`", "\u0302": "^", "\u0308": '"', "\u0303": "~", "\u0327": "c",
+                "\u030c": "v", "\u0304": "=", "\u0306": "u", "\u030a": "r", "\u0307": ".", "\u030b": "H"}
+
+
+def _tex_char(ch: str) -> str:
+    if ch in _TEX_UNICODE:
+        return _TEX_UNICODE[ch]
+    base, *marks = unicodedata.normalize("NFD", ch)
+    if base.isascii() and marks and all(m in _TEX_ACCENTS for m in marks):
+        out = _TEX_SPECIAL.get(base, base)
+        for m in marks:
+            out = rf"\{_TEX_ACCENTS[m]}{{{out}}}"
+        return out
+    # Anything else is written as its code point, which every TeX prints.
+    return f"[U+{ord(ch):04X}]"
+
+
+def _tex_unicode(s: str) -> str:
+    """Only the non-ASCII characters of ``s`` replaced (for text that is LaTeX already)."""
+    return "".join(ch if ch.isascii() else _tex_char(ch) for ch in s)
+
+
+def tex_escape(s: str) -> str:
+    """Plain text as LaTeX that pdflatex compiles: special characters escaped, Greek letters
+    and other non-ASCII characters as LaTeX (``'SHARSA (κ 0.5)' -> 'SHARSA ($\\kappa$ 0.5)'``)."""
+    return "".join(_TEX_SPECIAL.get(ch, ch) if ch.isascii() else _tex_char(ch) for ch in str(s))
 
 
 def to_latex(means: pd.DataFrame, errs: pd.DataFrame | None = None, caption: str | None = None,
-             label: str | None = None, **kw) -> str:
-    """A LaTeX ``tabular`` (booktabs rules), wrapped in a ``table`` when a caption is given."""
+             label: str | None = None, header_rows: dict | None = None, **kw) -> str:
+    """A LaTeX ``tabular`` (booktabs rules), wrapped in a ``table`` when a caption is given.
+
+    Row and column labels and ``header_rows`` are plain text (escaped here); ``caption`` is
+    LaTeX (only its non-ASCII characters are converted).
+    """
     cells = format_cells(means, errs, style="latex", **kw)
-    names = [_tex_escape(n or "") for n in means.index.names]
+    names = [tex_escape(n or "") for n in means.index.names]
     lines = [r"\begin{tabular}{" + "l" * len(names) + "c" * len(means.columns) + "}", r"\toprule",
-             " & ".join(names + [_tex_escape(str(c)) for c in means.columns]) + r" \\", r"\midrule"]
+             " & ".join(names + [tex_escape(str(c)) for c in means.columns]) + r" \\", r"\midrule"]
+    extra = _header_cells(header_rows, means.columns)
+    for label_text, texts in extra:
+        lead = [tex_escape(label_text)] + [""] * (len(names) - 1)
+        lines.append(" & ".join(lead + [tex_escape(t) for t in texts]) + r" \\")
+    if extra:
+        lines.append(r"\midrule")
     previous = None
     for labels, (_, row) in zip(_row_labels(means.index), cells.iterrows()):
         shown = list(labels)
@@ -269,12 +403,12 @@ def to_latex(means: pd.DataFrame, errs: pd.DataFrame | None = None, caption: str
         elif previous is not None and len(labels) > 1:
             lines.append(r"\midrule")
         previous = labels[0]
-        lines.append(" & ".join([_tex_escape(s) for s in shown] + list(row)) + r" \\")
+        lines.append(" & ".join([tex_escape(x) for x in shown] + list(row)) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}"]
     body = "\n".join(lines)
     if caption is None:
         return body + "\n"
-    head = [r"\begin{table}[t]", r"\centering", rf"\caption{{{caption}}}"]
+    head = [r"\begin{table}[t]", r"\centering", rf"\caption{{{_tex_unicode(caption)}}}"]
     if label:
         head.append(rf"\label{{{label}}}")
     return "\n".join(head + [body, r"\end{table}"]) + "\n"
@@ -283,9 +417,9 @@ def to_latex(means: pd.DataFrame, errs: pd.DataFrame | None = None, caption: str
 def long_form(means: pd.DataFrame, errs: pd.DataFrame | None = None,
               fraction: float = BOLD_FRACTION) -> pd.DataFrame:
     """The table as numbers, one row per cell in table order: the index columns, ``method``,
-    ``mean``, ``std`` (when ``errs`` is given) and ``bold``."""
+    ``mean``, ``std`` (when ``errs`` is given; empty for one seed) and ``bold``."""
     ids = [n or f"level_{i}" for i, n in enumerate(means.index.names)]
-    bold = bold_mask(means, fraction)
+    bold = bold_mask(means, errs, fraction)
     rows = []
     for r in means.index:
         key = r if isinstance(r, tuple) else (r,)
@@ -299,21 +433,13 @@ def long_form(means: pd.DataFrame, errs: pd.DataFrame | None = None,
 
 
 def write_table(means: pd.DataFrame, errs: pd.DataFrame | None, stem: str | Path,
-                caption: str | None = None, label: str | None = None, **kw) -> list[Path]:
+                caption: str | None = None, label: str | None = None,
+                header_rows: dict | None = None, **kw) -> list[Path]:
     """Write ``stem.csv`` (long form, numbers), ``stem.md`` and ``stem.tex``; returns the paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex")]
     long_form(means, errs, kw.get("fraction", BOLD_FRACTION)).to_csv(paths[0], index=False)
-    paths[1].write_text(to_markdown(means, errs, **kw))
-    paths[2].write_text(to_latex(means, errs, caption=caption, label=label, **kw))
+    paths[1].write_text(to_markdown(means, errs, header_rows=header_rows, **kw))
+    paths[2].write_text(to_latex(means, errs, caption=caption, label=label, header_rows=header_rows, **kw))
     return paths
-
-
-def ci95_halfwidth(values: Sequence[float]) -> float:
-    """Half-width of a normal-approximation 95% interval of the mean (1.96 * sem); 0 for n < 2."""
-    v = np.asarray(values, float)
-    v = v[~np.isnan(v)]
-    if len(v) < 2:
-        return 0.0
-    return float(1.96 * v.std(ddof=1) / math.sqrt(len(v)))

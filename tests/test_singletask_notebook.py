@@ -2,11 +2,12 @@
 
 import json
 
+import latex_check
 import notebook_checks as checks
 import pandas as pd
 import pytest
 
-from hr import sweep, workbook
+from hr import sweep, tables, workbook
 from hr.config import build
 from hr.sweep import StudyConfig
 
@@ -90,6 +91,11 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
         assert len(long) == len(cfg.variants) and long["mean"].between(0, 1).all()
         assert "SARSA" in (out / f"{name}.md").read_text()
         assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
+        # The paper's row of horizon reduction types, under the header.
+        types = [tables.horizon_reduction_type(v.get("methods", cfg.methods)) for v in cfg.variants.values()]
+        assert "| *horizon reduction type* | " + " | ".join(types) + " |" in (out / f"{name}.md").read_text()
+    rc, log = latex_check.compile_tables([out / f"{name}.tex" for name in TABLES], tmp_path)
+    assert rc == 0, log
     evals = pd.read_csv(out / "evals.csv")
     assert evals.run.nunique() == len(cfg.variants)
     assert sorted(set(evals.step)) == [1, 25, 50, 75, 100]
