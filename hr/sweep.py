@@ -819,15 +819,29 @@ def run_sweep(
             todo.append(r)
     if max_runs is not None:
         todo = todo[: max(0, int(max_runs))]
-    from tqdm.auto import tqdm
+    from hr import progress as hr_progress
 
-    bar = tqdm(total=len(todo), desc=f"sweep ({len(results)} of {len(runs)} done)", unit="run",
-               disable=not progress or not todo)
+    if results and progress:  # finished work is one line, not a bar
+        hr_progress.note(f"{len(results)} of {len(runs)} runs already finished (skipped)", desc="sweep")
+    bar = hr_progress.bar(total=len(todo), desc=f"sweep: {len(todo)} runs to do", unit="runs",
+                          disable=not progress or not todo)
+    # Runs start in the order given, `workers` at a time (Ray: as resources allow): the first
+    # unfinished ones are those running now.
+    pending = list(todo)
+    at_once = len(todo) if backend == "ray" else int(workers)
+
+    def show_running():
+        now = [r.label for r in pending[:at_once]]
+        queued = len(pending) - len(now)
+        bar.set_postfix_str(f"running: {'; '.join(now)}" + (f" (+{queued} queued)" if queued else "")
+                            if now else "")
 
     def on_result(res: RunResult):
         results[res.run_id] = res
         if archive is not None and res.status == "finished":
             archive_run(root, by_id[res.run_id], archive)
+        pending[:] = [r for r in pending if r.id != res.run_id]
+        show_running()
         bar.update(1)
         if res.status != "finished":
             bar.write(f"{res.status}: {res.label} ({res.run_id}): {res.error}")
@@ -842,6 +856,7 @@ def run_sweep(
             else:
                 ready.append(r)
         env = _thread_env(threads_per_run)
+        show_running()
         if ready and backend == "ray":
             _run_ray(ready, root, run_fn, resources, env, ray_address, on_result)
         elif ready:

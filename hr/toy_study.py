@@ -282,20 +282,30 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
     """Train every run of the study (groups one at a time) and return three tables:
     ``summary`` (one row per run and study), ``positions`` (Q error per position),
     ``curves`` (per evaluation)."""
-    from tqdm.auto import tqdm
+    from hr import progress as hr_progress
 
     runs = expand_runs(cfg)
     groups: dict[tuple, list[Run]] = {}
     for r in runs:
         groups.setdefault(r.group_key, []).append(r)
     cache = Path(cache_dir) if cache_dir is not None else None
-    bar = tqdm(total=cfg.steps * len(groups), unit="step", desc="toy_horizon groups",
-               disable=not progress, smoothing=0.05)
+    cached = [k for k, m in groups.items()
+              if cache is not None and (cache / f"{_group_id(cfg, k, m)}.done.pkl").exists()]
+    if cached and progress:  # cached work is one line, not a bar that never moves
+        hr_progress.note(f"{len(cached)} of {len(groups)} training groups read back from the cache",
+                         desc="toy_horizon")
+    todo = len(groups) - len(cached)
+    bar = hr_progress.bar(total=cfg.steps * todo, unit="steps", desc=f"toy_horizon: {todo} groups to train",
+                          disable=not progress or todo == 0, smoothing=0.05)
     summary, positions, curves = [], [], []
     train_seconds, from_cache, trained_at = 0.0, 0, set()
+    trained = 0
     for key, members in groups.items():
-        bar.set_postfix_str(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)}")
-        out = train_group(cfg, key, members, cache, progress=bar)
+        if key not in cached:
+            trained += 1
+            bar.set_postfix_str(f"group {trained}/{todo}: {key[0]} H={key[2]} {key[3]} w={key[4]} "
+                                f"x{len(members)} runs")
+        out = train_group(cfg, key, members, cache, progress=None if key in cached else bar)
         train_seconds += out.get("train_seconds", float("nan"))
         from_cache += bool(out.get("from_cache"))
         trained_at.add(out.get("trained_at", "unknown (cached before commits were recorded)"))

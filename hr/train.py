@@ -461,8 +461,7 @@ def train(
     the newest checkpoint in ``config.out`` when there is one. ``stop_after`` ends the
     session after that step, as if killed there (for tests of resume).
     """
-    from tqdm.auto import tqdm
-
+    from hr import progress as hr_progress
     from hr.checkpoints import Manager
     from hr.evaluation import VecEnv, agent_policy, evaluate
 
@@ -517,8 +516,11 @@ def train(
 
         venv = VecEnv(cfg.env, len(eval_task_ids(cfg.env)) * cfg.eval_episodes, cfg.eval_workers)
 
-    bar = tqdm(total=cfg.steps, initial=step, disable=not cfg.progress, unit="step",
-               dynamic_ncols=True, desc=f"{cfg.agent} {task_of(cfg.env)}")
+    # Without progress (e.g. a run inside a sweep) nothing is printed; a side channel, when
+    # hr.workbook set one, still gets the step counts (hr.progress).
+    bar = hr_progress.bar(total=cfg.steps, initial=step, quiet=not cfg.progress, unit="steps",
+                          dynamic_ncols=True, desc=f"{cfg.agent} {task_of(cfg.env)} seed {cfg.seed}",
+                          interval=30.0)
     last_log_time, last_log_step = time.perf_counter(), step
     try:
         while step < cfg.steps:

@@ -5,6 +5,12 @@
 tables, executed notebook and provenance under ``results/toy_horizon/<preset>/``. A run that
 fails leaves what was there before untouched: everything is written to a temporary folder
 that replaces the old one only at the end.
+
+While papermill runs, the library's long loops (toy-study groups, sweeps, data generation,
+training runs in a sweep's workers) report their progress through a side channel
+(:mod:`hr.progress`: a file named by ``HR_PROGRESS_FILE``, set here for the kernel), and this
+runner prints it on the terminal: work done / total, what runs now, elapsed and remaining
+time. One line at the end says where the results are.
 """
 
 from __future__ import annotations
@@ -16,11 +22,13 @@ import os
 import shutil
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 import yaml
 
+from hr import progress as hr_progress
 from hr import provenance
 from hr.config import ConfigError, build
 
@@ -73,9 +81,65 @@ def check_keys(nb_path: Path, params: dict) -> None:
             )
 
 
+class ProgressTail:
+    """Prints the side-channel lines (:mod:`hr.progress`) written to ``path`` while it runs:
+    a thread reads what was appended every ``poll`` seconds and prints it above papermill's
+    bar; ``stop`` prints what is left."""
+
+    def __init__(self, path: Path, label: str, poll: float = 1.0, file=None):
+        self.path, self.label, self.poll = Path(path), label, poll
+        self.file = file if file is not None else sys.stderr
+        self.t0 = time.time()
+        self.lines = 0
+        self._pos = 0
+        self._buf = b""
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True, name="hr-progress-tail")
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join(timeout=10)
+        self._read()
+
+    def _loop(self):
+        while not self._stop.wait(self.poll):
+            self._read()
+
+    def _read(self):
+        try:
+            with open(self.path, "rb") as f:
+                f.seek(self._pos)
+                chunk = f.read()
+        except FileNotFoundError:
+            return
+        self._pos += len(chunk)
+        self._buf += chunk
+        *lines, self._buf = self._buf.split(b"\n")
+        for raw in lines:
+            try:
+                text = hr_progress.format_line(json.loads(raw))
+            except (ValueError, TypeError, AttributeError):
+                continue
+            self._print(text)
+
+    def _print(self, text: str) -> None:
+        from tqdm import tqdm
+
+        stamp = hr_progress.format_seconds(time.time() - self.t0)
+        tqdm.write(f"[{self.label} {stamp}] {text}", file=self.file)
+        self.lines += 1
+
+
 def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
         kernel: str | None = None, progress: bool = True) -> Path:
-    """Execute a notebook with a preset; returns its results folder."""
+    """Execute a notebook with a preset; returns its results folder.
+
+    ``progress``: papermill's cell bar and the library's progress lines on stderr.
+    """
     import papermill as pm
 
     nb_path = ROOT / "notebooks" / f"{notebook}.ipynb"
@@ -87,15 +151,44 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     out_dir = results_dir(notebook, params["preset"], params.get("results_root", "results"))
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
-        pm.execute_notebook(
-            str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-            progress_bar=progress, cwd=str(ROOT / "notebooks"),
-        )
+        channel = Path(tmp) / "progress.jsonl"
+        # The kernel inherits the environment: the library's loops write their progress to the
+        # side channel instead of the notebook (with progress off, they write nowhere).
+        saved = os.environ.get(hr_progress.ENV)
+        os.environ[hr_progress.ENV] = str(channel) if progress else os.devnull
+        try:
+            if progress:
+                with ProgressTail(channel, f"{notebook} {params['preset']}"):
+                    pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
+                                        progress_bar=True, cwd=str(ROOT / "notebooks"))
+            else:
+                pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
+                                    progress_bar=False, cwd=str(ROOT / "notebooks"))
+        finally:
+            if saved is None:
+                os.environ.pop(hr_progress.ENV, None)
+            else:
+                os.environ[hr_progress.ENV] = saved
         # The notebook moved its results into place as its last step; add the executed copy.
         out_dir.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
         os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
     return out_dir
+
+
+def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:
+    """What a finished run left and where: ``toy_horizon (cpu) finished in 24m13s: 5 figures,
+    3 tables, 4 CSV files, the executed notebook and provenance.json in results/toy_horizon/cpu``."""
+    figures = len(list(out_dir.glob("*.png")))
+    tables = len(list(out_dir.glob("*.tex")))
+    csvs = len(list(out_dir.glob("*.csv")))
+    try:
+        shown = out_dir.relative_to(Path.cwd())
+    except ValueError:
+        shown = out_dir
+    return (f"{notebook} ({out_dir.name}) finished in {hr_progress.format_seconds(seconds)}: "
+            f"{figures} figure(s), {tables} table(s), {csvs} CSV file(s), the executed notebook and "
+            f"provenance.json in {shown}")
 
 
 def resolve(path: str | Path) -> Path:
@@ -172,13 +265,14 @@ def main(argv=None) -> int:
     ap.add_argument("--kernel", default=None, help="Jupyter kernel (default: the notebook's)")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
     args = ap.parse_intermixed_args(argv)
+    t0 = time.time()
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    print(f"results written to {out}")
+    print(summary_line(args.notebook, out, time.time() - t0))
     return 0
 
 

@@ -575,12 +575,15 @@ def generate(
     todo = [j for j in jobs if not shard_complete(j)]
     skipped = [j.index for j in jobs if shard_complete(j)]
 
-    from tqdm.auto import tqdm
+    from hr import progress as hr_progress
 
     total = len(todo) * (episodes_per_shard + val_episodes) * episode_length
     t0 = time.perf_counter()
-    with tqdm(total=total, unit="tr", unit_scale=True, disable=not progress or not todo,
-              desc=f"{dataset_name_for(task)} ({len(todo)} shards, {len(skipped)} done)") as bar:
+    if skipped and progress:  # complete shards are one line, not a bar
+        hr_progress.note(f"{len(skipped)} of {len(jobs)} shards already complete (skipped)",
+                         desc=dataset_name_for(task))
+    with hr_progress.bar(total=total, unit="transitions", unit_scale=True, disable=not progress or not todo,
+                         desc=f"{dataset_name_for(task)}: {len(todo)} shards to generate") as bar:
         if not todo:
             made = []
         elif backend == "ray":
