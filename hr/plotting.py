@@ -99,7 +99,7 @@ def _bars(df, x, hue, metrics, title=None, order=None, xlabel=""):
     fig, axes = plt.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.0))
     for ax, (col, label) in zip(np.atleast_1d(axes), metrics):
         sns.barplot(df, x=x, y=col, hue=hue, errorbar=CI, ax=ax, capsize=0.1, order=order)
-        sns.stripplot(df, x=x, y=col, hue=hue, dodge=True, ax=ax, color="k", size=3,
+        sns.stripplot(df, x=x, y=col, hue=hue, dodge=True, ax=ax, palette="dark:k", size=3,
                       legend=False, alpha=0.6, order=order)
         ax.set_ylabel(label)
         ax.set_xlabel(xlabel)

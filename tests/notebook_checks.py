@@ -1,8 +1,13 @@
 """Checks every sweep notebook's tests share: its parameters are the study config's fields, its
 ``cpu`` preset is its defaults, its presets resolve to distinct runs, and a ``ci`` run into temp
-folders writes each figure (PNG and PDF)."""
+folders writes each figure (PNG and PDF) and an executed notebook without warnings, errors, ANSI
+codes or stray prints (:func:`notebook_problems`, also used on the committed results)."""
 
 from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
 
 import yaml
 
@@ -61,4 +66,46 @@ def run_ci(notebook: str, tmp_path, figures) -> object:
     for fig in figures:
         for ext in ("png", "pdf"):
             assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    check_clean(out / f"{notebook}.ipynb")
     return out
+
+
+# What an executed notebook must not show: errors, anything on stderr (warnings, bars, logs),
+# ANSI colour codes, widgets, warnings or tracebacks printed to stdout, training's own prints.
+_NOISE = re.compile(r"Traceback \(most recent call last\)|\w+Warning\b|GLFWError|IProgress|"
+                    r"^step \d+: overall success", re.MULTILINE)
+
+
+def notebook_problems(path) -> list[str]:
+    """The noisy outputs of an executed notebook, one line each (cell index and what)."""
+    nb = json.loads(Path(path).read_text())
+    problems = []
+    for i, cell in enumerate(nb.get("cells", [])):
+        for out in cell.get("outputs", []):
+            kind = out.get("output_type")
+            if kind == "error":
+                problems.append(f"cell {i}: error {out.get('ename')}: {out.get('evalue', '')[:120]}")
+                continue
+            if kind == "stream":
+                text = "".join(out.get("text", ""))
+                if out.get("name") == "stderr":
+                    problems.append(f"cell {i}: stderr: {text.strip()[:160]!r}")
+                    continue
+            else:
+                data = out.get("data", {})
+                if "application/vnd.jupyter.widget-view+json" in data:
+                    problems.append(f"cell {i}: a widget (a progress bar that needs ipywidgets)")
+                text = "".join(v if isinstance(v, str) else "".join(v)
+                               for k, v in data.items() if k.startswith("text/"))
+            if "\x1b[" in text:
+                problems.append(f"cell {i}: ANSI escape codes: {text[text.index(chr(27)):][:80]!r}")
+            m = _NOISE.search(text)
+            if m:
+                problems.append(f"cell {i}: {m.group(0)!r} in {text[max(0, m.start() - 60):m.end() + 60]!r}")
+    return problems
+
+
+def check_clean(path) -> None:
+    """Fail with every noisy output of an executed notebook listed."""
+    problems = notebook_problems(path)
+    assert not problems, f"{path} is not clean:\n" + "\n".join(problems)
