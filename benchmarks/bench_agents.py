@@ -1,4 +1,4 @@
-"""Update steps per second of every agent (issue 4): the fused loop against the common loop.
+"""Update steps per second of every agent: the fused loop against the common loop.
 
 fused:    ``hr.train.make_chunk``: ``K`` steps per jitted call, each sampling its batch on the
           device (``hr.sampling``) and updating the agent;
@@ -177,24 +177,27 @@ def main(argv=None):
                   f"{(r['flops_per_step'] or 0) * r['fused_steps_per_s'] / 1e9:.1f} GFLOP/s "
                   f"(matmul so far {peak / 1e9:.1f})", flush=True)
 
-    for r in rows:  # against the best matmul rate seen over the whole run
-        r["fraction_of_matmul_peak"] = (
-            r["flops_per_step"] * r["fused_steps_per_s"] / peak if r["flops_per_step"] else None)
+    for r in rows:
+        r["fused_flops_per_s"] = r["flops_per_step"] * r["fused_steps_per_s"] if r["flops_per_step"] else None
+        # Against the best dense rate measured over the whole run: a measured reference, not the
+        # hardware's peak, so on a shared machine it can exceed 1 (the table prints rates only).
+        r["fraction_of_dense_reference"] = r["fused_flops_per_s"] / peak if r["fused_flops_per_s"] else None
     lines = [
-        "# Agent update speed (issue 4)",
+        "# Agent update speed",
         "",
         "Fused: `K` steps per jitted call with on-device sampling (`hr.train.make_chunk`). "
         "Per-step: host NumPy sampler + `device_put` + jitted `update` per step (the common "
         "loop). Same config (puzzle-4x5 paper settings, widths as listed), same data "
         f"({args.episodes} episodes x 1001 rows, puzzle-4x5 widths), same process. "
-        f"Dense matmul throughput: {peak / 1e9:.1f} GFLOP/s (float32; the best of a 2048x2048 "
+        f"Dense reference rate: {peak / 1e9:.1f} GFLOP/s (float32; the best of a 2048x2048 "
         "matmul and a [1024]*4 forward+backward chain, measured before every agent: "
-        "`matmul_flops_per_second`). Both loops start from the "
+        "`matmul_flops_per_second`; a measured rate, not the hardware's peak). "
+        "`fused GFLOP/s` is GFLOP/step x fused steps/s. Both loops start from the "
         f"same agent after {args.warmup} (width 256) / {args.warmup_1024} (width 1024) warm-up "
         "steps.",
         "",
         "| agent | network / batch | fused steps/s | per-step steps/s | ratio (medians) "
-        "| ratio (best of each) | GFLOP/step | % of matmul peak |",
+        "| ratio (best of each) | GFLOP/step | fused GFLOP/s |",
         "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
@@ -202,7 +205,7 @@ def main(argv=None):
             f"| {r['agent']} | [{r['width']}]*4 / {r['batch']} | {r['fused_steps_per_s']:.2f} "
             f"| {r['per_step_steps_per_s']:.2f} | {r['speedup']:.2f} | {r['speedup_best']:.2f} "
             f"| {(r['flops_per_step'] or 0) / 1e9:.2f} "
-            f"| {100 * (r['fraction_of_matmul_peak'] or 0):.0f} |")
+            f"| {(r['fused_flops_per_s'] or 0) / 1e9:.1f} |")
     lines += ["", f"Each loop timed {args.trials} times, alternating with the other (the machine "
               "is shared and its load drifts); the table gives medians. Steps per timing: "
               f"{args.steps_256} at width 256, {args.steps_1024} at width 1024, after compiling."]

@@ -1,4 +1,4 @@
-"""Evaluation episodes per second (issue 4): lockstep batched evaluation against one episode
+"""Evaluation episodes per second: lockstep batched evaluation against one episode
 at a time.
 
 batched:    ``hr.evaluation.evaluate``: every episode of every goal in lockstep, one batched
@@ -92,7 +92,7 @@ def main(argv=None):
               flush=True)
 
     lines = [
-        "# Evaluation speed (issue 4)",
+        "# Evaluation speed",
         "",
         f"`{args.env}`, {args.episodes} episodes per goal, horizon {horizon}, agents at "
         f"[{args.width}]*4 (untrained: every episode runs to the horizon). Sequential: one "

@@ -1,4 +1,4 @@
-"""Play-data generation speed (issue 3): hr's worker against a plain loop, and 2 workers vs 1.
+"""Play-data generation speed: hr's worker against a plain loop, and 2 workers vs 1.
 
 1. Per worker: transitions per second of ``hr.envs.generate.make_shard`` (the code every
    worker runs: seeded env, oracle, preallocated rows, compressed atomic write) against a plain
@@ -206,7 +206,7 @@ def main():
         shutil.rmtree(tmp, ignore_errors=True)
 
     lines = [
-        "# Generation benchmark (issue 3)", "",
+        "# Generation benchmark", "",
         "Per worker: transitions/s of hr's shard worker vs a plain single-process loop over the "
         "same OGBench oracle, seeded alike so both make identical arrays (checked). Both include "
         "env construction and the compressed file write; "

@@ -1,4 +1,4 @@
-"""Shard rotation stall (issue 3): the training loop's wait at a shard swap.
+"""Shard rotation stall: the training loop's wait at a shard swap.
 
 A jitted update (flat goal-conditioned batch from ``hr.sampling`` + an MLP regression step)
 runs over ``--swaps`` shard swaps, every ``--interval`` steps. ``hr.data.ShardRotator``
@@ -155,7 +155,7 @@ def main():
 
     rows = args.episodes * args.length
     md = "\n".join([
-        "# Shard rotation benchmark (issue 3)", "",
+        "# Shard rotation benchmark", "",
         f"{args.shards} synthetic shards of {args.episodes} x {args.length} = {rows} rows "
         f"({NAME} widths); preparing one takes {prepare_s:.2f} s on the training thread. "
         f"Update: flat batch {args.batch} + MLP [{args.width}, {args.width}] Adam step; a swap "

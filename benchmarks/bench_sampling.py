@@ -1,4 +1,4 @@
-"""Batch sampling speed (issue 3): hr's on-device sampler inside ``jit`` against the usual host
+"""Batch sampling speed: hr's on-device sampler inside ``jit`` against the usual host
 NumPy sampler followed by a transfer to the device.
 
 device: ``jax.jit(hr.sampling.sample_flat / sample_hierarchical)``, one call per batch, and
@@ -175,7 +175,7 @@ def main():
     results = {kind: bench(kind, ds, cfg, host, args) for kind in ("flat", "hierarchical")}
     dev = jax.devices()[0]
     lines = [
-        "# Sampling benchmark (issue 3)", "",
+        "# Sampling benchmark", "",
         f"Batches per second, batch {args.batch}, one shard of {args.episodes} x {args.length} "
         f"rows (obs 37, goal 6, action 5), device = {dev.platform} ({dev.device_kind}); "
         f"medians of {args.trials} alternating trials.", "",
