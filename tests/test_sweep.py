@@ -160,6 +160,26 @@ def test_two_run_sweep_local_then_nothing_to_do(tmp_path):
     assert {"run", "method", "task", "size", "seed", "step", "success"} <= set(evals.columns)
 
 
+def test_sweep_progress_on_the_side_channel(tmp_path, monkeypatch):
+    """Under hr.workbook (HR_PROGRESS_FILE set) the sweep reports runs done / total and the runs
+    now running, and finished runs as one line."""
+    from hr import progress
+
+    channel = tmp_path / "progress.jsonl"
+    monkeypatch.setenv(progress.ENV, str(channel))
+    runs = toy_runs(tmp_path, agents=("fbc", "sacbc", "iql"))
+    root = tmp_path / "runs"
+    sweep.run_sweep(runs[:1], root, run_fn=toy_train, progress=True)
+    channel.unlink()
+    sweep.run_sweep(runs, root, run_fn=toy_train, progress=True)
+    recs = [json.loads(line) for line in channel.read_text().splitlines()]
+    lines = [progress.format_line(r) for r in recs]
+    assert lines[0] == "sweep: 1 of 3 runs already finished (skipped)"
+    bars = [r for r in recs if "note" not in r and r["desc"].startswith("sweep")]
+    assert bars[0]["current"] == f"running: {runs[1].label} (+1 queued)" and bars[0]["total"] == 2
+    assert bars[-1]["final"] and bars[-1]["done"] == 2 and lines[-1].endswith("| done")
+
+
 def test_a_failed_run_is_reported_and_the_sweep_goes_on(tmp_path):
     good, bad = toy_runs(tmp_path)
     bad = sweep.Run(**{**bad.__dict__, "train": {**bad.train, "fail": True}})
