@@ -6,6 +6,7 @@ import os
 import subprocess
 import sys
 
+import notebook_checks
 import pytest
 
 from hr import progress, workbook
@@ -98,6 +99,7 @@ def test_workbook_prints_progress_lines_while_the_notebook_runs(tmp_path):
     last = proc.stdout.strip().splitlines()[-1]
     assert last.startswith("toy_horizon (ci) finished in ") and last.endswith(f"in {out}")
     assert "5 figure(s)" in last
-    # The notebook itself holds none of these lines (they went to the terminal).
+    # The notebook itself holds none of these lines (they went to the terminal), and no noise.
     nb = (out / "toy_horizon.ipynb").read_text()
     assert "groups to train" not in nb and "elapsed" not in nb
+    notebook_checks.check_clean(out / "toy_horizon.ipynb")
