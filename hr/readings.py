@@ -41,6 +41,16 @@ class Comparison:
     n_a: int
     n_b: int
     reason: str
+    margin: float = TIE_MARGIN
+
+    def says(self, a: str, b: str) -> str:
+        """The verdict as a sentence about ``a`` and ``b``: ``'SHARSA is above SAC+BC (+12.0
+        points, 95% interval [+5.0, +19.0]; 4 vs 4 seeds)'``, ``'cannot tell SHARSA from SAC+BC
+        (every value is 0)'``."""
+        what = {"holds": f"{a} is above {b}", "reversed": f"{a} is below {b}",
+                "tie": f"{a} and {b} are equal to within {100 * self.margin:.0f} points",
+                "cannot tell": f"cannot tell {a} from {b}"}[self.verdict]
+        return f"{what} ({str(self).split(' (', 1)[1]}"
 
     def __str__(self) -> str:
         if np.isnan(self.low):
@@ -65,9 +75,10 @@ def compare(a: Sequence[float], b: Sequence[float], tie_margin: float = TIE_MARG
     diff = float(a.mean() - b.mean())
     nan = float("nan")
     if not (a.any() or b.any()):
-        return Comparison("cannot tell", diff, nan, nan, len(a), len(b), "every value is 0")
+        return Comparison("cannot tell", diff, nan, nan, len(a), len(b), "every value is 0", tie_margin)
     if min(len(a), len(b)) < 2:
-        return Comparison("cannot tell", diff, nan, nan, len(a), len(b), "fewer than 2 seeds on a side")
+        return Comparison("cannot tell", diff, nan, nan, len(a), len(b), "fewer than 2 seeds on a side",
+                          tie_margin)
     rng = np.random.default_rng(seed)
     boot_a = a[rng.integers(0, len(a), (n_boot, len(a)))].mean(axis=1)
     boot_b = b[rng.integers(0, len(b), (n_boot, len(b)))].mean(axis=1)
@@ -81,7 +92,7 @@ def compare(a: Sequence[float], b: Sequence[float], tie_margin: float = TIE_MARG
         verdict = "tie"
     else:
         verdict = "cannot tell"
-    return Comparison(verdict, diff, low, high, len(a), len(b), seeds)
+    return Comparison(verdict, diff, low, high, len(a), len(b), seeds, tie_margin)
 
 
 @dataclass(frozen=True)

@@ -178,17 +178,17 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
 
 def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:
     """What a finished run left and where: ``toy_horizon (cpu) finished in 24m13s: 5 figures,
-    3 tables, 4 CSV files, the executed notebook and provenance.json in results/toy_horizon/cpu``."""
-    figures = len(list(out_dir.glob("*.png")))
-    tables = len(list(out_dir.glob("*.tex")))
-    csvs = len(list(out_dir.glob("*.csv")))
+    4 CSV files, the executed notebook and provenance.json in results/toy_horizon/cpu`` (the
+    folder relative to the current directory when it is below it)."""
+    counts = [(len(list(out_dir.glob(f"*.{ext}"))), what) for ext, what in
+              (("png", "figure"), ("tex", "table"), ("csv", "CSV file"))]
+    parts = [f"{n} {what}{'s' if n > 1 else ''}" for n, what in counts if n]
     try:
         shown = out_dir.relative_to(Path.cwd())
     except ValueError:
         shown = out_dir
     return (f"{notebook} ({out_dir.name}) finished in {hr_progress.format_seconds(seconds)}: "
-            f"{figures} figure(s), {tables} table(s), {csvs} CSV file(s), the executed notebook and "
-            f"provenance.json in {shown}")
+            + ", ".join(parts + ["the executed notebook and provenance.json"]) + f" in {shown}")
 
 
 def resolve(path: str | Path) -> Path:

@@ -97,8 +97,9 @@ def test_workbook_prints_progress_lines_while_the_notebook_runs(tmp_path):
     assert any(line.endswith("| done") for line in lines)
     out = tmp_path / "results" / "toy_horizon" / "ci"
     last = proc.stdout.strip().splitlines()[-1]
-    assert last.startswith("toy_horizon (ci) finished in ") and last.endswith(f"in {out}")
-    assert "5 figure(s)" in last
+    # The folder is shown relative to the current directory (here tmp_path).
+    assert last.startswith("toy_horizon (ci) finished in ") and last.endswith(" in results/toy_horizon/ci")
+    assert ": 5 figures, 4 CSV files, the executed notebook and provenance.json in " in last
     # The notebook itself holds none of these lines (they went to the terminal), and no noise.
     nb = (out / "toy_horizon.ipynb").read_text()
     assert "groups to train" not in nb and "elapsed" not in nb

@@ -22,17 +22,21 @@ def test_two_seeds_interval_is_exact():
     c = readings.compare([0.2, 0.4], [0.0, 0.0])
     assert c.verdict == "holds" and (c.low, c.high) == pytest.approx((0.2, 0.4))
     assert c.n_a == c.n_b == 2 and "2 vs 2 seeds" in str(c)
+    assert c.says("SHARSA", "SAC+BC") == ("SHARSA is above SAC+BC (+30.0 points, 95% interval "
+                                          "[+20.0, +40.0]; 2 vs 2 seeds)")
 
 
 def test_all_zero_is_never_a_tie_or_a_success():
     c = readings.compare([0.0, 0.0, 0.0], [0.0, 0.0])
     assert c.verdict == "cannot tell" and "every value is 0" in c.reason
     assert np.isnan(c.low)
+    assert c.says("flow BC", "SAC+BC") == "cannot tell flow BC from SAC+BC (every value is 0)"
 
 
 def test_tie_within_the_margin_and_cannot_tell_when_wide():
     # Differences of resampled means lie in [0.30 - 0.31, 0.32 - 0.31] = [-0.01, 0.01].
-    assert readings.compare([0.30, 0.32], [0.31, 0.31]).verdict == "tie"
+    tie = readings.compare([0.30, 0.32], [0.31, 0.31])
+    assert tie.verdict == "tie" and tie.says("a", "b").startswith("a and b are equal to within 5 points (")
     assert readings.compare([0.30, 0.32], [0.31, 0.31], tie_margin=0.005).verdict == "cannot tell"
     # [0, 1, 0] vs [0, 0, 1]: the interval reaches beyond ±0.5.
     assert readings.compare([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]).verdict == "cannot tell"
