@@ -44,14 +44,15 @@ import hashlib
 import importlib
 import json
 import os
-import socket
 import time
 import traceback
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from hr import locks
 from hr.config import ConfigError
+from hr.locks import LockedError as _Busy
 
 __all__ = [
     "SWEEP_VERSION",
@@ -473,55 +474,12 @@ def _write_json(path: Path, obj) -> None:
     os.replace(tmp, path)
 
 
-def _pid_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-@contextlib.contextmanager
 def _run_lock(d: Path):
-    """Keep two sweeps from training the same run at once. A lock left by a dead process on
-    this host is taken over; a lock from another host is taken over too (a crashed node would
-    otherwise block the run forever), so do not start two sweeps of one grid on two nodes."""
-    path = d / LOCK
-    me = {"host": socket.gethostname(), "pid": os.getpid()}
-    for _ in range(3):
-        try:
-            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-        except FileExistsError:
-            try:
-                other = json.loads(path.read_text())
-            except (OSError, json.JSONDecodeError):
-                other = None  # being written right now, or garbage
-            if other is None:
-                with contextlib.suppress(OSError):
-                    if time.time() - path.stat().st_mtime < 10:
-                        raise _Busy(f"run folder {d} is being locked by another process") from None
-            elif other.get("host") == me["host"] and other.get("pid") != me["pid"] \
-                    and _pid_alive(int(other.get("pid", -1))):
-                raise _Busy(f"run folder {d} is being trained by process {other['pid']}") from None
-            with contextlib.suppress(FileNotFoundError):
-                path.unlink()
-            continue
-        with os.fdopen(fd, "w") as f:
-            json.dump(me, f)
-        break
-    else:
-        raise _Busy(f"could not lock run folder {d}")
-    try:
-        yield
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            path.unlink()
-
-
-class _Busy(RuntimeError):
-    pass
+    """Keep two sweeps from training the same run at once (:func:`hr.locks.hold`). A lock left
+    by a dead process on this host is taken over; a lock from another host is taken over too
+    (a crashed node would otherwise block the run forever), so do not start two sweeps of one
+    grid on two nodes."""
+    return locks.hold(d, "a sweep run", name=LOCK, other_hosts="take over")
 
 
 @dataclasses.dataclass
