@@ -8,6 +8,7 @@ type stops the run at once with a message naming the key.
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from collections.abc import Mapping
@@ -78,7 +79,8 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
     """Make ``cls`` (a dataclass) from ``values``; reject unknown keys and mistyped values.
 
     The message of the error names the offending key, and suggests the closest known key
-    for a likely typo. ``cls.validate()`` runs afterwards when the class defines it.
+    for a likely typo. A NaN or infinite number is refused wherever it appears (no setting
+    means anything by it). ``cls.validate()`` runs afterwards when the class defines it.
     """
     merged = dict(values or {})
     merged.update(overrides)
@@ -98,6 +100,8 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
             f"known: {', '.join(prefix + f for f in fields)}"
         )
     kwargs = {k: _coerce(prefix + k, v, hints[k]) for k, v in merged.items()}
+    for k, v in kwargs.items():
+        require_finite(v, prefix + k)
     obj = cls(**kwargs)
     if hasattr(obj, "validate"):
         obj.validate()
@@ -118,6 +122,29 @@ def require(cond: bool, name: str, message: str) -> None:
     """Raise a :class:`ConfigError` naming ``name`` unless ``cond`` holds."""
     if not cond:
         raise ConfigError(f"parameter '{name}' {message}")
+
+
+def require_finite(value: Any, name: str) -> None:
+    """Refuse a NaN or infinite float in ``value`` (a number, or lists / tuples / mappings of
+    them), naming the setting."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"parameter '{name}' must be a finite number, got {value}")
+    if isinstance(value, list | tuple):
+        for i, v in enumerate(value):
+            require_finite(v, f"{name}[{i}]")
+    elif isinstance(value, Mapping):
+        for k, v in value.items():
+            require_finite(v, f"{name}.{k}")
+
+
+SEED_LIMIT = 2**32
+
+
+def require_seed(value: int | None, name: str = "seed") -> None:
+    """Seeds are unsigned 32-bit integers (``jax.random.PRNGKey`` and NumPy's generators
+    would silently wrap anything else): refuse values outside ``[0, 2^32)``."""
+    require(value is None or 0 <= value < SEED_LIMIT, name,
+            f"must be in [0, 2^32) = [0, {SEED_LIMIT - 1}], got {value}")
 
 
 def to_dict(cfg) -> dict:

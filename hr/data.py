@@ -42,6 +42,7 @@ __all__ = [
     "shard_paths",
     "val_path",
     "read_shard",
+    "inspect_shard",
     "load_shard",
     "compact",
     "oracle_reps",
@@ -151,8 +152,7 @@ def read_shard(
     qpos widths equal to the environment's.
     """
     path = Path(path)
-    if not path.is_file():
-        raise DatasetError(f"{path}: shard file does not exist")
+    _open_npz(path).close()  # a clear message for a missing, truncated or non-zip file
     wanted = list(dict.fromkeys([*REQUIRED_KEYS, *(keys or ()), *_needs(dataset_name)]))
     arrays: dict[str, np.ndarray] = {}
     try:
@@ -173,18 +173,46 @@ def read_shard(
     return arrays
 
 
-def _validate(path: Path, a: dict[str, np.ndarray], dataset_name: str | None) -> None:
-    obs, act, term = a["observations"], a["actions"], a["terminals"]
+def _check_shapes(path: Path, shapes: dict[str, tuple], dataset_name: str | None) -> int:
+    """Ranks, equal lengths, at least one row and (given ``dataset_name``) the widths the
+    environment has; returns the number of rows."""
     for k, nd in (("observations", 2), ("actions", 2), ("terminals", 1)):
-        if a[k].ndim != nd:
-            raise DatasetError(f"{path}: '{k}' must have rank {nd}, got shape {a[k].shape}")
-    n = len(obs)
-    lengths = {k: len(v) for k, v in a.items()}
+        if len(shapes[k]) != nd:
+            raise DatasetError(f"{path}: '{k}' must have rank {nd}, got shape {shapes[k]}")
+    lengths = {k: (s[0] if len(s) else None) for k, s in shapes.items()}
     if len(set(lengths.values())) != 1:
         desc = ", ".join(f"{k}={v}" for k, v in lengths.items())
         raise DatasetError(f"{path}: array lengths disagree ({desc})")
+    n = lengths["observations"]
     if n == 0:
         raise DatasetError(f"{path}: the shard has no rows")
+    if dataset_name is not None:
+        from hr.envs.ogbench_envs import env_dims, parse_dataset_name
+
+        parsed = parse_dataset_name(dataset_name)
+        ob_dim, act_dim = env_dims(parsed.env_name)
+        if shapes["observations"][1] != ob_dim:
+            raise DatasetError(
+                f"{path}: observations have {shapes['observations'][1]} columns but "
+                f"{parsed.env_name} observations have {ob_dim} (is this a {dataset_name} file?)"
+            )
+        if shapes["actions"][1] != act_dim:
+            raise DatasetError(
+                f"{path}: actions have {shapes['actions'][1]} columns but {parsed.env_name} "
+                f"actions have {act_dim}"
+            )
+        if "qpos" in shapes and parsed.domain == "cube":
+            need = _QPOS_OBJ_START + _QPOS_CUBE_LEN * _num_cubes(dataset_name)
+            if len(shapes["qpos"]) != 2 or shapes["qpos"][1] != need:
+                raise DatasetError(
+                    f"{path}: qpos has shape {shapes['qpos']}, {parsed.env_name} has {need} columns"
+                )
+    return n
+
+
+def _validate(path: Path, a: dict[str, np.ndarray], dataset_name: str | None) -> None:
+    _check_shapes(path, {k: v.shape for k, v in a.items()}, dataset_name)
+    term = a["terminals"]
     if not term[-1]:
         raise DatasetError(
             f"{path}: the last row is not terminal (terminals[-1] = {term[-1]}); "
@@ -194,27 +222,52 @@ def _validate(path: Path, a: dict[str, np.ndarray], dataset_name: str | None) ->
         if np.issubdtype(v.dtype, np.floating) and not np.isfinite(v).all():
             bad = tuple(int(j) for j in np.argwhere(~np.isfinite(v))[0])
             raise DatasetError(f"{path}: non-finite value in '{k}' at index {bad}")
-    if dataset_name is not None:
-        from hr.envs.ogbench_envs import env_dims, parse_dataset_name
 
-        parsed = parse_dataset_name(dataset_name)
-        ob_dim, act_dim = env_dims(parsed.env_name)
-        if obs.shape[1] != ob_dim:
-            raise DatasetError(
-                f"{path}: observations have {obs.shape[1]} columns but {parsed.env_name} "
-                f"observations have {ob_dim} (is this a {dataset_name} file?)"
-            )
-        if act.shape[1] != act_dim:
-            raise DatasetError(
-                f"{path}: actions have {act.shape[1]} columns but {parsed.env_name} "
-                f"actions have {act_dim}"
-            )
-        if "qpos" in a and parsed.domain == "cube":
-            need = _QPOS_OBJ_START + _QPOS_CUBE_LEN * _num_cubes(dataset_name)
-            if a["qpos"].shape[1] != need:
+
+def _open_npz(path: Path) -> zipfile.ZipFile:
+    if not path.is_file():
+        raise DatasetError(f"{path}: shard file does not exist")
+    try:
+        return zipfile.ZipFile(path)
+    except zipfile.BadZipFile:
+        size = path.stat().st_size
+        raise DatasetError(f"{path}: truncated or corrupt file (not a complete .npz archive: "
+                           f"{size} bytes with no zip directory)") from None
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot be read ({e})") from None
+
+
+def inspect_shard(
+    path: str | Path, dataset_name: str | None = None, keys: Sequence[str] = ()
+) -> int:
+    """Check one shard file from its headers alone (no array is decompressed) and return its
+    number of rows: a complete ``.npz`` archive, the required keys (and ``keys``, and what
+    ``dataset_name`` needs) present, ranks and lengths that agree, widths equal to the
+    environment's. Cheap enough to run on every shard of a dataset before training; what
+    only the values show (non-finite entries, a cut-off last episode) :func:`read_shard`
+    finds when the shard is loaded. Raises :class:`DatasetError` naming the file."""
+    path = Path(path)
+    wanted = list(dict.fromkeys([*REQUIRED_KEYS, *keys, *_needs(dataset_name)]))
+    shapes = {}
+    with _open_npz(path) as z:
+        present = {n[: -len(".npy")] for n in z.namelist() if n.endswith(".npy")}
+        for k in wanted:
+            if k not in present:
                 raise DatasetError(
-                    f"{path}: qpos has {a['qpos'].shape[1]} columns, {parsed.env_name} has {need}"
+                    f"{path}: missing key '{k}' (has: {', '.join(sorted(present)) or 'none'})"
                 )
+            try:
+                with z.open(f"{k}.npy") as m:
+                    version = np.lib.format.read_magic(m)
+                    read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                            else np.lib.format.read_array_header_2_0)
+                    shape, _, dtype = read(m)
+            except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError) as e:
+                raise DatasetError(f"{path}: array '{k}' is corrupt ({type(e).__name__}: {e})") from e
+            if dtype.hasobject:
+                raise DatasetError(f"{path}: array '{k}' holds Python objects, not numbers")
+            shapes[k] = shape
+    return _check_shapes(path, shapes, dataset_name)
 
 
 def _num_cubes(dataset_name: str) -> int:

@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import functools
@@ -35,9 +36,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hr import locks
 from hr.agents import AGENTS, agent_config, task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.config import ConfigError, build, parse_override, require, to_dict
+from hr.config import ConfigError, build, parse_override, require, require_seed, to_dict
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -82,6 +84,11 @@ class TrainConfig:
             require(getattr(self, name) >= 1, name, f"must be >= 1, got {getattr(self, name)}")
         require(self.eval_interval >= 0, "eval_interval", "must be >= 0")
         require(self.eval_from >= 1, "eval_from", f"must be >= 1, got {self.eval_from}")
+        require_seed(self.seed)
+        require(self.eval_temperature >= 0, "eval_temperature",
+                f"must be >= 0 (0: the mean action), got {self.eval_temperature}")
+        require(self.eval_max_steps is None or self.eval_max_steps >= 1, "eval_max_steps",
+                f"must be >= 1 (or None: the registered episode length), got {self.eval_max_steps}")
         require(self.eval_workers >= 0, "eval_workers", "must be >= 0")
         require(self.replace_interval is None or self.replace_interval >= 0, "replace_interval",
                 "must be >= 0")
@@ -414,19 +421,27 @@ def _scalars(info: Mapping, prefix: str) -> dict:
     return {f"{prefix}{k}": float(np.asarray(v)) for k, v in info.items()}
 
 
-def _open_data(cfg: TrainConfig, rotation: int, start_index: int):
-    from hr.data import ShardRotator, load_shard, shard_paths, to_device, val_path
+def check_data(cfg: TrainConfig) -> list[Path]:
+    """The shards a run uses, each checked from its headers with its ``-val`` twin (present,
+    complete archives, the keys the run needs, lengths that agree, widths equal to the
+    environment's): before any compilation and before anything is written to ``out``.
+    Raises :class:`hr.data.DatasetError` naming the file."""
+    from hr.data import inspect_shard, shard_paths, val_path
 
     paths = shard_paths(cfg.data, cfg.shards)
+    shard_paths(cfg.data, cfg.shards, split="val")  # names a missing twin as such
+    for p in paths:
+        inspect_shard(p, cfg.env)
+        inspect_shard(val_path(p), cfg.env)
+    return paths
+
+
+def _open_data(cfg: TrainConfig, rotation: int, start_index: int, paths: list[Path]):
+    from hr.data import ShardRotator, load_shard, to_device, val_path
 
     def prepare(p):
         return (to_device(load_shard(p, cfg.env)), to_device(load_shard(val_path(p), cfg.env)))
 
-    for p in paths:  # fail before any work when a validation twin is missing
-        if not val_path(p).is_file():
-            from hr.data import DatasetError
-
-            raise DatasetError(f"{val_path(p)}: validation twin of {p.name} is missing")
     return ShardRotator(paths, cfg.env, rotation, prepare=prepare, start=start_index)
 
 
@@ -438,7 +453,11 @@ def _check_same_run(out: Path, record: dict) -> None:
     path = out / "config.json"
     if not path.exists():
         return
-    old = json.loads(path.read_text())
+    try:
+        old = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ConfigError(f"{path}: unreadable run config ({e}); use another 'out' folder "
+                          "or delete it") from None
     new = json.loads(json.dumps(record))
     ignore = {"progress", "eval_workers", "out"}
     diffs = [f"{part}.{k}" for part in ("train", "agent")
@@ -447,6 +466,27 @@ def _check_same_run(out: Path, record: dict) -> None:
     if diffs:
         raise ConfigError(f"{out} holds a run with other settings ({', '.join(sorted(diffs))}); "
                           "use another 'out' folder or delete it")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with tmp.open("w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _latest_checkpoint(out: Path) -> int | None:
+    if not (out / "checkpoints").is_dir():
+        return None
+    from hr.checkpoints import Manager
+
+    mgr = Manager(out / "checkpoints")
+    try:
+        return mgr.latest_step()
+    finally:
+        mgr.close()
 
 
 def train(
@@ -460,11 +500,12 @@ def train(
     ``agent`` is the agent's config (or overrides of the task's paper config). Resumes from
     the newest checkpoint in ``config.out`` when there is one. ``stop_after`` ends the
     session after that step, as if killed there (for tests of resume).
-    """
-    from hr import progress as hr_progress
-    from hr.checkpoints import Manager
-    from hr.evaluation import VecEnv, agent_policy, evaluate
 
+    One process at a time trains in ``config.out`` (:func:`hr.locks.hold`; a second one gets a
+    :class:`hr.locks.LockedError` naming the first, a dead one's lock is taken over). The data
+    are checked (:func:`check_data`, then the first shard in full) before anything is written
+    there; ``config.json`` is written atomically.
+    """
     cfg = config if isinstance(config, TrainConfig) else build(TrainConfig, config)
     if agent is None or isinstance(agent, Mapping):
         agent_cfg = agent_config(cfg.agent, task_of(cfg.env), **dict(agent or {}))
@@ -476,20 +517,41 @@ def train(
                           f"'{cfg.agent}' ({agent_cls.Config.__name__})")
     rotation = cfg.rotation_interval
     out = Path(cfg.out)
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
+    try:
+        with locks.hold(out, f"training {cfg.agent} on {cfg.env}"):
+            return _train(cfg, agent_cfg, agent_cls, rotation, out, stop_after)
+    finally:
+        if created:  # a run that failed before writing anything leaves no folder behind
+            with contextlib.suppress(OSError):
+                out.rmdir()
+
+
+def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
+           stop_after: int | None) -> RunResult:
+    from hr import progress as hr_progress
+    from hr.checkpoints import Manager
+    from hr.evaluation import VecEnv, agent_policy, evaluate
+
+    # Everything that can refuse the run does so before the first write to `out`.
     record = _run_config(cfg, agent_cfg)
     _check_same_run(out, record)
-    (out / "config.json").write_text(json.dumps(record, indent=1))
-
+    paths = check_data(cfg)
     t_start = time.perf_counter()
-    ckpts = Manager(out / "checkpoints")
-    resumed_from = ckpts.latest_step()
+    resumed_from = _latest_checkpoint(out)
     step = resumed_from or 0
     # Open one shard before the one of `step` and let the rotator's own swap land on it, so
     # its count of replace intervals matches the step (a resumed run then swaps on time).
     period = step // rotation if rotation > 0 else 0
-    rotator = _open_data(cfg, rotation, max(period - 1, 0))
-    rotator.maybe_swap(step)
+    rotator = _open_data(cfg, rotation, max(period - 1, 0), paths)
+    try:
+        rotator.maybe_swap(step)
+        _write_atomic(out / "config.json", json.dumps(record, indent=1))
+        ckpts = Manager(out / "checkpoints")
+    except BaseException:
+        rotator.close()
+        raise
     train_log, eval_log = CsvLog(out / "train.csv"), CsvLog(out / "eval.csv")
     train_log.truncate(step)
     eval_log.truncate(step)
@@ -602,34 +664,55 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _read_yaml_config(path: Path) -> dict:
     import yaml
+
+    if not path.is_file():
+        raise ConfigError(f"config file {path} does not exist")
+    try:
+        values = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot be read ({e})") from None
+    values = values or {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"{path} must hold a mapping of setting: value")
+    return values
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """The command line. Every error a user can cause (settings, data, a held run folder)
+    ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""
+    from hr.data import DatasetError
 
     args = _parser().parse_args(argv)
     values: dict = {}
     try:
         if args.config:
-            path = Path(args.config)
-            if not path.is_file():
-                raise ConfigError(f"config file {path} does not exist")
-            values = yaml.safe_load(path.read_text()) or {}
-            if not isinstance(values, dict):
-                raise ConfigError(f"{path} must hold a mapping of setting: value")
+            values = _read_yaml_config(Path(args.config))
         for name in ("env", "data", "shards", "agent", "out"):
             if getattr(args, name) is not None:
                 values[name] = getattr(args, name)
         cfg, agent_cfg = resolve(values, args.overrides)
-        from hr.data import shard_paths
-
-        shard_paths(cfg.data, cfg.shards)  # fail before any work on a bad folder
-    except (ConfigError, ValueError) as e:
+    except ValueError as e:  # ConfigError, and the env name parser's errors
         print(f"error: {e}", file=sys.stderr)
         return 2
     try:
+        check_data(cfg)  # fail before any work on a bad folder or shard
         result = train(cfg, agent_cfg)
     except NonFiniteLossError as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
+    except (ConfigError, DatasetError, locks.LockedError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"error: {e.filename or ''}: {e.strerror or e}".lstrip(": "), file=sys.stderr)
+        return 2
     last = result.eval_rows[-1] if result.eval_rows else {}
     print(f"{cfg.agent} on {cfg.env}: {result.steps} steps in {result.seconds:.0f} s; "
           f"logs in {result.out}"

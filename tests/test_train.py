@@ -172,6 +172,20 @@ def test_hiql_actor_next_observations_match_the_sampler():
     (["num_samples=many"], "'num_samples' must be an integer"),
     (["steps=ten"], "'steps' must be an integer"),
     (["agent.actor_hidden=3"], "'actor_hidden' must be a list"),
+    # Meaningless values (issue 13, case 5): each named, nothing run
+    (["eval_max_steps=-5"], "'eval_max_steps' must be >= 1"),
+    (["eval_temperature=.nan"], "'eval_temperature' must be a finite number, got nan"),
+    (["eval_temperature=-1"], "'eval_temperature' must be >= 0"),
+    (["weight_decay=.inf"], "'weight_decay' must be a finite number, got inf"),
+    (["high_alpha=.inf"], "'high_alpha' must be a finite number"),
+    (["lr=-.inf"], "'lr' must be a finite number"),
+    (["seed=4294967296"], "'seed' must be in [0, 2^32)"),
+    (["seed=-1"], "'seed' must be in [0, 2^32)"),
+    (["--agent", "sacbc", "actor_init_scale=.nan"], "'actor_init_scale' must be a finite"),
+    (["--agent", "sacbc", "actor_init_scale=0"], "'actor_init_scale' must be > 0"),
+    (["--agent", "sacbc", "alpha=.inf"], "'alpha' must be a finite number"),
+    (["--agent", "fql", "alpha=-1"], "'alpha' must be >= 0"),
+    (["--agent", "hiql", "low_alpha=-1"], "'low_alpha' must be >= 0"),
 ])
 def test_cli_rejects_bad_settings_before_any_work(data_dir, tmp_path, capsys, overrides,
                                                   message):
@@ -179,7 +193,8 @@ def test_cli_rejects_bad_settings_before_any_work(data_dir, tmp_path, capsys, ov
     argv = ["--env", ENV, "--data", str(data_dir), "--agent", "sharsa", "--out", str(out)]
     code = main(argv + overrides)
     assert code == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and err.startswith("error: ") and err.count("\n") == 1
     assert not out.exists()
 
 
@@ -275,3 +290,182 @@ def test_evaluations_start_at_eval_from():
     assert steps(eval_from=60) == [60, 80, 100]
     with pytest.raises(ConfigError, match="eval_from"):
         TrainConfig(env=ENV, eval_from=0).validate()
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 13: one writer per run folder, checked inputs, one-line errors (exit 2)
+
+
+HOLD = """
+import sys, time
+from hr import locks
+with locks.hold(sys.argv[1], "training elsewhere"):
+    print("held", flush=True)
+    time.sleep(600)
+"""
+
+
+def test_a_run_folder_held_by_a_live_process_is_refused_and_a_killed_ones_taken_over(
+        data_dir, tmp_path, capsys):
+    import os
+    import signal
+
+    out = tmp_path / "run"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", HOLD, str(out)], stdout=subprocess.PIPE,
+                              text=True)
+    assert holder.stdout.readline().strip() == "held"
+    argv = ["--env", ENV, "--data", str(data_dir), "--agent", "fbc", "--out", str(out),
+            "steps=5", "log_interval=5", "eval_interval=0", "batch_size=8", "progress=false",
+            "actor_hidden=[16]"]
+    try:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"in use by process {holder.pid} (training elsewhere" in err
+        assert err.startswith("error: ") and err.count("\n") == 1
+        assert sorted(p.name for p in out.iterdir()) == [".lock"]  # nothing written
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait()
+    assert main(argv) == 0  # the dead holder's lock is stale: taken over
+    assert [r["step"] for r in read_csv(out / "train.csv")] == ["5"]
+    assert not (out / ".lock").exists() and os.getpid()
+
+
+@pytest.fixture()
+def bad_data(data_dir, tmp_path):
+    """A copy of the dataset folder and a function that rewrites one array of its shard 0."""
+    import shutil
+
+    folder = tmp_path / "data"
+    shutil.copytree(data_dir, folder)
+    shard = sorted(p for p in folder.glob("*.npz") if not p.name.endswith("-val.npz"))[0]
+
+    def rewrite(change):
+        with np.load(shard) as f:
+            arrays = {k: f[k] for k in f.files}
+        change(arrays)
+        with open(shard, "wb") as f:
+            np.savez(f, **arrays)
+
+    return folder, shard, rewrite
+
+
+def _cli_error(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1, err
+    return err
+
+
+def _argv(data, out, *extra):
+    return ["--env", ENV, "--data", str(data), "--agent", "fbc", "--out", str(out), "steps=5",
+            "eval_interval=0", "batch_size=8", "progress=false", "actor_hidden=[16]", *extra]
+
+
+def _set(key, value):
+    def change(arrays):
+        arrays[key] = value(arrays[key])
+    return change
+
+
+@pytest.mark.parametrize("change, message", [
+    (_set("observations", lambda a: np.concatenate([a, a[:, :1]], 1)),
+     "observations have 3 columns but pointmaze-medium-v0 observations have 2"),
+    (_set("observations", lambda a: np.where(np.arange(len(a))[:, None] == 7, np.nan, a)),
+     "non-finite value in 'observations' at index (7, 0)"),
+    (_set("actions", lambda a: a[:-3]), "array lengths disagree"),
+    (lambda arrays: arrays.pop("terminals"), "missing key 'terminals'"),
+    (lambda arrays: arrays.pop("qpos"), "missing key 'qpos'"),  # the oracle reps need it
+])
+def test_bad_data_is_one_error_line_and_nothing_is_written(bad_data, tmp_path, capsys,
+                                                          change, message):
+    folder, shard, rewrite = bad_data
+    rewrite(change)
+    out = tmp_path / "out"
+    err = _cli_error(_argv(folder, out), capsys)
+    assert str(shard) in err and message in err
+    assert not out.exists()
+
+
+def test_wrong_width_fails_before_compiling(bad_data, tmp_path, monkeypatch, capsys):
+    import hr.train
+
+    folder, _, rewrite = bad_data
+    rewrite(_set("observations", lambda a: a[:, :1]))
+    monkeypatch.setattr(hr.train, "compiled_functions", lambda *a: pytest.fail("compiled"))
+    assert "observations have 1 columns" in _cli_error(_argv(folder, tmp_path / "o"), capsys)
+
+
+def test_files_that_are_not_shards(bad_data, tmp_path, capsys):
+    folder, shard, _ = bad_data
+    out = tmp_path / "out"
+    size = shard.stat().st_size
+    shard.write_bytes(shard.read_bytes()[: size // 2])  # truncated
+    err = _cli_error(_argv(folder, out), capsys)
+    assert f"{shard}: truncated or corrupt file (not a complete .npz archive" in err
+    shard.write_text("observations,actions\n1,2\n")  # a text file named .npz
+    assert f"{shard}: truncated or corrupt file (not a complete .npz archive" in _cli_error(_argv(folder, out), capsys)
+    shard.unlink()  # the train file gone, its val twin left: the next shard is the first
+    (folder / "extra.npz").write_bytes(b"")
+    (folder / "extra-val.npz").write_bytes(b"")
+    assert "extra.npz: truncated or corrupt file (not a complete .npz" in _cli_error(_argv(folder, out), capsys)
+    assert not out.exists()
+
+
+def test_a_missing_validation_twin(bad_data, tmp_path, capsys):
+    folder, shard, _ = bad_data
+    from hr.data import val_path
+
+    val_path(shard).unlink()
+    assert "validation twin" in _cli_error(_argv(folder, tmp_path / "o"), capsys)
+
+
+def test_bad_data_found_at_rotation_is_one_error_line(bad_data, tmp_path, capsys):
+    folder, _, _ = bad_data
+    second = sorted(p for p in folder.glob("*.npz") if not p.name.endswith("-val.npz"))[1]
+    with np.load(second) as f:
+        arrays = {k: f[k] for k in f.files}
+    arrays["actions"][3] = np.inf
+    with open(second, "wb") as f:
+        np.savez(f, **arrays)
+    err = _cli_error(_argv(folder, tmp_path / "o", "steps=30", "replace_interval=10",
+                           "log_interval=10"), capsys)
+    assert f"{second}: non-finite value in 'actions' at index (3, 0)" in err
+
+
+def test_malformed_yaml_and_other_settings_in_the_folder(data_dir, tmp_path, capsys):
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text("agent: fbc\nsteps: [5\n")
+    err = _cli_error(["--config", str(cfg), "--env", ENV, "--data", str(data_dir)], capsys)
+    assert f"{cfg}: malformed YAML at line" in err
+    cfg.write_bytes(b"\xff\xfe steps: 3")
+    assert "run.yaml" in _cli_error(["--config", str(cfg)], capsys)
+    out = tmp_path / "r"
+    assert main(_argv(data_dir, out)) == 0
+    config = (out / "config.json").read_text()
+    err = _cli_error(_argv(data_dir, out, "seed=3"), capsys)
+    assert "holds a run with other settings (train.seed)" in err
+    assert (out / "config.json").read_text() == config
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.slow
+def test_two_processes_started_together_on_one_folder(data_dir, tmp_path):
+    """Issue 13, case 1 as reported: one trains, the other stops with one error line naming
+    it, and the CSV has every step once, in order."""
+    out = tmp_path / "both"
+    command = [sys.executable, "-m", "hr.train", "--env", ENV, "--data", str(data_dir),
+               "--agent", "fbc", "--out", str(out), "steps=200", "log_interval=10",
+               "save_interval=50", "eval_interval=0", "batch_size=16", "steps_per_call=10",
+               "actor_hidden=[16]", "progress=false"]
+    procs = [subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(2)]
+    results = [(p.pid, p.wait(timeout=600), p.stderr.read()) for p in procs]
+    codes = sorted(code for _, code, _ in results)
+    assert codes == [0, 2], results
+    winner = next(pid for pid, code, _ in results if code == 0)
+    (loser_err,) = [err for _, code, err in results if code == 2]
+    assert loser_err.startswith(f"error: {out} is in use by process {winner} (training")
+    assert loser_err.count("\n") == 1
+    assert [int(r["step"]) for r in read_csv(out / "train.csv")] == list(range(10, 201, 10))

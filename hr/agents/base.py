@@ -50,7 +50,7 @@ class AgentConfig:
         require(self.lr > 0, "lr", f"must be positive, got {self.lr}")
         require(0 <= self.discount <= 1, "discount", f"must be in [0, 1], got {self.discount}")
         require(0 < self.tau <= 1, "tau", f"must be in (0, 1], got {self.tau}")
-        require(self.weight_decay >= 0, "weight_decay", "must be >= 0")
+        require(self.weight_decay >= 0, "weight_decay", f"must be >= 0, got {self.weight_decay}")
         require(len(self.actor_hidden) > 0 and all(w > 0 for w in self.actor_hidden),
                 "actor_hidden", f"must be positive widths, got {self.actor_hidden}")
         require(len(self.value_hidden) > 0 and all(w > 0 for w in self.value_hidden),

@@ -31,6 +31,7 @@ class FQLConfig(CriticConfig):
     def validate(self) -> None:
         super().validate()
         require(self.flow_steps >= 1, "flow_steps", "must be >= 1")
+        require(self.alpha >= 0, "alpha", f"must be >= 0, got {self.alpha}")
 
 
 class FQL(Agent):

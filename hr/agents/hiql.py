@@ -44,6 +44,8 @@ class HIQLConfig(HierarchicalConfig):
         super().validate()
         require(0 < self.expectile < 1, "expectile", "must be in (0, 1)")
         require(self.rep_dim >= 1, "rep_dim", "must be >= 1")
+        require(self.low_alpha >= 0, "low_alpha", f"must be >= 0, got {self.low_alpha}")
+        require(self.high_alpha >= 0, "high_alpha", f"must be >= 0, got {self.high_alpha}")
 
 
 class HIQL(Agent):

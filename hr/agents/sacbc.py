@@ -32,7 +32,11 @@ class SACBCConfig(CriticConfig):
 
     def validate(self) -> None:
         super().validate()
-        require(self.alpha >= 0, "alpha", "must be >= 0")
+        require(self.alpha >= 0, "alpha", f"must be >= 0, got {self.alpha}")
+        require(self.actor_init_scale > 0, "actor_init_scale",
+                f"must be > 0, got {self.actor_init_scale}")
+        require(self.target_entropy_multiplier >= 0, "target_entropy_multiplier",
+                f"must be >= 0, got {self.target_entropy_multiplier}")
 
 
 class SACBC(Agent):
