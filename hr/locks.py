@@ -129,8 +129,9 @@ def _describe(folder: Path, info: dict | None, path: Path) -> str:
     return msg
 
 
-def _try_take(folder: Path, path: Path, purpose: str, other_hosts: str) -> str | None:
-    """Take the lock; None when taken, else why not."""
+def _try_take(folder: Path, path: Path, purpose: str, other_hosts: str) -> tuple[str, bool] | None:
+    """Take the lock; None when taken, else why not and whether waiting can help (not for a
+    lock of another host, which may be a crashed node's)."""
     me = _me()
     with _folder_flock(folder):
         info = holder(folder, path.name)
@@ -138,15 +139,16 @@ def _try_take(folder: Path, path: Path, purpose: str, other_hosts: str) -> str |
             if info is None:
                 with contextlib.suppress(OSError):
                     if time.time() - path.stat().st_mtime < 10:
-                        return _describe(folder, None, path)
+                        return _describe(folder, None, path), True
             elif info.get("host") == me["host"] and info.get("pid") == me["pid"] \
                     and not is_stale(info):
-                return f"{folder} is in use by another thread of this process ({info.get('purpose')})"
+                return (f"{folder} is in use by another thread of this process "
+                        f"({info.get('purpose')})", True)
             elif info.get("host") != me["host"]:
                 if other_hosts != "take over":
-                    return _describe(folder, info, path)
+                    return _describe(folder, info, path), False
             elif not is_stale(info):
-                return _describe(folder, info, path)
+                return _describe(folder, info, path), True
             with contextlib.suppress(FileNotFoundError):
                 path.unlink()  # stale: its process is gone
         record = {**me, "purpose": purpose,
@@ -154,7 +156,7 @@ def _try_take(folder: Path, path: Path, purpose: str, other_hosts: str) -> str |
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
         except FileExistsError:
-            return _describe(folder, holder(folder, path.name), path)
+            return _describe(folder, holder(folder, path.name), path), True
         with os.fdopen(fd, "w") as f:
             json.dump(record, f)
             f.flush()
@@ -168,8 +170,9 @@ def hold(folder: str | os.PathLike, purpose: str, *, name: str = LOCK, wait: flo
     """Hold the one-writer lock of ``folder`` (which must exist) for the ``with`` block.
 
     ``purpose`` says what the holder does (it appears in the message a second process gets).
-    ``wait``: seconds to wait for a live holder to finish (``float('inf')``: as long as it
-    takes) before raising :class:`LockedError`. ``name``: the lock file's name, so one folder
+    ``wait``: seconds to wait for a live holder of this host to finish (``float('inf')``: as
+    long as it takes) before raising :class:`LockedError` (another host's lock is not waited
+    for: its holder may be gone). ``name``: the lock file's name, so one folder
     can hold several locks (one per shard). Yields the lock file's path.
     """
     if other_hosts not in ("refuse", "take over"):
@@ -197,12 +200,13 @@ def hold(folder: str | os.PathLike, purpose: str, *, name: str = LOCK, wait: flo
         with _held_guard:
             entry = _held.get(key)
         if entry is not None:
-            why = f"{folder} is in use by another thread of this process"
+            refused = f"{folder} is in use by another thread of this process", True
         else:
-            why = _try_take(folder, path, purpose, other_hosts)
-        if why is None:
+            refused = _try_take(folder, path, purpose, other_hosts)
+        if refused is None:
             break
-        if time.monotonic() + poll > deadline:
+        why, waitable = refused
+        if not waitable or time.monotonic() + poll > deadline:
             raise LockedError(why)
         time.sleep(poll)
     with _held_guard:

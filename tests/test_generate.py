@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import hashlib
+import json
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import ogbench
@@ -299,3 +304,120 @@ def test_eval_setup_goals():
     np.testing.assert_array_equal(p.goals[3], p.env.unwrapped.task_infos[2]["goal_button_states"])
     t = oe.make_eval_setup("puzzle-4x4-play-singletask-task4-v0")
     assert t.task_ids == [4] and t.goals[4].shape == (83,)
+
+
+# --------------------------------------------------------------------------------------------
+# Issue 13: checked arguments, a settings file only with a shard, verified shards, several
+# writers on one folder
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seed", "-1"], "seed must be in [0, 2^32)"),
+    (["--seed", str(2**32)], "seed must be in [0, 2^32)"),
+    (["--episodes", "1000000000"], "more than a shard can hold"),
+    (["--val-episodes", "0"], "val_episodes must be at least 1"),
+    (["--length", "1"], "episode_length must be at least 2"),
+])
+def test_bad_arguments_are_one_error_line_and_write_nothing(tmp_path, capsys, argv, message):
+    out = tmp_path / "ds"
+    assert gen.main(["pointmaze-medium", "--out", str(out), "--shards", "1", "--no-progress",
+                     *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_a_settings_file_without_shards_does_not_poison_the_folder(tmp_path):
+    (tmp_path / gen.MANIFEST).write_text(json.dumps({"seed": 7, "task": "pointmaze-medium"}))
+    report = _make("pointmaze-medium", tmp_path, shards=1, seed=0)
+    assert [r.index for r in report.made] == [0]
+    assert json.loads((tmp_path / gen.MANIFEST).read_text())["seed"] == 0
+    with pytest.raises(gen.GenerationError, match="other settings.*seed"):
+        _make("pointmaze-medium", tmp_path, shards=1, seed=7)  # now it holds a shard
+
+
+def test_a_killed_generator_leaves_no_settings_file_and_no_shard(tmp_path):
+    """SIGKILL before the first shard is complete: the folder takes any settings next."""
+    out = tmp_path / "ds"
+    proc = subprocess.Popen([sys.executable, "-m", "hr.envs.generate", "pointmaze-medium",
+                             "--out", str(out), "--shards", "1", "--episodes", "200",
+                             "--length", "200", "--seed", "3", "--no-progress"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while not list(out.glob(".*.lock")) and time.time() < deadline:
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (out / gen.MANIFEST).exists() and not list(out.glob("*.npz"))
+    assert [r.index for r in _make("pointmaze-medium", out, shards=1, seed=0).made] == [0]
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # stale lock, temp files
+
+
+def test_a_truncated_or_short_shard_is_made_again(tmp_path, capsys):
+    _make("pointmaze-medium", tmp_path, shards=2)
+    t1, v1 = gen.shard_paths(tmp_path, "pointmaze-medium", 1)
+    good = {p: _digest(p) for p in (t1, v1)}
+    t1.write_bytes(t1.read_bytes()[:200])  # cut short (a full disk, a partial copy)
+    report = _make("pointmaze-medium", tmp_path, shards=2)
+    assert [r.index for r in report.made] == [1] and report.skipped == [0]
+    assert "shard 1 is incomplete and is made again" in capsys.readouterr().err
+    assert {p: _digest(p) for p in (t1, v1)} == good
+    arrays = _arrays(v1)  # a whole file of the wrong length
+    with v1.open("wb") as f:
+        np.savez(f, **{k: v[:-5] for k, v in arrays.items()})
+    assert [r.index for r in _make("pointmaze-medium", tmp_path, shards=2).made] == [1]
+    assert {p: _digest(p) for p in (t1, v1)} == good
+
+
+def test_a_shard_that_does_not_read_back_is_not_called_complete(tmp_path, monkeypatch):
+    real = gen._write_npz
+
+    def cut(tmp, arrays):
+        real(tmp, arrays)
+        tmp.write_bytes(tmp.read_bytes()[:-50])
+
+    monkeypatch.setattr(gen, "_write_npz", cut)
+    with pytest.raises(gen.GenerationError, match="does not read back"):
+        _make("pointmaze-medium", tmp_path, shards=1)
+    assert not list(tmp_path.glob("*.npz")) and not (tmp_path / gen.MANIFEST).exists()
+    assert not list(tmp_path.glob(".*"))
+
+
+def test_a_live_processs_temporary_files_are_left_alone(tmp_path):
+    t0, _ = gen.shard_paths(tmp_path, "pointmaze-medium", 0)
+    live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    try:
+        theirs = tmp_path / f".{t0.name}.{live.pid}.tmp"
+        stale = tmp_path / f".{t0.name}.{dead.pid}.tmp"
+        for p in (theirs, stale):
+            p.write_bytes(b"in flight")
+        assert gen.remove_stale_tmp(tmp_path, t0.name) == [stale]
+        assert theirs.read_bytes() == b"in flight"
+    finally:
+        live.kill()
+        live.wait()
+
+
+def test_two_generators_on_one_folder(tmp_path):
+    """Overlapping ranges started together (a notebook and a sweep, or --first-shard on two
+    machines): both finish, each shard is made once, and equals a lone run's."""
+    out = tmp_path / "shared"
+    command = [sys.executable, "-m", "hr.envs.generate", "pointmaze-medium", "--out", str(out),
+               "--episodes", "3", "--val-episodes", "1", "--length", "50", "--no-progress"]
+    procs = [subprocess.Popen(command + extra, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True)
+             for extra in (["--shards", "2"], ["--shards", "2", "--first-shard", "1"])]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    made = [int(o.split("made ")[1].split()[0]) for o, _ in outs]
+    assert sum(made) == 3  # shard 1 made by one of them; the other waited and skipped it
+    alone = tmp_path / "alone"
+    gen.generate("pointmaze-medium", alone, num_shards=3, episodes_per_shard=3, val_episodes=1,
+                 episode_length=50, progress=False)
+    for i in range(3):
+        for a, b in zip(gen.shard_paths(out, "pointmaze-medium", i),
+                        gen.shard_paths(alone, "pointmaze-medium", i)):
+            assert _digest(a) == _digest(b)
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]

@@ -15,8 +15,18 @@ The files are OGBench's own format (semantics.md §1): each shard ``<dataset>-NN
 
 Shard ``i`` is seeded from ``SeedSequence([seed, i])`` (both the env's generator and NumPy's
 global one, which OGBench's oracles draw from), so a shard is the same array wherever and
-whenever it is made. Files appear atomically (temporary file, then ``os.replace``); a rerun skips
-shards whose two files exist and redoes the rest.
+whenever it is made. Files appear atomically (temporary file, then ``os.replace``) and only
+after they are read back and checked (they load, their arrays agree in length, every key is
+there); a rerun skips shards whose two files pass the same check from their headers and redoes
+the rest.
+
+Several processes may fill one folder at once (``--first-shard`` ranges on several machines, a
+notebook and a sweep preparing the same data): each shard is made by one process at a time
+(a per-shard lock, :mod:`hr.locks`; a process that finds a shard being made waits for it),
+temporary files carry their process id and are removed only by their own process or when that
+process is dead, and the settings file (``hr_generation.json``) is written together with the
+first complete shard, under a folder lock, so a folder never mixes shards of two settings. The
+arguments are checked before anything is written.
 
 Usage::
 
@@ -56,6 +66,8 @@ __all__ = [
 
 GENERATOR_VERSION = 1
 MANIFEST = "hr_generation.json"
+SEED_LIMIT = 2**32
+MAX_SHARD_ROWS = 2**31 - 1  # rows are indexed with int32 on the device (hr.data.DeviceDataset)
 
 # p_stack ranges per episode (semantics.md §7); single cube never stacks.
 _P_STACK = {
@@ -348,26 +360,77 @@ def _rollout(task: str, episode_length: int):
     return _ManipulationRollout(task, episode_length)
 
 
+def _tmp_path(path: Path) -> Path:
+    """This process's temporary name for ``path``: ``.<name>.<pid>.tmp``."""
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def _write_npz(tmp: Path, arrays: dict[str, np.ndarray]) -> None:
+    with open(tmp, "wb") as f:  # a file object keeps numpy from appending '.npz'
+        np.savez_compressed(f, **arrays)
+        f.flush()
+        os.fsync(f.fileno())
+
+
 def atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """``savez_compressed`` to a temporary file in the same folder, then rename over ``path``.
 
     A reader (or a rerun) never sees a half-written shard: the name exists only when complete.
     """
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = _tmp_path(path)
     try:
-        with open(tmp, "wb") as f:  # a file object keeps numpy from appending '.npz'
-            np.savez_compressed(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
+        _write_npz(tmp, arrays)
         os.replace(tmp, path)
     finally:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
 
 
+def remove_stale_tmp(folder: Path, name: str) -> list[Path]:
+    """Remove the temporary files of ``name`` left by this process or by a dead process of
+    this host (``.<name>.<pid>.tmp``); a live process's are left alone. Returns the removed."""
+    from hr.locks import pid_alive
+
+    removed = []
+    prefix = f".{name}."
+    for p in Path(folder).glob(f".{name}.*.tmp"):
+        pid = p.name[len(prefix): -len(".tmp")]
+        if pid.isdigit() and (int(pid) == os.getpid() or not pid_alive(int(pid))):
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
+def _expected_keys(task: str) -> tuple[str, ...]:
+    keys = ("observations", "actions", "terminals", "qpos", "qvel")
+    return keys + ("button_states",) if task.startswith("puzzle") else keys
+
+
+def check_shard(job: ShardJob, full: bool = False) -> str | None:
+    """Why shard ``job.index`` is not complete (None: it is). From the headers: both files are
+    whole ``.npz`` archives with every key, arrays of one length, the episodes asked for;
+    ``full`` also loads every array (finite values, the last row terminal)."""
+    from hr import data
+
+    for path, episodes in zip(shard_paths(job.out_dir, job.task, job.index),
+                              (job.episodes, job.val_episodes)):
+        if not path.is_file():
+            return f"{path.name} is missing"
+        try:
+            rows = data.inspect_shard(path, keys=_expected_keys(job.task))
+            if full:
+                data.read_shard(path, keys=_expected_keys(job.task))
+        except data.DatasetError as e:
+            return str(e)
+        if rows != episodes * job.episode_length:
+            return (f"{path}: {rows} rows, expected {episodes} episodes x {job.episode_length} "
+                    f"= {episodes * job.episode_length}")
+    return None
+
+
 def shard_complete(job: ShardJob) -> bool:
-    train, val = shard_paths(job.out_dir, job.task, job.index)
-    return train.is_file() and val.is_file()
+    return check_shard(job) is None
 
 
 _PROGRESS_QUEUE = None  # set in worker processes; receives transition counts per episode
@@ -388,15 +451,60 @@ def _own_global_numpy_rng():
         np.random.set_state(state)
 
 
+def _check_memory(job: ShardJob, dims: tuple[int, int, int, int, int]) -> None:
+    """Refuse a shard whose buffers do not fit in this machine's memory (NumPy would allocate
+    them lazily, and the kernel kill the process half-way)."""
+    obs, act, nq, nv, buttons = dims
+    rows = (job.episodes + job.val_episodes) * job.episode_length
+    need = rows * (4 * (obs + act + nq + nv) + 1 + 8 * buttons)
+    try:
+        with open("/proc/meminfo") as f:
+            avail = next(int(line.split()[1]) * 1024 for line in f
+                         if line.startswith("MemAvailable:"))
+    except (OSError, StopIteration, ValueError):
+        return
+    if need > avail:
+        raise GenerationError(
+            f"shard {job.index}: {job.episodes} + {job.val_episodes} episodes of "
+            f"{job.episode_length} rows need {need / 2**30:.1f} GiB of memory, this machine has "
+            f"{avail / 2**30:.1f} GiB available; use fewer episodes per shard (and more shards)")
+
+
+def _shard_lock_name(job: ShardJob) -> str:
+    return f".{shard_paths(job.out_dir, job.task, job.index)[0].stem}.lock"
+
+
 def make_shard(job: ShardJob, progress=None) -> ShardResult:
-    """Make shard ``job.index`` (train + val files) unless both files already exist.
+    """Make shard ``job.index`` (train + val files) unless both files are already complete.
 
     ``progress`` (optional) is called with the number of transitions after every episode.
-    The val file is written first, the train file last, so the train file's presence marks a
-    finished shard even for readers that look at it alone.
+    One process at a time makes a shard (a process that finds it being made by another one of
+    this host waits, then skips it if it is complete). Both files are written to this process's
+    temporary names, read back and checked, and only then renamed into place, val first and
+    train last (so the train file's presence marks a finished shard even for readers that look
+    at it alone), together with the folder's settings file if it has none yet.
     """
+    from hr import locks
+
     if shard_complete(job):
         return ShardResult(job.index, 0, 0.0, skipped=True)
+    out = Path(job.out_dir)
+    try:
+        with locks.hold(out, f"making shard {job.index}", name=_shard_lock_name(job),
+                        wait=float("inf"), poll=1.0):
+            if shard_complete(job):  # made by the process we waited for
+                return ShardResult(job.index, 0, 0.0, skipped=True)
+            return _make_locked(job, out, progress)
+    except locks.LockedError as e:
+        raise GenerationError(f"shard {job.index}: {e}") from None
+
+
+def _make_locked(job: ShardJob, out: Path, progress) -> ShardResult:
+    from hr import locks
+
+    train_path, val_path = shard_paths(job.out_dir, job.task, job.index)
+    for p in (train_path, val_path):
+        remove_stale_tmp(out, p.name)
     if progress is None and _PROGRESS_QUEUE is not None:
         progress = _PROGRESS_QUEUE.put
     t0, c0 = time.perf_counter(), time.process_time()
@@ -405,6 +513,7 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
         np.random.seed(np_seed)
         rollout = _rollout(job.task, job.episode_length)
         dims = rollout.dims(env_seed)  # the seeded reset; later resets continue its stream
+        _check_memory(job, dims)
         splits = []
         for n_eps in (job.episodes, job.val_episodes):
             buf = _Buffers(n_eps * job.episode_length, *dims)
@@ -414,32 +523,88 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
                     progress(steps)
             splits.append(buf.arrays())
         rollout.env.close()
-    train_path, val_path = shard_paths(job.out_dir, job.task, job.index)
-    atomic_savez(val_path, splits[1])
-    atomic_savez(train_path, splits[0])
+    tmps = {val_path: _tmp_path(val_path), train_path: _tmp_path(train_path)}
+    try:
+        for (path, tmp), arrays in zip(tmps.items(), (splits[1], splits[0])):
+            _write_npz(tmp, arrays)
+            _verify(tmp, path, job, arrays)  # read back what was written before calling it done
+        with locks.hold(out, "writing the settings file", name=".settings.lock", wait=600,
+                        poll=0.2):
+            _check_manifest(out, manifest_of(job), write=True)
+            for path, tmp in tmps.items():
+                os.replace(tmp, path)
+    except locks.LockedError as e:
+        raise GenerationError(str(e)) from None
+    finally:
+        for tmp in tmps.values():
+            with contextlib.suppress(FileNotFoundError):
+                tmp.unlink()
     n = sum(len(s["terminals"]) for s in splits)
     return ShardResult(job.index, n, time.perf_counter() - t0,
                        cpu_seconds=time.process_time() - c0)
 
 
-def _check_manifest(out_dir: Path, manifest: dict) -> None:
-    """Refuse to mix shards made with different settings in one folder."""
+def _verify(tmp: Path, path: Path, job: ShardJob, arrays: dict[str, np.ndarray]) -> None:
+    """The file just written loads, has every key with the arrays' shapes and equal lengths."""
+    from hr import data
+
+    try:
+        back = data.read_shard(tmp, keys=_expected_keys(job.task))
+    except data.DatasetError as e:
+        raise GenerationError(f"{path.name}: the file written does not read back ({e})") from None
+    bad = [k for k, v in arrays.items() if k not in back or back[k].shape != v.shape]
+    if bad:
+        raise GenerationError(f"{path.name}: the file written differs from the data in {bad}")
+
+
+def manifest_of(job: ShardJob) -> dict:
+    """The settings file of a folder of ``job``'s shards."""
+    import importlib.metadata
+
+    return {
+        "generator_version": GENERATOR_VERSION,
+        "task": job.task,
+        "dataset_name": dataset_name_for(job.task),
+        "seed": int(job.seed),
+        "episodes_per_shard": int(job.episodes),
+        "val_episodes": int(job.val_episodes),
+        "episode_length": int(job.episode_length),
+        "ogbench_version": importlib.metadata.version("ogbench"),
+    }
+
+
+def _holds_shards(out_dir: Path) -> bool:
+    return any(not p.name.endswith("-val.npz") for p in Path(out_dir).glob("*.npz"))
+
+
+def _check_manifest(out_dir: Path, manifest: dict, write: bool = False) -> None:
+    """Refuse to mix shards made with different settings in one folder. A settings file in a
+    folder that holds no shard describes nothing (a run that failed before its first shard)
+    and is replaced. ``write``: write the settings file when the folder has none (or that one)."""
     path = out_dir / MANIFEST
     if path.exists():
         try:
             old = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as e:
-            raise GenerationError(f"{path}: unreadable generation manifest ({e})") from e
-        keys = [k for k in manifest if k != "ogbench_version"]
-        diff = {k: (old.get(k), manifest[k]) for k in keys if old.get(k) != manifest[k]}
-        if diff:
-            desc = ", ".join(f"{k}: {a!r} in the folder, {b!r} requested" for k, (a, b) in diff.items())
-            raise GenerationError(
-                f"{out_dir} already holds shards made with other settings ({desc}); "
-                "use another folder or the same settings"
-            )
+            old = None
+            if _holds_shards(out_dir):
+                raise GenerationError(f"{path}: unreadable generation manifest ({e})") from e
+        if old is not None:
+            keys = [k for k in manifest if k != "ogbench_version"]
+            diff = {k: (old.get(k), manifest[k]) for k in keys if old.get(k) != manifest[k]}
+            if not diff:
+                return
+            if _holds_shards(out_dir):
+                desc = ", ".join(f"{k}: {a!r} in the folder, {b!r} requested"
+                                 for k, (a, b) in diff.items())
+                raise GenerationError(
+                    f"{out_dir} already holds shards made with other settings ({desc}); "
+                    "use another folder or the same settings"
+                )
+    if not write:
         return
-    tmp = path.with_name(f".{MANIFEST}.{os.getpid()}.tmp")
+    remove_stale_tmp(out_dir, MANIFEST)
+    tmp = _tmp_path(path)
     tmp.write_text(json.dumps(manifest, indent=2) + "\n")
     os.replace(tmp, path)
 
@@ -497,7 +662,12 @@ def _run_ray(jobs: list[ShardJob], address: str | None, bar) -> list[ShardResult
     results = []
     while refs:
         done, refs = ray.wait(refs, num_returns=1)
-        res = ray.get(done[0])
+        try:
+            res = ray.get(done[0])
+        except ray.exceptions.RayTaskError as e:
+            if isinstance(e.cause, GenerationError):
+                raise e.cause from None
+            raise
         bar.update(res.transitions)
         results.append(res)
     return sorted(results, key=lambda r: r.index)
@@ -529,12 +699,21 @@ def generate(
     task = normalize_task(task)
     if (num_shards is None) == (num_transitions is None):
         raise GenerationError("give exactly one of num_shards and num_transitions")
+    for name, value in (("episodes_per_shard", episodes_per_shard),
+                        ("episode_length", episode_length), ("workers", workers),
+                        ("first_shard", first_shard), ("seed", seed),
+                        ("num_shards", num_shards), ("num_transitions", num_transitions),
+                        ("val_episodes", val_episodes)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | np.integer)):
+            raise GenerationError(f"{name} must be an integer, got {value!r}")
     for name, value, low in (
         ("episodes_per_shard", episodes_per_shard, 1), ("episode_length", episode_length, 2),
         ("workers", workers, 1), ("first_shard", first_shard, 0),
     ):
         if int(value) < low:
             raise GenerationError(f"{name} must be at least {low}, got {value}")
+    if not 0 <= seed < SEED_LIMIT:
+        raise GenerationError(f"seed must be in [0, 2^32) = [0, {SEED_LIMIT - 1}], got {seed}")
     if num_transitions is not None:
         if num_transitions < 1:
             raise GenerationError(f"num_transitions must be positive, got {num_transitions}")
@@ -543,37 +722,43 @@ def generate(
         raise GenerationError(f"num_shards must be positive, got {num_shards}")
     if val_episodes is None:
         val_episodes = max(1, episodes_per_shard // 10)
+    if val_episodes < 1:
+        raise GenerationError(
+            f"val_episodes must be at least 1, got {val_episodes}: training computes its "
+            "validation losses on every shard's -val twin")
+    for name, episodes in (("episodes_per_shard", episodes_per_shard),
+                           ("val_episodes", val_episodes)):
+        if episodes * episode_length > MAX_SHARD_ROWS:
+            raise GenerationError(
+                f"{name} x episode_length = {episodes} x {episode_length} = "
+                f"{episodes * episode_length:,} rows in one file, more than a shard can hold "
+                f"({MAX_SHARD_ROWS:,}, int32 row indices); use more shards of fewer episodes")
     if backend not in ("local", "ray"):
         raise GenerationError(f"backend must be 'local' or 'ray', got {backend!r}")
     if backend == "ray":
         _import_ray()  # fail before touching the folder
 
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    import importlib.metadata
-
-    _check_manifest(out, {
-        "generator_version": GENERATOR_VERSION,
-        "task": task,
-        "dataset_name": dataset_name_for(task),
-        "seed": int(seed),
-        "episodes_per_shard": int(episodes_per_shard),
-        "val_episodes": int(val_episodes),
-        "episode_length": int(episode_length),
-        "ogbench_version": importlib.metadata.version("ogbench"),
-    })
-    for stale in out.glob(".*.tmp"):  # left by a killed run; its shard is redone below
-        with contextlib.suppress(FileNotFoundError):
-            stale.unlink()
-
+    if out.exists() and not out.is_dir():
+        raise GenerationError(f"{out} is a file, not a folder")
     indices = list(range(first_shard, first_shard + num_shards))
     jobs = [
         ShardJob(task, i, int(seed), str(out), int(episodes_per_shard), int(val_episodes),
                  int(episode_length))
         for i in indices
     ]
-    todo = [j for j in jobs if not shard_complete(j)]
-    skipped = [j.index for j in jobs if shard_complete(j)]
+    if out.is_dir():
+        _check_manifest(out, manifest_of(jobs[0]))  # before any work; written with a shard
+    out.mkdir(parents=True, exist_ok=True)
+    todo, skipped = [], []
+    for j in jobs:
+        why = check_shard(j)
+        if why is None:
+            skipped.append(j.index)
+            continue
+        if shard_paths(out, task, j.index)[0].exists():
+            print(f"shard {j.index} is incomplete and is made again: {why}", file=sys.stderr)
+        todo.append(j)
 
     from hr import progress as hr_progress
 
@@ -590,9 +775,12 @@ def generate(
             made = _run_ray(todo, ray_address, bar)
         else:
             made = _run_local(todo, workers, bar)
+    # Shards another process finished while this one waited for them count as skipped.
+    skipped = sorted(skipped + [r.index for r in made if r.skipped])
     return GenerationReport(
-        dataset_name=dataset_name_for(task), out_dir=out, shards=indices, made=made,
-        skipped=skipped, wall_seconds=time.perf_counter() - t0,
+        dataset_name=dataset_name_for(task), out_dir=out, shards=indices,
+        made=[r for r in made if not r.skipped], skipped=skipped,
+        wall_seconds=time.perf_counter() - t0,
     )
 
 
@@ -634,7 +822,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=args.workers, backend=args.backend, ray_address=args.ray_address,
             progress=not args.no_progress,
         )
-    except GenerationError as e:
+    except (GenerationError, OSError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     rate = report.transitions_per_second_per_worker
