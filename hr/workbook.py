@@ -11,12 +11,23 @@ training runs in a sweep's workers) report their progress through a side channel
 (:mod:`hr.progress`: a file named by ``HR_PROGRESS_FILE``, set here for the kernel), and this
 runner prints it on the terminal: work done / total, what runs now, elapsed and remaining
 time. One line at the end says where the results are.
+
+``results/<notebook>/<preset>/`` holds the results of that preset's own settings only (the
+notebook's defaults, then the preset file). A run whose settings differ (``key=value``
+overrides, papermill ``-p``) writes to ``results/<notebook>/<preset>+<hash>/``, the hash of
+its differences (:func:`run_overrides`), which are recorded in its ``provenance.json``; the
+same overrides give the same folder. The decision is made in the notebook
+(:class:`ResultsWriter`), from its resolved config, so plain papermill follows it too. Settings
+that only say where or how the notebook runs (:data:`EXECUTION_KEYS`) are no difference; a
+run that did not finish every part of its study (``require_complete=False``) is one. Give
+``preset`` a name that has no preset file to choose the folder's name yourself.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import hashlib
 import json
 import os
 import shutil
@@ -33,6 +44,16 @@ from hr import provenance
 from hr.config import ConfigError, build
 
 ROOT = provenance.repo_root()
+
+# Settings that say where or how a notebook runs, never what it computes: a run that differs
+# from its preset only in these still writes the preset's results folder.
+EXECUTION_KEYS = frozenset({
+    "results_root", "cache_dir", "checkpoint_every", "dataset_root", "runs_root", "runs_archive",
+    "backend", "workers", "threads_per_run", "generate_workers", "ray_address", "ray_resources",
+    "eval_workers", "max_runs", "progress",
+})
+# Set by hr.workbook.run for the notebook's kernel: where ResultsWriter.commit says it wrote.
+RECEIPT_ENV = "HR_WORKBOOK_RECEIPT"
 
 
 def preset_path(notebook: str, preset: str) -> Path:
@@ -59,12 +80,14 @@ def notebook_parameters(nb_path: Path) -> set[str]:
 
 def notebook_defaults(notebook: str) -> dict:
     """The values of a notebook's parameters cell (our own notebooks' Python literals and
-    simple expressions such as ``[128] * 3``)."""
-    import papermill
-
-    nb = ROOT / "notebooks" / f"{notebook}.ipynb"
-    return {k: eval(v["default"], {"__builtins__": {}})  # noqa: S307 (our notebooks' cells)
-            for k, v in papermill.inspect_notebook(str(nb)).items()}
+    simple expressions such as ``[128] * 3``, over as many lines as they take)."""
+    nb = json.loads((ROOT / "notebooks" / f"{notebook}.ipynb").read_text())
+    cells = [c for c in nb["cells"] if "parameters" in c.get("metadata", {}).get("tags", [])]
+    if len(cells) != 1:
+        raise ConfigError(f"{notebook}.ipynb must have one cell tagged 'parameters'")
+    namespace: dict = {}
+    exec("".join(cells[0]["source"]), {"__builtins__": {}}, namespace)  # noqa: S102 (our notebooks)
+    return namespace
 
 
 def check_keys(nb_path: Path, params: dict) -> None:
@@ -136,7 +159,8 @@ class ProgressTail:
 
 def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
         kernel: str | None = None, progress: bool = True) -> Path:
-    """Execute a notebook with a preset; returns its results folder.
+    """Execute a notebook with a preset; returns its results folder (the preset's own, or the
+    folder named for the overrides: see the module's docstring).
 
     ``progress``: papermill's cell bar and the library's progress lines on stderr.
     """
@@ -148,14 +172,16 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     params = load_preset(notebook, preset)
     params.update(overrides or {})
     check_keys(nb_path, params)
-    out_dir = results_dir(notebook, params["preset"], params.get("results_root", "results"))
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         channel = Path(tmp) / "progress.jsonl"
+        receipt = Path(tmp) / "receipt.json"
         # The kernel inherits the environment: the library's loops write their progress to the
-        # side channel instead of the notebook (with progress off, they write nowhere).
-        saved = os.environ.get(hr_progress.ENV)
+        # side channel instead of the notebook (with progress off, they write nowhere), and the
+        # notebook's ResultsWriter says in the receipt where it committed.
+        saved = {k: os.environ.get(k) for k in (hr_progress.ENV, RECEIPT_ENV)}
         os.environ[hr_progress.ENV] = str(channel) if progress else os.devnull
+        os.environ[RECEIPT_ENV] = str(receipt)
         try:
             if progress:
                 with ProgressTail(channel, f"{notebook} {params['preset']}"):
@@ -165,12 +191,15 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
                 pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
                                     progress_bar=False, cwd=str(ROOT / "notebooks"))
         finally:
-            if saved is None:
-                os.environ.pop(hr_progress.ENV, None)
-            else:
-                os.environ[hr_progress.ENV] = saved
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+        if not receipt.is_file():
+            raise ConfigError(f"{nb_path.name} finished without committing its results")
         # The notebook moved its results into place as its last step; add the executed copy.
-        out_dir.mkdir(parents=True, exist_ok=True)
+        out_dir = Path(json.loads(receipt.read_text())["final"])
         shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
         os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
     return out_dir
@@ -201,6 +230,47 @@ def results_dir(notebook: str, preset: str, root: str | Path = "results") -> Pat
     return resolve(root) / notebook / preset
 
 
+def _plain(value):
+    """A value as JSON has it (tuples as lists, keys as strings), so that a resolved config
+    and a preset file's YAML compare equal when they say the same."""
+    return json.loads(json.dumps(value, sort_keys=True, default=str))
+
+
+def preset_settings(notebook: str, preset: str) -> dict | None:
+    """The settings of a preset's own run: the notebook's defaults, then the preset file.
+    None when ``preset`` has no file (a name the user chose)."""
+    if not preset_path(notebook, preset).is_file():
+        return None
+    return {**notebook_defaults(notebook), **load_preset(notebook, preset)}
+
+
+def run_overrides(notebook: str, preset: str, parameters: dict, complete: bool = True) -> dict:
+    """What a run's resolved ``parameters`` change from its preset's own settings:
+    ``{key: value}`` for every setting outside :data:`EXECUTION_KEYS` that differs, plus
+    ``{"complete": False}`` for a run that did not finish its study. Empty: the run is the
+    preset's (or ``preset`` names no preset file, so the folder is the user's own)."""
+    base = preset_settings(notebook, preset)
+    if base is None:
+        return {}
+    have, want = _plain(parameters), _plain(base)
+    missing = object()
+    diff = {k: parameters.get(k) for k in sorted(set(have) | set(want))
+            if k not in EXECUTION_KEYS and k != "require_complete"
+            and have.get(k, missing) != want.get(k, missing)}
+    if not complete:
+        diff["complete"] = False
+    return diff
+
+
+def results_folder_name(preset: str, overrides: dict) -> str:
+    """``<preset>`` for the preset's own run, ``<preset>+<8 hex digits>`` (a hash of the
+    overrides) for any other."""
+    if not overrides:
+        return preset
+    digest = hashlib.sha256(json.dumps(_plain(overrides), sort_keys=True).encode()).hexdigest()
+    return f"{preset}+{digest[:8]}"
+
+
 def notebook_config(cls, namespace: dict, before: set[str]):
     """Build the study config from the names the parameters cell (and papermill) defined.
 
@@ -214,15 +284,20 @@ def notebook_config(cls, namespace: dict, before: set[str]):
 
 
 class ResultsWriter:
-    """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``."""
+    """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``.
+
+    ``parameters`` are the notebook's resolved settings: compared with the preset's own
+    (:func:`run_overrides`), they decide the folder, ``<preset>`` or ``<preset>+<hash>``."""
 
     def __init__(self, notebook: str, preset: str, parameters: dict | None = None,
                  root: str | Path = "results"):
         self.notebook, self.preset = notebook, preset
-        self.final = results_dir(notebook, preset, root)
+        self.root = root
+        self.parameters = parameters or {}
+        self.overrides = run_overrides(notebook, preset, self.parameters, self._complete(None))
+        self.final = results_dir(notebook, results_folder_name(preset, self.overrides), root)
         self.final.parent.mkdir(parents=True, exist_ok=True)
         self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
-        self.parameters = parameters or {}
         self.t0 = time.time()
         # The code that runs is the code at the start: later commits must not be credited.
         self.commit_at_start = provenance.git_commit()
@@ -234,9 +309,23 @@ class ResultsWriter:
         for ext in ("png", "pdf"):
             fig.savefig(self.dir / f"{name}.{ext}", bbox_inches="tight", dpi=150)
 
-    def commit(self, **extra) -> Path:
+    def _complete(self, complete: bool | None) -> bool:
+        # Unless told, a run that did not require completeness may not have finished.
+        if complete is None:
+            return self.parameters.get("require_complete", True) is not False
+        return bool(complete)
+
+    def commit(self, complete: bool | None = None, **extra) -> Path:
+        """Move the results into place; returns their folder. ``complete``: whether every part
+        of the study finished (None: assumed unless the run had ``require_complete=False``);
+        an incomplete run never replaces the preset's folder."""
+        self.overrides = run_overrides(self.notebook, self.preset, self.parameters,
+                                       self._complete(complete))
+        self.final = results_dir(self.notebook, results_folder_name(self.preset, self.overrides),
+                                 self.root)
         prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
         prov.update(self.commit_at_start)
+        prov["overrides"] = _plain(self.overrides)
         (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
         old = None
         if self.final.exists():
@@ -246,6 +335,9 @@ class ResultsWriter:
         if old is not None:
             # Keep the executed notebook of the previous run only until the runner writes the new one.
             shutil.rmtree(old, ignore_errors=True)
+        receipt = os.environ.get(RECEIPT_ENV)
+        if receipt:
+            Path(receipt).write_text(json.dumps({"final": str(self.final)}))
         return self.final
 
     def abort(self) -> None:
