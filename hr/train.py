@@ -477,6 +477,24 @@ def _write_atomic(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
+def _check_logs_reach(out: Path, step: int, cfg: TrainConfig) -> None:
+    """A checkpoint of ``step`` is saved after the rows of every logging step up to it, so
+    ``train.csv`` must reach the last one; a gap (left by two processes that once shared the
+    folder) cannot be filled by resuming, and is refused rather than kept."""
+    want = step if step == cfg.steps else step - step % cfg.log_interval
+    if want <= 0:
+        return
+    steps = [int(r["step"]) for r in CsvLog(out / "train.csv").rows()
+             if (r.get("step") or "").isdigit()]
+    if want not in steps:
+        last = max((s for s in steps if s <= step), default=None)
+        where = "has no rows" if last is None else f"stops at step {last}"
+        raise ConfigError(
+            f"{out}: train.csv {where} but the newest checkpoint is of step {step}: "
+            f"the rows in between are lost and resuming cannot write them; delete {out} to start "
+            "the run again")
+
+
 def _latest_checkpoint(out: Path) -> int | None:
     if not (out / "checkpoints").is_dir():
         return None
@@ -544,6 +562,8 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
     # Open one shard before the one of `step` and let the rotator's own swap land on it, so
     # its count of replace intervals matches the step (a resumed run then swaps on time).
     period = step // rotation if rotation > 0 else 0
+    if resumed_from is not None:
+        _check_logs_reach(out, resumed_from, cfg)
     rotator = _open_data(cfg, rotation, max(period - 1, 0), paths)
     try:
         rotator.maybe_swap(step)

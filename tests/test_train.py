@@ -448,6 +448,11 @@ def test_malformed_yaml_and_other_settings_in_the_folder(data_dir, tmp_path, cap
     assert "holds a run with other settings (train.seed)" in err
     assert (out / "config.json").read_text() == config
     assert not list(out.glob(".*.tmp"))
+    # A log with a gap before the newest checkpoint (two writers once shared the folder)
+    rows = (out / "train.csv").read_text().splitlines()
+    (out / "train.csv").write_text(rows[0] + "\n")
+    err = _cli_error(_argv(data_dir, out), capsys)
+    assert "train.csv has no rows but the newest checkpoint is of step 5" in err
 
 
 @pytest.mark.slow
