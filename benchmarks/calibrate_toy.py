@@ -39,7 +39,7 @@ def calibrate(args) -> None:
         horizons=tuple(args.horizons), n_step=args.n_step, width=args.width, depth=args.depth,
         batch_size=args.batch, lr=args.lr, tau=args.tau, steps=args.steps,
         eval_interval=args.eval_interval, seeds=args.seeds, ablation_horizons=(),
-        dataset_horizons=(), cache_dir=str(CACHE / "groups"))
+        dataset_horizons=(), cache_dir=args.cache)
     cfg.validate()
     CACHE.mkdir(parents=True, exist_ok=True)
     for h in args.horizons:
@@ -49,7 +49,7 @@ def calibrate(args) -> None:
             members = [toy.Run(method, ns, h, data, args.width, args.depth, args.lr, args.tau, s)
                        for s in range(args.seeds)]
             t0 = time.time()
-            out = toy.train_group(cfg, members[0].group_key, members, CACHE / "groups")
+            out = toy.train_group(cfg, members[0].group_key, members, provenance.repo_root() / args.cache)
             wall = time.time() - t0
             with open(ROWS, "a") as f:
                 for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
@@ -118,6 +118,8 @@ def main():
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--eval-interval", type=int, default=1000)
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--cache", default="cache/toy_calibration/groups",
+                    help="group cache; the notebook's (cache/toy_horizon) lets it reuse these groups")
     ap.add_argument("--report", action="store_true")
     args = ap.parse_args()
     report() if args.report else calibrate(args)

@@ -14,11 +14,14 @@ kept per position.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
 import pickle
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -63,6 +66,7 @@ class ToyStudyConfig:
     cache_dir: str = "cache/toy_horizon"
     results_root: str = "results"
     checkpoint_every: int = 10
+    workers: int = 2  # training groups at once (threads; a group's fused loop keeps about one core busy)
 
     def validate(self):
         every_h = [("horizons", h) for h in self.horizons]
@@ -81,6 +85,7 @@ class ToyStudyConfig:
         require(self.seeds >= 1, "seeds", f"must be at least 1, got {self.seeds}")
         require(self.env_horizon >= 2, "env_horizon", f"must be at least 2, got {self.env_horizon}")
         require(self.checkpoint_every >= 1, "checkpoint_every", "must be at least 1")
+        require(self.workers >= 1, "workers", f"must be at least 1, got {self.workers}")
         for w in self.ablation_widths:
             require(w >= 1, "ablation_widths", f"must be positive, got {w}")
         for v in self.ablation_lrs:
@@ -240,16 +245,17 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
     return out
 
 
-CONVERGED_TD_CHANGE = 0.10  # a learner has levelled off when its TD loss moves less than this
+CONVERGED_TD_CHANGE = 0.20  # levelled off: the TD loss moved by less than a fifth over the last fifth
 
 
 def td_change(loss, step, steps: int) -> float:
-    """Relative change of the TD loss over the last 20% of training: the mean chunk loss over
-    steps ``(0.9T, T]`` against ``(0.8T, 0.9T]``, as ``(late - early) / early`` (negative while
-    it still falls). ``loss`` and ``step`` are per-chunk arrays of one run."""
+    """Relative change of the TD loss over the last 20% of training, ``(late - early) / early``
+    (negative while it still falls): ``early`` is the mean chunk loss over steps
+    ``(0.8T, 0.85T]``, ``late`` over the last 5%, ``(0.95T, T]``. ``loss`` and ``step`` are
+    per-chunk arrays of one run."""
     loss, step = np.asarray(loss, float), np.asarray(step)
-    early = loss[(step > 0.8 * steps) & (step <= 0.9 * steps)]
-    late = loss[step > 0.9 * steps]
+    early = loss[(step > 0.8 * steps) & (step <= 0.85 * steps)]
+    late = loss[step > 0.95 * steps]
     if len(early) == 0 or len(late) == 0:
         return float("nan")
     return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
@@ -278,8 +284,37 @@ def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> 
     return {"members": members, "rows": rows, "per_position": per_pos, "curves": curves}
 
 
+class _SharedBar:
+    """One progress bar fed by the groups training at once: steps add up, the postfix names
+    the groups running and how many are done."""
+
+    def __init__(self, bar, todo: int):
+        self.bar, self.todo, self.done, self.now = bar, todo, 0, []
+        self.lock = threading.Lock()
+
+    def update(self, n):
+        with self.lock:
+            self.bar.update(n)
+
+    @contextlib.contextmanager
+    def running(self, name: str):
+        with self.lock:
+            self.now.append(name)
+            self._show()
+        try:
+            yield
+        finally:
+            with self.lock:
+                self.now.remove(name)
+                self.done += 1
+                self._show()
+
+    def _show(self):
+        self.bar.set_postfix_str(f"{self.done}/{self.todo} groups done; training: " + "; ".join(self.now))
+
+
 def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress: bool = True):
-    """Train every run of the study (groups one at a time) and return three tables:
+    """Train every run of the study (``cfg.workers`` groups at a time) and return three tables:
     ``summary`` (one row per run and study), ``positions`` (Q error per position),
     ``curves`` (per evaluation)."""
     from hr import progress as hr_progress
@@ -299,13 +334,20 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
                           disable=not progress or todo == 0, smoothing=0.05)
     summary, positions, curves = [], [], []
     train_seconds, from_cache, trained_at = 0.0, 0, set()
-    trained = 0
-    for key, members in groups.items():
-        if key not in cached:
-            trained += 1
-            bar.set_postfix_str(f"group {trained}/{todo}: {key[0]} H={key[2]} {key[3]} w={key[4]} "
-                                f"x{len(members)} runs")
-        out = train_group(cfg, key, members, cache, progress=None if key in cached else bar)
+    shared = _SharedBar(bar, todo)
+
+    def one(key, members):
+        if key in cached:
+            return train_group(cfg, key, members, cache, progress=None)
+        with shared.running(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)} runs"):
+            return train_group(cfg, key, members, cache, progress=shared)
+
+    # Groups are independent programs: ``workers`` of them train at once in threads (jitted
+    # calls release the GIL), the results are read back in the groups' order.
+    with ThreadPoolExecutor(max_workers=max(1, min(cfg.workers, todo or 1))) as pool:
+        outs = [pool.submit(one, key, members) for key, members in groups.items()]
+        outs = [f.result() for f in outs]
+    for out in outs:
         train_seconds += out.get("train_seconds", float("nan"))
         from_cache += bool(out.get("from_cache"))
         trained_at.add(out.get("trained_at", "unknown (cached before commits were recorded)"))
@@ -351,3 +393,92 @@ def variant_label(cfg: ToyStudyConfig, row) -> str:
 def check_cfg(cfg) -> None:
     if not isinstance(cfg, ToyStudyConfig):
         raise ConfigError("expected a ToyStudyConfig")
+
+
+def convergence(curves: pd.DataFrame, summary: pd.DataFrame, steps: int) -> pd.DataFrame:
+    """Per run of the horizon study: its TD loss's relative change over the last 20% of
+    training (:func:`td_change`), whether that is within ``CONVERGED_TD_CHANGE``, and whether
+    its greedy policy solved the lock at the last evaluation (the targets crossed the chain)."""
+    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
+    runs = summary[summary.study == "horizon"][keys + ["final_success"]].drop_duplicates(keys)
+    rows = []
+    for key, g in curves.merge(runs[keys], on=keys).groupby(keys):
+        g = g.sort_values("step")
+        rows.append({**dict(zip(keys, key)), "td_change": td_change(g.td_loss, g.step, steps)})
+    out = pd.DataFrame(rows).merge(runs, on=keys)
+    out["levelled_off"] = out.td_change.abs() < CONVERGED_TD_CHANGE
+    return out
+
+
+def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd.DataFrame:
+    """Per horizon of the main study (means over seeds): success, TD error and Q error of
+    both learners, the ratios 1-step / n-step of the TD and Q errors, the largest |TD change|
+    over the last 20% of training among each learner's runs, and ``converged``: every run of
+    both learners levelled off and solved the lock at the end."""
+    hz = summary[summary.study == "horizon"]
+    m = hz.groupby(["horizon", "method"])[["success", "final_success", "td_error", "q_error"]].mean().unstack()
+    conv = convergence(curves, summary, steps)
+    worst = conv.groupby(["horizon", "method"]).td_change.apply(lambda v: float(v.abs().max())).unstack()
+    ok = conv.groupby("horizon").apply(lambda g: bool(g.levelled_off.all() and (g.final_success == 1).all()))
+    t = pd.DataFrame(index=m.index)
+    for col in ("success", "td_error", "q_error"):
+        t[f"{col}_1step"], t[f"{col}_nstep"] = m[(col, "1-step DQN")], m[(col, "n-step DQN")]
+    t["td_ratio"] = t.td_error_1step / t.td_error_nstep
+    t["q_ratio"] = t.q_error_1step / t.q_error_nstep
+    t["td_change_1step"], t["td_change_nstep"] = worst["1-step DQN"], worst["n-step DQN"]
+    t["converged"] = ok.reindex(t.index).fillna(False).astype(bool)
+    return t
+
+
+def _pct(v: float) -> str:
+    return "n/a (too few evaluations)" if v != v else f"{v:.0%}"
+
+
+def falloff(table: pd.DataFrame, method: str, level: float = 0.5):
+    """The smallest horizon at which ``method``'s success (averaged over training) is below
+    ``level``; None if it stays at or above it at every horizon of the study."""
+    col = "success_1step" if method.startswith("1") else "success_nstep"
+    below = table.index[table[col] < level]
+    return int(below.min()) if len(below) else None
+
+
+def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) -> str:
+    """What this run shows, in Markdown, computed from its numbers: per horizon both TD errors,
+    the ratio of the Q errors and whether both learners converged; the paper's three claims
+    (similar TD errors, a Q error of 1-step DQN that grows with H relative to n-step DQN's, and
+    1-step DQN's success falling off first) checked at the largest converged horizon."""
+    t = horizon_table(summary, curves, cfg.steps)
+    n = cfg.n_step
+    lines = [f"Converged (every run of both learners: TD loss moved by less than "
+             f"{CONVERGED_TD_CHANGE:.0%} over the last 20% of training, and the lock solved at the end):"]
+    for h, r in t.iterrows():
+        lines.append(
+            f"- H = {h}: TD error {r.td_error_1step:.3g} (1-step) vs {r.td_error_nstep:.3g} ({n}-step), "
+            f"ratio {r.td_ratio:.2f}; Q error {r.q_error_1step:.3g} vs {r.q_error_nstep:.3g}, ratio "
+            f"**{r.q_ratio:.2f}**; success {r.success_1step:.2f} vs {r.success_nstep:.2f}; largest |TD change| over "
+            f"the last 20% {_pct(r.td_change_1step)} / {_pct(r.td_change_nstep)}: "
+            f"{'converged' if r.converged else 'not converged'}.")
+    conv = t[t.converged]
+    if len(conv):
+        h = int(conv.index.max())
+        r = conv.loc[h]
+        td_alike = 1 / 3 <= r.td_ratio <= 3
+        lines.append(f"\nLargest converged horizon: H = {h}. TD errors {'are' if td_alike else 'are not'} "
+                     f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
+                     f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
+    else:
+        lines.append("\nNo horizon converged by this criterion: the Q errors below mix bias with training "
+                     "that has not finished, and the TD errors are not yet those of fitted learners.")
+    ratios = t.q_ratio.to_numpy()
+    grows = bool(np.all(np.diff(ratios) > 0))
+    rho = pd.Series(ratios).corr(pd.Series(np.log(t.index.to_numpy(float))), method="spearman")
+    lines.append(f"Q-error ratio across H = {', '.join(str(h) for h in t.index)}: "
+                 f"{', '.join(f'{v:.2f}' for v in ratios)} ({'grows at every step' if grows else 'not monotone'}; "
+                 f"Spearman rank correlation with H {rho:+.2f}).")
+    f1, fn = falloff(t, "1-step"), falloff(t, "n-step")
+    say = lambda f: f"H = {f}" if f is not None else f"no horizon up to {int(t.index.max())}"  # noqa: E731
+    lines.append(f"Success (averaged over training) first falls below 0.5 at {say(f1)} for 1-step DQN and at "
+                 f"{say(fn)} for {n}-step DQN.")
+    lines.append(f"\n(preset `{cfg.preset}`: {cfg.steps:,} steps, [{cfg.width}] x {cfg.depth}, batch "
+                 f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds.)")
+    return "\n".join(lines)

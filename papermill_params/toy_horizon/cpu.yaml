@@ -1,20 +1,24 @@
 # The notebook's defaults: real, small results committed under results/toy_horizon/cpu/.
-# About 20 minutes on 2 CPU cores. See the notebook's last section for what it can show.
+# Chosen from the calibration in results/benchmarks/toy_calibration.md (benchmarks/calibrate_toy.py):
+# [64] * 3 and batch 128 keep a group's fused loop cheap enough for 150K steps; 5 horizons span
+# 16x (20 .. 320, all > n); the ablations sit at H = 320, where 1-step DQN's success is neither 0
+# nor 1. About 17 groups of 150K steps, two at a time: 20-40 minutes on 2 idle cores.
 preset: cpu
-horizons: [64, 256, 1024]
+horizons: [20, 40, 80, 160, 320]
 n_step: 16
-width: 128
+width: 64
 depth: 3
-batch_size: 256
+batch_size: 128
 lr: 3.0e-4
 tau: 0.005
-steps: 20000
+steps: 150000
 eval_interval: 1000
-seeds: 2
+seeds: 3
 lock_seed: 0
-ablation_horizons: [256]
-ablation_widths: [256]
+ablation_horizons: [320]
+ablation_widths: [128]
 ablation_lrs: [1.0e-4]
 ablation_taus: [0.001]
-dataset_horizons: [256]
+dataset_horizons: [320]
 env_horizon: 512
+workers: 2
