@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Comparison", "Leader", "compare", "best", "VERDICTS"]
+__all__ = ["Comparison", "Leader", "compare", "best", "by", "VERDICTS"]
 
 VERDICTS = ("holds", "reversed", "tie", "cannot tell")
 N_BOOT = 10_000
@@ -93,6 +93,16 @@ def compare(a: Sequence[float], b: Sequence[float], tie_margin: float = TIE_MARG
     else:
         verdict = "cannot tell"
     return Comparison(verdict, diff, low, high, len(a), len(b), seeds, tie_margin)
+
+
+def by(points, key: str, value: str = "success", order: Sequence[str] | None = None) -> dict[str, np.ndarray]:
+    """Per-seed values of ``points`` (one row per run) grouped by column ``key``:
+    ``{label: array}``, in ``order`` when given (labels without rows left out), else as they
+    first appear."""
+    groups = {k: g[value].to_numpy(float) for k, g in points.groupby(key, sort=False)}
+    if order is None:
+        return groups
+    return {k: groups[k] for k in order if k in groups}
 
 
 @dataclass(frozen=True)

@@ -59,3 +59,12 @@ def test_best_names_a_leader_only_when_it_is_above_every_other():
     assert zero.label is None and zero.all_zero and str(zero) == "no best: every value is 0"
     single = readings.best({"a": [0.2], "b": [0.0]})
     assert single.label is None and single.contenders == ("b",)
+
+
+def test_by_groups_per_seed_values_in_order():
+    import pandas as pd
+
+    pts = pd.DataFrame({"variant": ["b", "a", "b", "a", "c"], "success": [0.1, 0.2, 0.3, 0.4, 0.5]})
+    g = readings.by(pts, "variant")
+    assert list(g) == ["b", "a", "c"] and g["a"].tolist() == [0.2, 0.4]
+    assert list(readings.by(pts, "variant", order=["c", "x", "a"])) == ["c", "a"]
