@@ -109,3 +109,14 @@ def check_clean(path) -> None:
     """Fail with every noisy output of an executed notebook listed."""
     problems = notebook_problems(path)
     assert not problems, f"{path} is not clean:\n" + "\n".join(problems)
+
+
+def check_bold_follows_the_rule(long) -> None:
+    """A table's long-form CSV marks bold exactly the cells :func:`hr.tables.bold_mask` picks
+    from its means and spreads (a ci run's numbers decide whether any is bold)."""
+    from hr import tables
+
+    rows = [c for c in long.columns if c not in ("method", "mean", "std", "bold")]
+    wide = {k: long.pivot(index=rows, columns="method", values=k) for k in ("mean", "std", "bold")}
+    expected = tables.bold_mask(wide["mean"], wide["std"])
+    assert (wide["bold"].astype(bool) == expected).all().all()

@@ -2,6 +2,7 @@
 
 import json
 
+import notebook_checks as checks
 import pandas as pd
 import papermill
 import pytest
@@ -126,15 +127,17 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     for fig in FIGURES:
         for ext in ("png", "pdf"):
             assert (out / f"{fig}.{ext}").stat().st_size > 1000, fig
+    checks.check_clean(out / "data_scaling.ipynb")
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "ci"))
     n_runs = len(cfg.methods) * len(cfg.sizes) * cfg.seeds
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
         assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
         assert len(long) == len(cfg.sizes) * len(cfg.methods)
-        assert long["mean"].between(0, 1).all() and long.bold.any()
+        assert long["mean"].between(0, 1).all()
+        checks.check_bold_follows_the_rule(long)
         md = (out / f"{name}.md").read_text()
-        assert "| task | size | flow BC | SHARSA |" in md and md.count("**") >= 2
+        assert "| task | size | flow BC | SHARSA |" in md and md.count("**") == 2 * int(long.bold.sum())
         assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
     evals = pd.read_csv(out / "evals.csv")
     assert evals.run.nunique() == n_runs

@@ -115,7 +115,8 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
         long = pd.read_csv(out / f"{name}.csv")
         assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
         assert list(long["method"]) == labels  # one column per label, in order
-        assert long["mean"].between(0, 1).all() and long.bold.any()
+        assert long["mean"].between(0, 1).all()
+        checks.check_bold_follows_the_rule(long)
         # the default's three names are the same runs
         m = long.set_index("method")["mean"]
         assert m["SARSA"] == m["rejection sampling"] == m["BCE"]
