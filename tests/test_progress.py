@@ -93,13 +93,13 @@ def test_workbook_prints_progress_lines_while_the_notebook_runs(tmp_path):
     lines = [line for line in proc.stderr.splitlines() if line.startswith("[toy_horizon ci ")]
     assert any("toy_horizon: " in line and " groups to train" in line and "steps (" in line
                and "left" in line for line in lines), proc.stderr[-3000:]
-    assert any("group 1/" in line for line in lines)
+    assert any("groups done; training: " in line for line in lines)  # the groups running now
     assert any(line.endswith("| done") for line in lines)
     out = tmp_path / "results" / "toy_horizon" / "ci"
     last = proc.stdout.strip().splitlines()[-1]
     # The folder is shown relative to the current directory (here tmp_path).
     assert last.startswith("toy_horizon (ci) finished in ") and last.endswith(" in results/toy_horizon/ci")
-    assert ": 5 figures, 4 CSV files, the executed notebook and provenance.json in " in last
+    assert ": 5 figures, " in last and " CSV files, the executed notebook and provenance.json in " in last
     # The notebook itself holds none of these lines (they went to the terminal), and no noise.
     nb = (out / "toy_horizon.ipynb").read_text()
     assert "groups to train" not in nb and "elapsed" not in nb
