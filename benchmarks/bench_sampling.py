@@ -31,7 +31,7 @@ from hr import data, sampling  # noqa: E402
 
 
 class HostSampler:
-    """NumPy goal relabelling on the host (semantics.md §2-3), as the reference code does it."""
+    """NumPy goal relabelling on the host (docs/goals-and-targets.md), as the reference code does it."""
 
     def __init__(self, arrays, cfg: sampling.SamplingConfig):
         self.a, self.cfg = arrays, cfg

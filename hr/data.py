@@ -1,6 +1,6 @@
 """OGBench datasets: shard folders, validation, compact form, oracle reps, device arrays, rotation.
 
-Implements semantics.md section 1:
+Implements docs/data.md:
 
 - a dataset is a folder of ``.npz`` shards, each with a ``-val.npz`` twin; shards are used in
   sorted order (natural order, so ``...-999`` comes before ``...-1000``);
@@ -300,7 +300,7 @@ def oracle_reps(dataset_name: str, arrays: dict[str, np.ndarray]) -> np.ndarray:
 
 
 def compact(terminals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(terminals, valids)`` of the compact form (semantics.md §1, ``ogbench.load_dataset``).
+    """``(terminals, valids)`` of the compact form (docs/data.md, ``ogbench.load_dataset``).
 
     ``valids = 1 - terminals``; the new ``terminals`` is 1 on the last two rows of each episode
     (the last valid row and the invalid row after it). float32, like OGBench.
@@ -415,7 +415,7 @@ class DeviceDataset:
     """One shard in compact form as device arrays: the sampler's input (hr.sampling).
 
     ``goal_reps`` is ``oracle_reps`` when the dataset has them, else the very same buffer as
-    ``observations`` (no copy). ``final_idx[i]`` is final(i) of semantics.md §2: the first row
+    ``observations`` (no copy). ``final_idx[i]`` is final(i) of docs/goals-and-targets.md: the first row
     ``>= i`` whose compact terminal is 1, i.e. the last valid row of i's episode. ``valid_idx``
     lists the valid rows so a uniform valid row is one gather. Shards of equal size give equal
     shapes, so a jitted update does not retrace when the rotator swaps them.
@@ -520,7 +520,7 @@ def from_episodes(
 class ShardRotator:
     """Cycle through shards during training; the next one is prepared in a background thread.
 
-    Every ``replace_interval`` gradient steps (semantics.md §1: 1000 for cube/puzzle, 4000 for
+    Every ``replace_interval`` gradient steps (docs/data.md: 1000 for cube/puzzle, 4000 for
     humanoidmaze) the next shard in sorted order replaces the current one, wrapping around. The
     following shard is read, validated, prepared and copied to the device by a worker thread
     while training runs, so :meth:`maybe_swap` is a pointer change, unless the prefetch is not

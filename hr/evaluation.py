@@ -1,6 +1,6 @@
 """Batched evaluation: every episode of every evaluation goal of a round runs in lockstep.
 
-Protocol (semantics.md section 5): each evaluation goal ``task_id`` (cube-double without task
+Protocol (docs/evaluation.md): each evaluation goal ``task_id`` (cube-double without task
 4) gets ``episodes`` episodes (15 in the paper), reset with ``options=dict(task_id=k)``; the
 goal vector is ``info['goal']``; an episode ends when the environment terminates (OGBench
 evaluation envs terminate at the goal) or at its registered length, and it succeeds if

@@ -1,11 +1,11 @@
-"""Losses, targets and samplers shared by every agent (paper appendix D, semantics.md 3, 4, 8).
+"""Losses, targets and samplers shared by every agent (paper appendix D, docs/goals-and-targets.md and docs/agents.md).
 
 Each function is small and pure, takes arrays (or a velocity function) and returns arrays, and
 names in its docstring the equation it implements. Agents compose these; none of them is
 re-implemented in an agent file.
 
 Conventions: ``pred``/``logits`` are network outputs; for BCE value losses the networks model
-logits and targets are probabilities in ``[0, 1]`` (semantics.md section 4). Ensembles put
+logits and targets are probabilities in ``[0, 1]`` (docs/agents.md). Ensembles put
 their members on axis 0.
 """
 
@@ -117,7 +117,7 @@ def expectile_value_loss(pred: jnp.ndarray, target: jnp.ndarray, kind: str,
 
 
 def n_step_target(rewards, masks, steps, next_values, discount: float):
-    """``y = r + gamma^steps * mask * V(s_{h+steps}, g)`` (semantics.md section 3).
+    """``y = r + gamma^steps * mask * V(s_{h+steps}, g)`` (docs/goals-and-targets.md).
 
     ``rewards`` is the segment's discounted return (``gamma^steps * success`` in the 0/1
     convention, ``-(1 - gamma^steps) / (1 - gamma)`` in the -1/0 one), ``masks = 1 - success``
@@ -162,7 +162,7 @@ def flow_matching_loss(velocity_fn: Callable, key, x1: jnp.ndarray) -> jnp.ndarr
 
 def euler_sample(velocity_fn: Callable, noise: jnp.ndarray, steps: int = 10) -> jnp.ndarray:
     """Integrate ``dx/dt = v(t, x)`` from ``x_0 = noise`` at ``t = 0`` to ``t = 1`` with
-    ``steps`` Euler steps: ``x_{k+1} = x_k + v(k / steps, x_k) / steps`` (semantics.md 4: 10
+    ``steps`` Euler steps: ``x_{k+1} = x_k + v(k / steps, x_k) / steps`` (docs/agents.md: 10
     steps). Not clipped; callers clip actions to ``[-1, 1]``.
     """
     def step(x, k):
@@ -228,7 +228,7 @@ def gaussian_sample(key, mean, log_std, temperature: float = 1.0):
 
 
 def awr_weights(advantages, alpha: float, max_weight: float = 100.0):
-    """AWR weights ``min(exp(alpha * A), 100)`` (semantics.md section 8)."""
+    """AWR weights ``min(exp(alpha * A), 100)`` (docs/agents.md)."""
     return jnp.minimum(jnp.exp(alpha * advantages), max_weight)
 
 
@@ -238,7 +238,7 @@ def normalized_q_loss(q):
 
 
 def ddpg_bc_actor_loss(q, log_prob_data, alpha: float):
-    """DDPG+BC actor loss (appendix D, IQL/CRL; semantics.md section 8), to minimise:
+    """DDPG+BC actor loss (appendix D, IQL/CRL; docs/agents.md), to minimise:
 
     ``-Q(s, mu(s, g), g) / stopgrad(mean |Q|) - alpha * log pi(a | s, g)``, averaged.
     ``q``: critic at the (clipped) mean action; ``log_prob_data``: ``log pi(a_data | s, g)``.
@@ -247,7 +247,7 @@ def ddpg_bc_actor_loss(q, log_prob_data, alpha: float):
 
 
 def sac_bc_actor_loss(q, log_prob_pi, actions_pi, actions_data, lam, alpha: float):
-    """SAC+BC actor loss (appendix D eq. sacbc_actor; semantics.md section 8), to minimise:
+    """SAC+BC actor loss (appendix D eq. sacbc_actor; docs/agents.md), to minimise:
 
     ``lambda * log pi(a_pi) - Q(s, a_pi) + alpha * stopgrad(mean |Q|) * ||a_pi - a||^2``,
     averaged over the batch; ``q`` is the mean of the critics (logits for BCE critics), the BC
@@ -262,13 +262,13 @@ def sac_bc_actor_loss(q, log_prob_pi, actions_pi, actions_data, lam, alpha: floa
 def entropy_coef_loss(lam, log_prob_pi, target_entropy: float):
     """Dual loss for SAC's entropy coefficient: ``lambda * (H - H_target)``, with
     ``H = -mean(stopgrad(log pi(a_pi)))``: lowers ``lambda`` when the entropy is above target.
-    The target is ``-0.5 * dim(A)`` (semantics.md section 8)."""
+    The target is ``-0.5 * dim(A)`` (docs/agents.md)."""
     entropy = -jax.lax.stop_gradient(log_prob_pi).mean()
     return lam * (entropy - target_entropy)
 
 
 def fql_actor_loss(flow_loss, onestep_actions, flow_actions, q, alpha: float):
-    """FQL actor loss (appendix D, FQL; semantics.md section 8), to minimise:
+    """FQL actor loss (appendix D, FQL; docs/agents.md), to minimise:
 
     ``L_flow + alpha * ||mu_w(s, z) - mu_flow(s, z)||^2 - Q(s, clip(mu_w(s, z))) / stopgrad(mean |Q|)``
 

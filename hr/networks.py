@@ -1,4 +1,4 @@
-"""Networks shared by every agent (paper appendix E, semantics.md section 4)."""
+"""Networks shared by every agent (paper appendix E, docs/agents.md)."""
 
 from __future__ import annotations
 
@@ -242,7 +242,7 @@ class BilinearCritic(nn.Module):
 class GaussianActor(nn.Module):
     """Goal-conditioned Gaussian actor ``pi(a | s, g) = N(mu(s, g), diag(sigma^2))``.
 
-    semantics.md section 4/8: a trunk (``[Dense, GELU, LayerNorm] * L``), then a Dense mean
+    docs/agents.md: a trunk (``[Dense, GELU, LayerNorm] * L``), then a Dense mean
     head with final-layer init scale ``final_init_scale`` (0.01). ``log sigma`` is either
     constant 0 (``const_std``, IQL/CRL/HIQL), a free parameter vector, or a second Dense head
     (``state_dependent_std``, SAC+BC); it is clipped to ``[log_std_min, log_std_max]``.

@@ -1,4 +1,4 @@
-"""Goal-conditioned batch sampling in JAX, run inside the jitted update (semantics.md §2, §3).
+"""Goal-conditioned batch sampling in JAX, run inside the jitted update (docs/goals-and-targets.md).
 
 Every function here is pure: it takes a ``jax.random`` key, a :class:`hr.data.DeviceDataset`
 (device arrays), a static :class:`SamplingConfig` and a static batch size, and returns a dict
@@ -72,13 +72,14 @@ _MAX_OFFSET = 2**30
 
 @dataclasses.dataclass(frozen=True)
 class SamplingConfig:
-    """Goal-relabelling settings; defaults are the paper's (hyperparameters.md).
+    """Goal-relabelling settings; defaults are the paper's (docs/tasks.md).
 
     Value goals ``(cur, traj, rand) = (0.2, 0.5, 0.3)`` with uniform trajectory offsets; actor
     goals for BC ``(0, 1, 0)`` with geometric offsets; ``discount`` 0.999 (0.99 for cube-double
-    and puzzle-4x4). ``subgoal_steps`` is ``n`` of §3 (25 for puzzle, 50 for cube-octuple and
+    and puzzle-4x4). ``subgoal_steps`` is ``n`` of the n-step targets (25 for puzzle, 50 for cube-octuple and
     humanoidmaze); ``actor_subgoal_steps`` (HIQL) defaults to ``n``.
-    ``bootstrap_at_episode_end=False`` reproduces the paper's edge case (§3).
+    ``bootstrap_at_episode_end=False`` reproduces the paper's trajectory-end edge case
+    (docs/goals-and-targets.md).
     Frozen and hashable, so it is a static argument of ``jax.jit``.
     """
 
@@ -149,7 +150,7 @@ def sample_goal_indices(
     discount: float,
     geom_sample: bool,
 ) -> jax.Array:
-    """Goal rows for rows ``idx`` from the mixture of semantics.md §2 (hindsight relabelling).
+    """Goal rows for rows ``idx`` from the mixture of docs/goals-and-targets.md (hindsight relabelling).
 
     - random: a uniformly random valid row of the shard;
     - trajectory, geometric: ``min(i + k, final(i))``, ``k ~ Geometric(1 - discount)``;
@@ -184,7 +185,7 @@ def sample_goal_indices(
 
 
 def one_step_reward_mask(idx: jax.Array, goal: jax.Array, gc_negative: bool):
-    """Semantics.md §2: ``success = (goal == i)``; ``mask = 1 - success``;
+    """docs/goals-and-targets.md: ``success = (goal == i)``; ``mask = 1 - success``;
     ``reward = success`` (0/1) or ``success - 1`` (-1/0, ``gc_negative``)."""
     success = (idx == goal).astype(jnp.float32)
     reward = success - 1.0 if gc_negative else success
@@ -200,7 +201,7 @@ def n_step_targets(
     gc_negative: bool,
     bootstrap_at_episode_end: bool = False,
 ):
-    """Steps, next row, reward and mask of the n-step target (semantics.md §3).
+    """Steps, next row, reward and mask of the n-step target (docs/goals-and-targets.md).
 
     ::
 
@@ -272,7 +273,7 @@ def sample_flat(
     batch_size: int,
     idx: jax.Array | None = None,
 ) -> dict[str, jax.Array]:
-    """A flat goal-conditioned batch (semantics.md §2).
+    """A flat goal-conditioned batch (docs/goals-and-targets.md).
 
     ``observations, actions, next_observations`` of uniformly sampled valid rows (or of the
     given ``idx``), ``value_goals`` / ``actor_goals`` drawn independently with the value / actor
@@ -289,7 +290,7 @@ def sample_hierarchical(
     batch_size: int,
     idx: jax.Array | None = None,
 ) -> dict[str, jax.Array]:
-    """A hierarchical batch: the flat keys plus the n-step / subgoal keys (semantics.md §3).
+    """A hierarchical batch: the flat keys plus the n-step / subgoal keys (docs/goals-and-targets.md).
 
     With ``n = config.subgoal_steps`` and ``n_a = config.actor_steps``:
 
@@ -305,7 +306,7 @@ def sample_hierarchical(
       high-level actor is trained to emit.)
     - ``low_value_goals``: double SHARSA's low-level goals, drawn with the value ratios but
       geometric offsets at ``low_discount = 1 - 1/n``; ``low_value_rewards / _masks`` are the
-      one-step ones of §2.
+      one-step ones (docs/goals-and-targets.md).
     """
     k_flat, k_low = jax.random.split(key)
     batch, idx, value_goal, actor_goal = _flat(k_flat, data, config, batch_size, idx)

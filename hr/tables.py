@@ -435,7 +435,7 @@ def long_form(means: pd.DataFrame, errs: pd.DataFrame | None = None,
 def write_table(means: pd.DataFrame, errs: pd.DataFrame | None, stem: str | Path,
                 caption: str | None = None, label: str | None = None,
                 header_rows: dict | None = None, **kw) -> list[Path]:
-    """Write ``stem.csv`` (long form, numbers), ``stem.md`` and ``stem.tex``; returns the paths."""
+    """Write ``<stem>.csv`` (long form, numbers), ``<stem>.md`` and ``<stem>.tex``; returns the paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex")]

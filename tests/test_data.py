@@ -1,5 +1,5 @@
 """Dataset folders, validation, compact form, oracle reps, device form and shard rotation
-(issue 3, parts 3-4; semantics.md section 1). Shards are written by the tests themselves."""
+(docs/data.md). Shards are written by the tests themselves."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Play-data generation (issue 3, part 2; semantics.md sections 1 and 7), on tiny shards."""
+"""Play-data generation (docs/data.md), on tiny shards."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Goal-conditioned batch sampling on device (issue 3, part 5; semantics.md sections 2 and 3).
+"""Goal-conditioned batch sampling on device (docs/goals-and-targets.md).
 
 Datasets here store the row index in the observation (and ``100 + index`` in the goal rep), so
 every sampled goal, subgoal and next state can be decoded back to the row it came from.

@@ -1,4 +1,4 @@
-"""The agents, by name, and their per-task configs (hyperparameters.md, paper tables
+"""The agents, by name, and their per-task configs (docs/tasks.md, paper tables
 "Common hyperparameters" and "Policy extraction hyperparameters").
 
 ``AGENTS`` is a plain dict ``name -> agent class``; others may add entries. Every class of the
@@ -92,7 +92,7 @@ def task_of(name: str) -> str:
 
 
 def task_settings(task: str) -> dict:
-    """Per-task settings of hyperparameters.md that are not policy extraction: discount,
+    """Per-task settings of docs/tasks.md that are not policy extraction: discount,
     horizon reduction ``n``, Q aggregation, actor goal ratios, HIQL's expectile, training
     steps and the shard replace interval.
 

@@ -31,7 +31,7 @@ class AgentConfig:
 
     Goal ratios are ``(p_cur, p_geom, p_traj, p_rand)`` as in the paper's tables: ``geom``
     and ``traj`` are both future states of the same trajectory, geometric or uniform
-    (semantics.md section 2); at most one of the two may be non-zero.
+    (docs/goals-and-targets.md); at most one of the two may be non-zero.
     """
 
     lr: float = 3e-4
@@ -82,7 +82,7 @@ class CriticConfig(AgentConfig):
 
 @dataclasses.dataclass(frozen=True)
 class HierarchicalConfig(AgentConfig):
-    """Agents trained on hierarchical (n-step) batches (semantics.md section 3)."""
+    """Agents trained on hierarchical (n-step) batches (docs/goals-and-targets.md)."""
 
     subgoal_steps: int = 25  # n: 25 puzzle, 50 cube / humanoidmaze
     actor_subgoal_steps: int | None = None  # None: the same as subgoal_steps

@@ -8,7 +8,7 @@ SHARSA (:mod:`hr.agents.sharsa`) plus low-level one-step SARSA towards the subgo
 
 with low-level goals ``w`` drawn with the value ratios but geometric offsets at
 ``gamma_tilde`` and the one-step reward / mask of section 2 (``low_value_goals``,
-``low_value_rewards``, ``low_value_masks``; semantics.md section 3). Acting: rejection
+``low_value_rewards``, ``low_value_masks``; docs/goals-and-targets.md). Acting: rejection
 sampling at both levels, ``N`` subgoals scored by ``Q^h`` then ``N`` actions scored by ``Q^l``.
 
 SHARSA's ablation options carry over: ``value_learning='iql'`` fits both ``V^h`` and ``V^l``

@@ -7,7 +7,7 @@
 
 ``mu_pi(s, z, g)`` is the BC flow's 10-step Euler solution from noise ``z`` (no gradient),
 ``mu_w`` the one-step policy, whose action is clipped to ``[-1, 1]`` before the critic
-(semantics.md section 8); the policy that acts is ``mu_w``.
+(docs/agents.md); the policy that acts is ``mu_w``.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@
     J^pi         = E[ Q(s, mu(s, g), g) / stopgrad(mean |Q|) + alpha log pi(a | s, g) ]
 
 with -1/0 rewards (regression), ``kappa = 0.9``, a Gaussian actor with constant std 1 whose
-mean is clipped to ``[-1, 1]`` before the critic (semantics.md section 8), and actor goals
+mean is clipped to ``[-1, 1]`` before the critic (docs/agents.md), and actor goals
 drawn with the task's actor ratios. ``actor_loss='awr'`` gives the original AWR extraction
 ``E[min(exp(alpha (Q - V)), 100) log pi(a | s, g)]`` instead.
 """

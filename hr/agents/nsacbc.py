@@ -3,7 +3,7 @@
     L^Q = E[ BCE( Q(s_h, a_h, g), sum_{i<n} gamma^i r(s_{h+i}, g) + gamma^n Q_bar(s_{h+n}, a^pi, g) ) ],
     a^pi ~ pi(. | s_{h+n}, g),
 
-with the segment truncated at the goal and at the trajectory end (semantics.md section 3: the
+with the segment truncated at the goal and at the trajectory end (docs/goals-and-targets.md: the
 batch's ``high_value_rewards``, ``high_value_masks``, ``high_value_steps``). Everything else,
 the actor objective included, is SAC+BC's (:mod:`hr.agents.sacbc`).
 """

@@ -7,7 +7,7 @@ with ``Q`` the logits of the critics in the actor objective (the mean of the ens
 target aggregated by ``q_agg`` (min for cube / puzzle, mean for humanoidmaze) and clipped to
 the valid value range, a tanh-squashed Gaussian actor with state-dependent std, and
 ``lambda = exp(log lambda)`` tuned by dual descent towards the entropy ``-0.5 dim(A)``
-(semantics.md section 8). ``value_loss='squared'`` gives the regression variant.
+(docs/agents.md). ``value_loss='squared'`` gives the regression variant.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ with ``w = phi_g(s_{h+n})`` the subgoal taken (``high_value_subgoals``), ``D`` t
 logits, ``BCE(x, y) = -y log x - (1 - y) log(1 - x)`` (``value_loss='bce'``, the paper's), or
 the regression ``Reg(x, y) = (x - y)^2`` on raw values (``value_loss='squared'``),
 ``Q_bar^h`` the Polyak-averaged target critic aggregated by ``q_agg``, and ``V^h(s_{h+n}, g)``
-the *online* value without gradient (semantics.md section 4). The segment is truncated at the
+the *online* value without gradient (docs/agents.md). The segment is truncated at the
 goal and at the trajectory end (section 3: ``high_value_rewards``, ``high_value_masks``,
 ``high_value_steps``).
 

@@ -1,4 +1,4 @@
-"""The combination-lock task of section 4.1 (appendix E.1, semantics.md section 6), in pure JAX.
+"""The combination-lock task of section 4.1 (appendix E.1, docs/combination-lock.md), in pure JAX.
 
 ``H`` states lie on a chain. A fixed seed draws which state id sits at each position and the
 correct ("answer") action of each position. The agent starts at position 0; the answer moves

@@ -1,6 +1,6 @@
-"""Generate OGBench play / navigate datasets with OGBench's scripted oracles (semantics.md §7).
+"""Generate OGBench play / navigate datasets with OGBench's scripted oracles (docs/data.md).
 
-The files are OGBench's own format (semantics.md §1): each shard ``<dataset>-NNNN.npz`` holds
+The files are OGBench's own format (docs/data.md): each shard ``<dataset>-NNNN.npz`` holds
 ``episodes_per_shard`` episodes and its twin ``<dataset>-NNNN-val.npz`` holds
 ``val_episodes`` more, written with ``numpy.savez_compressed``; ``ogbench.load_dataset`` and
 ``ogbench.make_env_and_datasets(..., dataset_path=...)`` read them unchanged.
@@ -8,7 +8,7 @@ The files are OGBench's own format (semantics.md §1): each shard ``<dataset>-NN
 - Manipulation (``cube-*``, ``puzzle-*``): ``gymnasium.make(env, terminate_at_goal=False,
   mode='data_collection', max_episode_steps=L)``; plan oracles with ``noise=0.1``,
   ``noise_smoothing=0.5`` (``gripper_always_closed=True`` for buttons); a new random target
-  when the oracle is done; per-episode ``p_stack`` ranges of §7.
+  when the oracle is done; per-episode ``p_stack`` ranges of docs/data.md.
 - Navigation (``pointmaze-*``, ``navigate``): random free start cell, random vertex goal cell; the
   action is the unit vector towards ``get_oracle_subgoal`` plus Gaussian noise 0.2; a new vertex
   goal on success. Ant and humanoid mazes need OGBench's learned expert and are refused.
@@ -69,7 +69,7 @@ MANIFEST = "hr_generation.json"
 SEED_LIMIT = 2**32
 MAX_SHARD_ROWS = 2**31 - 1  # rows are indexed with int32 on the device (hr.data.DeviceDataset)
 
-# p_stack ranges per episode (semantics.md §7); single cube never stacks.
+# p_stack ranges per episode (docs/data.md); single cube never stacks.
 _P_STACK = {
     "single": (0.0, 0.0),
     "double": (0.0, 0.25),
@@ -91,7 +91,7 @@ class GenerationError(ValueError):
 def _expert_message(task: str) -> str:
     return (
         f"cannot generate '{task}' data here: OGBench's '{task.split('-')[0]}' datasets are "
-        "collected by a learned SAC expert controller (semantics.md section 7), which is not "
+        "collected by a learned SAC expert controller (docs/data.md), which is not "
         "available in this project. Use downloaded OGBench files instead: "
         f"`ogbench.download_datasets(['{task}-navigate-v0'], dataset_dir=...)` (or the paper's "
         "1B shards), then point `hr.data.shard_paths(<that folder>)` / "
@@ -224,7 +224,7 @@ class _Buffers:
 
 
 class _ManipulationRollout:
-    """Play episodes of ``cube-*`` / ``puzzle-*`` with the plan oracles (semantics.md §7)."""
+    """Play episodes of ``cube-*`` / ``puzzle-*`` with the plan oracles (docs/data.md)."""
 
     def __init__(self, task: str, episode_length: int):
         import gymnasium
@@ -289,7 +289,7 @@ class _ManipulationRollout:
 
 
 class _NavigationRollout:
-    """Navigate episodes of ``pointmaze-*`` with the BFS subgoal oracle (semantics.md §7)."""
+    """Navigate episodes of ``pointmaze-*`` with the BFS subgoal oracle (docs/data.md)."""
 
     def __init__(self, task: str, episode_length: int):
         import gymnasium

@@ -1,11 +1,11 @@
-"""OGBench evaluation environments for a dataset name (semantics.md sections 1, 5, 7).
+"""OGBench evaluation environments for a dataset name (docs/data.md and docs/evaluation.md).
 
 A *dataset name* is what OGBench calls it: ``cube-double-play-oraclerep-v0``,
 ``pointmaze-medium-navigate-oraclerep-v0``, ``puzzle-4x4-play-singletask-task2-v0``, ... The
 environment behind it is made by ``ogbench.make_env_and_datasets(name, env_only=True)``, so the
 name parsing, ``use_oracle_rep`` and single-task wrapping are OGBench's own.
 
-Evaluation protocol (semantics.md section 5): every goal-conditioned task has evaluation goals
+Evaluation protocol (docs/evaluation.md): every goal-conditioned task has evaluation goals
 ``task_id = 1..5``, reset with ``env.reset(options=dict(task_id=k))``; the goal vector is
 ``info['goal']`` (the oracle representation for ``oraclerep`` names). ``cube-double`` drops task 4
 (the swap, paper appendix E.2). A single-task name evaluates its one fixed task.
@@ -43,7 +43,7 @@ class DatasetName:
     """A parsed OGBench dataset name.
 
     ``env_name`` is the registered gymnasium id of the plain goal-conditioned environment
-    (``cube-double-v0``), which is also what data generation steps (semantics.md section 7).
+    (``cube-double-v0``), which is also what data generation steps (docs/data.md).
     """
 
     name: str
@@ -120,7 +120,7 @@ def make_env(dataset_name: str, **env_kwargs):
 
 
 def eval_task_ids(dataset_name: str, env=None) -> list[int]:
-    """Evaluation ``task_id`` values for ``dataset_name`` (semantics.md section 5).
+    """Evaluation ``task_id`` values for ``dataset_name`` (docs/evaluation.md).
 
     ``1..num_tasks`` without the excluded ones (cube-double: task 4); a single-task env has
     only its fixed task (OGBench resolves ``task0``/no suffix to the env's default task).

@@ -1,4 +1,4 @@
-# The paper's grid (sections 5-6, appendix A and E; hyperparameters.md): four tasks x nine
+# The paper's grid (sections 5-6, appendix A and E; docs/tasks.md): four tasks x nine
 # methods x 1M, 10M, 100M, 1B transitions x 4 seeds, plus flat methods on the two easier tasks
 # (figure flat_easy). Per-task settings (discount, n, alpha, Q aggregation, actor goals, steps:
 # 5M, 2.5M for cube-double and puzzle-4x4, shard replace interval) come from

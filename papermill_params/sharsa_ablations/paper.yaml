@@ -1,5 +1,5 @@
 # The paper's SHARSA ablations (appendix "Ablation studies of SHARSA", figure sharsa_abl;
-# hyperparameters.md): the four tasks at their largest 1B datasets, 4 seeds, the paper's
+# docs/tasks.md): the four tasks at their largest 1B datasets, 4 seeds, the paper's
 # networks, batch, steps (5M) and evaluation; per-task settings (discount, n, Q aggregation,
 # actor goals, shard replace interval) from hr.agents.agent_config / task_settings. The
 # default variant is data_scaling's paper SHARSA run at 1B (shared). A Ray cluster job, one
