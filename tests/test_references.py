@@ -36,6 +36,8 @@ def test_no_tracked_file_cites_a_document_the_repository_lacks():
         # Executed notebooks are copies made by the runs; tests/test_committed_results.py checks them.
         if rel.parts[0] == "results" and path.suffix == ".ipynb":
             continue
+        if rel == Path(__file__).resolve().relative_to(ROOT):  # this file's own examples
+            continue
         try:
             text = path.read_text()
         except (UnicodeDecodeError, FileNotFoundError):
