@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import pickle
 import time
 from pathlib import Path
 
@@ -73,29 +74,48 @@ def report() -> None:
     import pandas as pd
 
     df = pd.read_json(ROWS, lines=True)
+    df = df[df.steps >= 50_000]  # the 10K-step timing probe has no last-20% window to judge
+    # The TD change and final success as the notebook computes them now, from the cached groups.
+    fresh = {}
+    for folder in {CACHE / "groups", provenance.repo_root() / "cache" / "toy_horizon"}:
+        for f in folder.glob("*.done.pkl"):
+            out = toy._load_pickle(f) if hasattr(toy, "_load_pickle") else pickle.loads(f.read_bytes())
+            for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
+                steps = int(cur["step"][-1])
+                key = (run.method, run.horizon, run.width, round(run.lr, 9), round(run.tau, 9), run.seed, steps)
+                fresh[key] = (toy.td_change(cur["loss"], cur["step"], steps), row["final_success"])
+    keys_run = ["method", "horizon", "width", "lr", "tau", "seed", "steps"]
+    df["lr"], df["tau"] = df.lr.round(9), df.tau.round(9)  # JSON reads 3e-4 back as 0.00030000000000000003
+    got = [fresh.get(tuple(r[k] for k in keys_run)) for _, r in df.iterrows()]
+    df["td_change_last20"] = [g[0] if g else np.nan for g in got]
+    df["final_success"] = [g[1] if g else r.final_success for g, (_, r) in zip(got, df.iterrows())]
+    df = df.drop_duplicates(["tag"] + keys_run, keep="last")
     keys = ["tag", "width", "depth", "batch_size", "n_step", "lr", "tau", "steps", "horizon"]
     g = df.groupby(keys + ["method"]).agg(
         seeds=("seed", "nunique"), success=("success", "mean"), final_success=("final_success", "mean"),
         td_error=("td_error", "mean"), td_change=("td_change_last20", lambda v: float(np.max(np.abs(v)))),
+        solved=("final_success", "min"),
         q_error=("q_error", "mean"), group_train_s=("group_train_s", "first")).reset_index()
     one = g[g.method == "1-step DQN"].set_index(keys)
     nst = g[g.method == "n-step DQN"].set_index(keys)
-    both = one.join(nst, lsuffix="_1", rsuffix="_n", how="inner").reset_index()
+    both = one.add_suffix("_1").join(nst.add_suffix("_n"), how="inner").reset_index()
     lines = ["# Calibration of the combination-lock `cpu` preset", "",
              "Each row: one horizon of one setting, both learners, mean over seeds. `TD change` is the",
              "largest |relative change| of the TD loss over the last 20% of training across the seeds",
-             "(mean loss of steps (0.8T, 0.9T] vs (0.9T, T]); a learner is called converged when it is",
-             f"below {toy.CONVERGED_TD_CHANGE:.0%}. `Q ratio` = 1-step Q error / n-step Q error. Wall time is",
+             "(mean loss of steps (0.8T, 0.85T] vs (0.95T, T]), as the notebook computes it; the notebook calls",
+             f"a horizon converged when it is below {toy.CONVERGED_TD_CHANGE:.0%} for both and every run solves the",
+             "lock at the end (`solved`). `Q ratio` = 1-step Q error / n-step Q error. Wall time is",
              "the training time of a group (all seeds of one learner) on this machine, shared with other",
              "work (load average in the JSON record).", "",
              "| tag | width x depth | batch | n | steps | H | seeds | success 1-step / n-step | TD error 1 / n "
-             "| TD change 1 / n | Q error 1 / n | Q ratio | train s 1 / n |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| TD change 1 / n | solved 1 / n | Q error 1 / n | Q ratio | train s 1 / n |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in both.iterrows():
         lines.append(
             f"| {r.tag} | {r.width}x{r.depth} | {r.batch_size} | {r.n_step} | {r.steps} | {r.horizon} | "
             f"{r.seeds_1} | {r.success_1:.2f} / {r.success_n:.2f} | {r.td_error_1:.3g} / {r.td_error_n:.3g} | "
-            f"{r.td_change_1:.2f} / {r.td_change_n:.2f} | {r.q_error_1:.3g} / {r.q_error_n:.3g} | "
+            f"{r.td_change_1:.2f} / {r.td_change_n:.2f} | {r.solved_1:.0f} / {r.solved_n:.0f} | "
+            f"{r.q_error_1:.3g} / {r.q_error_n:.3g} | "
             f"{r.q_error_1 / r.q_error_n:.2f} | {r.group_train_s_1:.0f} / {r.group_train_s_n:.0f} |")
     notes = Path(__file__).with_name("calibrate_toy_notes.md")
     if notes.exists():

@@ -204,7 +204,9 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
         done_path, ckpt_path = cache_dir / f"{gid}.done.pkl", cache_dir / f"{gid}.ckpt.pkl"
         if done_path.exists():
             with open(done_path, "rb") as f:
-                return {**pickle.load(f), "from_cache": True}
+                # This config's runs (the cached copy may come from another study with the same
+                # group, e.g. the calibration script, whose runs belong to no figure).
+                return {**pickle.load(f), "members": members, "from_cache": True}
 
     t0 = time.time()
     n_chunks = cfg.steps // cfg.eval_interval

@@ -115,3 +115,29 @@ def test_cli_overrides_after_the_preset(monkeypatch):
         nb=nb, preset=preset, overrides=overrides) or workbook.ROOT)
     assert workbook.main(["toy_horizon", "--preset", "ci", "steps=800", "horizons=[8,16]"]) == 0
     assert seen == {"nb": "toy_horizon", "preset": "ci", "overrides": {"steps": 800, "horizons": [8, 16]}}
+
+
+def test_cached_group_reports_this_configs_runs(tmp_path):
+    """A group cached by another caller (the calibration script: runs of no study) is read back
+    with this config's runs, so its rows reach the study's tables."""
+    from hr.toy_study import Run, train_group
+
+    cfg = ToyStudyConfig(horizons=(8,), n_step=2, width=8, depth=1, batch_size=8, steps=20,
+                         eval_interval=10, seeds=1, ablation_horizons=(), dataset_horizons=())
+    bare = [Run("1-step DQN", 1, 8, "1step", 8, 1, cfg.lr, cfg.tau, 0)]
+    train_group(cfg, bare[0].group_key, bare, tmp_path)
+    mine = [Run("1-step DQN", 1, 8, "1step", 8, 1, cfg.lr, cfg.tau, 0, studies=("horizon",))]
+    out = train_group(cfg, mine[0].group_key, mine, tmp_path)
+    assert out["from_cache"] and out["members"][0].studies == ("horizon",)
+
+
+def test_td_change_compares_the_ends_of_the_last_fifth():
+    import numpy as np
+
+    from hr.toy_study import td_change
+
+    step = np.arange(1, 101) * 10  # 100 chunks of 10 steps, T = 1000
+    loss = np.where(step <= 850, 2.0, 1.0)
+    assert td_change(loss, step, 1000) == pytest.approx(-0.5)  # (1 - 2) / 2
+    assert td_change(np.ones(100), step, 1000) == 0.0
+    assert np.isnan(td_change([1.0, 1.0], [500, 1000], 1000))  # no chunk in (0.8T, 0.85T]
