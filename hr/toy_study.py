@@ -469,7 +469,7 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
                      f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
                      f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
     else:
-        lines.append("\nNo horizon converged by this criterion: the Q errors below mix bias with training "
+        lines.append("\nNo horizon converged by this criterion: the Q errors above mix bias with training "
                      "that has not finished, and the TD errors are not yet those of fitted learners.")
     ratios = t.q_ratio.to_numpy()
     grows = bool(np.all(np.diff(ratios) > 0))
