@@ -1,6 +1,6 @@
 """Gradient steps per second of the toy study's fused loop against a plain per-step loop.
 
-fused:    ``lax.scan`` over K steps inside one ``jit``, ``vmap`` over S seeds (hr.toy_study);
+fused:    ``lax.scan`` over K steps inside one ``jit``, ``vmap`` over S seeds (hr.studies.toy_horizon);
 per-step: a Python loop calling a jitted single update (sampling included) once per step,
           one seed after the other (the common way).
 
@@ -22,7 +22,7 @@ import numpy as np
 
 from hr.agents.dqn import DQNConfig
 from hr.envs import combination_lock as cl
-from hr.toy_study import Run, init_states, make_chunk_fn
+from hr.studies.toy_horizon import Run, init_states, make_chunk_fn
 
 
 def main():

@@ -32,6 +32,10 @@ A run that raises is reported with its error and the sweep goes on; the returned
 :class:`SweepReport` says which runs failed and why. :func:`load_evals` / :func:`load_train`
 read whatever has finished into one frame for the tables and figures.
 
+This module is the engine only: it knows no study. The studies build their runs with
+:func:`expand` (``hr/studies/``), and ``python -m hr.sweep --notebook NB`` (the command line of
+:mod:`hr.studies.cli`) advances the runs of named notebooks.
+
 This module imports JAX lazily, so spawned workers can set threading flags before JAX starts.
 """
 
@@ -77,10 +81,6 @@ __all__ = [
     "load_evals",
     "load_train",
     "hyperparameter_table",
-    "DataScalingConfig",
-    "StudyConfig",
-    "study_runs",
-    "singletask_runs",
 ]
 
 # Bump when the meaning of a run folder changes (what the training function writes): every run
@@ -903,262 +903,10 @@ def hyperparameter_table(runs: Sequence[Run]):
     return common, per
 
 
-# --------------------------------------------------------------------------------------------
-# The data-scaling study (notebooks/data_scaling.ipynb)
-# --------------------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class DataScalingConfig:
-    """Parameters of ``notebooks/data_scaling.ipynb``. Defaults are the ``cpu`` preset.
-
-    The grid is ``methods x tasks x sizes x seeds`` plus ``easy_methods x easy_tasks x sizes x
-    seeds`` (figure ``flat_easy``); runs the two grids share are run once. ``sizes`` are numbers
-    of shards of ``episodes_per_shard`` episodes of ``episode_length`` rows (the paper: 1000 x
-    1001, so 1, 10, 100, 1000 shards are 1M .. 1B); ``task_sizes`` / ``task_data`` override
-    them per task and ``data_folders`` points a task at user-provided OGBench files (needed for
-    humanoidmaze, whose data cannot be generated here). ``steps = None`` is each task's paper
-    value (5M; 2.5M for cube-double and puzzle-4x4). ``early_step`` is the evaluation of table
-    ``results_1`` (the paper's 1M); ``results_2`` and the scaling curves use the mean of the
-    last three evaluations.
-
-    ``variants`` (the ablation notebooks) maps a label to ``{"methods": [...], "agent": {...},
-    "train": {...}}`` (each key optional): that variant runs ``methods`` (default: the grid's)
-    with the agent-config and training overrides given, on every task, size and seed; empty
-    (the default) is the plain grid. Variants that resolve to the same settings are one run.
-    """
-
-    preset: str = "cpu"
-    tasks: tuple[str, ...] = ("puzzle-3x3",)
-    methods: tuple[str, ...] = ("fbc", "sacbc", "nsacbc", "sharsa")
-    easy_tasks: tuple[str, ...] = ()
-    easy_methods: tuple[str, ...] = ("fbc", "iql", "crl", "sacbc")
-    sizes: tuple[int, ...] = (1, 3, 10)
-    task_sizes: dict = dataclasses.field(default_factory=dict)
-    seeds: int = 2
-    steps: int | None = 20_000
-    eval_interval: int = 5_000
-    early_step: int = 5_000
-    eval_episodes: int = 1
-    eval_max_steps: int | None = None
-    batch_size: int = 256
-    hidden: tuple[int, ...] | None = (128, 128, 128)
-    common_overrides: dict = dataclasses.field(default_factory=dict)
-    agent_overrides: dict = dataclasses.field(default_factory=dict)
-    train_overrides: dict = dataclasses.field(default_factory=dict)
-    variants: dict = dataclasses.field(default_factory=dict)
-    episodes_per_shard: int = 100
-    episode_length: int = 1001
-    data_seed: int = 0
-    task_data: dict = dataclasses.field(default_factory=dict)
-    data_folders: dict = dataclasses.field(default_factory=dict)
-    dataset_root: str = "cache/datasets"
-    runs_root: str = "cache/runs"
-    runs_archive: str | None = "results/runs"
-    backend: str = "local"
-    workers: int = 2
-    threads_per_run: int | None = 1
-    generate_workers: int = 2
-    ray_address: str | None = None
-    ray_resources: dict = dataclasses.field(default_factory=lambda: {"num_cpus": 1})
-    eval_workers: int = 1
-    max_runs: int | None = None
-    require_complete: bool = True
-    results_root: str = "results"
-
-    def validate(self) -> None:
-        from hr.agents import AGENTS
-        from hr.config import require
-
-        for name in ("tasks", "methods", "sizes"):
-            require(len(getattr(self, name)) > 0, name, "must not be empty")
-        for name in ("methods", "easy_methods"):
-            unknown = [m for m in getattr(self, name) if m not in AGENTS]
-            require(not unknown, name, f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
-        for name, values in (("sizes", self.sizes), *((f"task_sizes.{t}", v) for t, v in self.task_sizes.items())):
-            require(all(isinstance(k, int) and k >= 1 for k in values), name,
-                    f"must be numbers of shards >= 1, got {list(values)}")
-        require(self.seeds >= 1, "seeds", f"must be >= 1, got {self.seeds}")
-        require(self.steps is None or self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
-        require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
-        require(self.early_step >= 1 and self.early_step % self.eval_interval == 0, "early_step",
-                f"must be a multiple of eval_interval ({self.eval_interval}), got {self.early_step}")
-        if self.steps is not None:
-            require(self.steps // self.eval_interval >= 3, "steps",
-                    f"must allow three evaluations after step 1 (steps {self.steps} / eval_interval "
-                    f"{self.eval_interval} < 3): the scaling points average the last three")
-            require(self.early_step <= self.steps, "early_step",
-                    f"must be at most steps ({self.steps}), got {self.early_step}")
-        require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
-        require(self.batch_size >= 1, "batch_size", "must be >= 1")
-        require(self.hidden is None or (len(self.hidden) > 0 and all(w > 0 for w in self.hidden)),
-                "hidden", f"must be positive widths, got {self.hidden}")
-        require(self.backend in ("local", "ray"), "backend", f"must be 'local' or 'ray', got {self.backend!r}")
-        require(self.workers >= 1, "workers", f"must be >= 1, got {self.workers}")
-        require(self.generate_workers >= 1, "generate_workers", "must be >= 1")
-        require(self.max_runs is None or self.max_runs >= 0, "max_runs", "must be >= 0")
-        for t in self.task_sizes:
-            require(t in self.tasks or t in self.easy_tasks, "task_sizes", f"names a task not in the grid: '{t}'")
-        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders)):
-            for t in mapping:
-                require(t in self.tasks or t in self.easy_tasks, name, f"names a task not in the grid: '{t}'")
-        for t, d in self.task_data.items():
-            bad = set(d) - {"episodes_per_shard", "episode_length"}
-            require(not bad, f"task_data.{t}", f"has unknown key(s) {sorted(bad)}; "
-                    "known: episodes_per_shard, episode_length")
-        for name in ("task_sizes", "common_overrides", "agent_overrides", "train_overrides", "task_data",
-                     "data_folders", "ray_resources"):
-            require(isinstance(getattr(self, name), Mapping), name,
-                    f"must be a mapping, got {getattr(self, name)!r}")
-        for a in self.agent_overrides:
-            require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
-        require(isinstance(self.variants, Mapping), "variants", f"must be a mapping, got {self.variants!r}")
-        for label, v in self.variants.items():
-            require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train"},
-                    f"variants.{label}", f"must be a mapping with keys among methods, agent, train; got {v!r}")
-            unknown = [m for m in v.get("methods", ()) if m not in AGENTS]
-            require(not unknown, f"variants.{label}.methods",
-                    f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
-
-    def resources(self) -> dict:
-        return dict(self.ray_resources)
-
-
-# The same parameters serve every sweep notebook (data scaling, and the ablations through
-# ``variants``).
-StudyConfig = DataScalingConfig
-
-
-def study_runs(cfg: DataScalingConfig) -> list[Run]:
-    """The runs of the data-scaling study, main grid then easy grid, each run once."""
-    train = {"eval_interval": cfg.eval_interval, "save_interval": cfg.eval_interval,
-             "log_interval": max(1, min(cfg.eval_interval // 4, 10_000)),
-             "eval_episodes": cfg.eval_episodes, "eval_max_steps": cfg.eval_max_steps,
-             "batch_size": cfg.batch_size, **cfg.train_overrides}
-    if cfg.steps is not None:
-        train["steps"] = cfg.steps
-    common = dict(cfg.common_overrides)
-    if cfg.hidden is not None:
-        common.setdefault("actor_hidden", list(cfg.hidden))
-        common.setdefault("value_hidden", list(cfg.hidden))
-    execution = {"progress": False, "eval_workers": cfg.eval_workers}
-    runs: dict[str, Run] = {}
-    variants = cfg.variants or {"": {}}
-    for methods, tasks in ((cfg.methods, cfg.tasks), (cfg.easy_methods, cfg.easy_tasks)):
-        for task in tasks:
-            data = {"episodes_per_shard": cfg.episodes_per_shard, "episode_length": cfg.episode_length,
-                    "seed": cfg.data_seed, **cfg.task_data.get(task, {})}
-            for label, v in variants.items():
-                for r in expand(list(v.get("methods", methods)), [task],
-                                list(cfg.task_sizes.get(task, cfg.sizes)), list(range(cfg.seeds)),
-                                variants={label: dict(v.get("agent", {}))}, common_overrides=common,
-                                agent_overrides=cfg.agent_overrides,
-                                train={**train, **v.get("train", {})}, data=data,
-                                data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
-                                dataset_root=cfg.dataset_root, execution=execution):
-                    runs.setdefault(r.id, r)
-    return list(runs.values())
-
-
-# Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
-# appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
-SINGLETASK_BC_ALPHA = {"humanoidmaze": 0.01}
-SINGLETASK_BC_ALPHA_DEFAULT = 0.1
-
-
-def singletask_runs(cfg: DataScalingConfig) -> list[Run]:
-    """The runs of the reward-based study (notebooks/singletask.ipynb): :func:`study_runs` per
-    task, with the paper's single-task BC ``alpha`` of SAC+BC and n-SAC+BC for that task's
-    domain as their default (``cfg.agent_overrides`` and the variants' settings win)."""
-    runs: dict[str, Run] = {}
-    for task in list(cfg.tasks):
-        alpha = SINGLETASK_BC_ALPHA.get(task.split("-")[0], SINGLETASK_BC_ALPHA_DEFAULT)
-        over = {a: {"alpha": alpha, **dict(cfg.agent_overrides.get(a, {}))} for a in ("sacbc", "nsacbc")}
-        over = {**dict(cfg.agent_overrides), **over}
-        keep = {k: v for k, v in (("task_sizes", cfg.task_sizes), ("task_data", cfg.task_data),
-                                  ("data_folders", cfg.data_folders))}
-        one = dataclasses.replace(cfg, tasks=(task,), easy_tasks=(), agent_overrides=over,
-                                  **{k: {t: v for t, v in m.items() if t == task} for k, m in keep.items()})
-        for r in study_runs(one):
-            runs.setdefault(r.id, r)
-    return list(runs.values())
-
-
-# The notebooks whose runs `python -m hr.sweep` can advance, and how each builds its runs.
-SWEEP_NOTEBOOKS = {"data_scaling": study_runs, "flat_ablations": study_runs,
-                   "model_size": study_runs, "sharsa_ablations": study_runs,
-                   "singletask": singletask_runs}
-
-
-def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, Any] | None = None):
-    """``(cfg, runs)`` of a sweep notebook's preset (plus ``key=value`` overrides) on top of
-    its parameters cell's defaults, as the notebook itself builds them."""
-    from hr import workbook
-    from hr.config import build
-
-    if notebook not in SWEEP_NOTEBOOKS:
-        raise ConfigError(f"notebook '{notebook}' has no sweep; choose from {sorted(SWEEP_NOTEBOOKS)}")
-    params = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset),
-              **(overrides or {})}
-    params.pop("results_root", None)
-    cfg = build(DataScalingConfig, params)
-    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
-    [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
-    data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
-    are run once. Each notebook run afterwards reuses every finished run. Execution settings
-    (workers, backend, threads, archive) are the first notebook's."""
-    import argparse
-    import sys
-
-    from hr import workbook
-    from hr.config import parse_override
-
-    ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
-    ap.add_argument("--notebook", action="append", default=None,
-                    help=f"notebook whose runs to advance, repeatable (default: data_scaling; "
-                         f"one of {', '.join(SWEEP_NOTEBOOKS)})")
-    ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
-    ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
-    ap.add_argument("--status", action="store_true", help="only list the runs and their status")
-    ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
-    args = ap.parse_intermixed_args(argv)
-    try:
-        overrides = dict(parse_override(o) for o in args.overrides)
-        if args.max_runs is not None:
-            overrides["max_runs"] = args.max_runs
-        cfg, runs_by_id = None, {}
-        for nb in args.notebook or ["data_scaling"]:
-            nb_cfg, nb_runs = notebook_runs(nb, args.preset, overrides)
-            cfg = cfg or nb_cfg
-            for r in nb_runs:
-                runs_by_id.setdefault(r.id, r)
-        runs = list(runs_by_id.values())
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    root = workbook.resolve(cfg.runs_root)
-    archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
-    status = {r.id: run_status(root, r, archive) for r in runs}
-    counts = {s: sum(v == s for v in status.values()) for s in ("finished", "partial", "new")}
-    print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
-    if args.status:
-        for r in runs:
-            print(f"  {status[r.id]:8s} {r.id} {r.label}")
-        return 0
-    report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
-                       resources=cfg.resources(), threads_per_run=cfg.threads_per_run,
-                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs, archive=archive)
-    print(report)
-    return 1 if report.failed else 0
-
-
 if __name__ == "__main__":
-    # Run the imported module's main, so that runs and functions sent to worker processes are
-    # hr.sweep's own (not __main__'s).
-    from hr.sweep import main as _main
+    # The command line that names notebooks lives with the studies (hr.studies.cli); this
+    # module knows no study. Imported here only when run as a program, so that the runs and
+    # functions sent to worker processes are hr.sweep's own (not __main__'s).
+    from hr.studies.cli import main as _main
 
     raise SystemExit(_main())

@@ -13,7 +13,7 @@ import yaml
 
 from hr import sweep, workbook
 from hr.config import build
-from hr.sweep import StudyConfig
+from hr.studies.data_scaling import StudyConfig, study_runs
 
 notebook_defaults = workbook.notebook_defaults
 
@@ -51,7 +51,7 @@ def check_cpu_preset_is_the_notebook_default(notebook: str, complete: bool = Tru
 
 def check_preset_resolves_to_distinct_runs(notebook: str, name: str) -> list[sweep.Run]:
     cfg = preset(notebook, name)
-    runs = sweep.study_runs(cfg)
+    runs = study_runs(cfg)
     assert len({r.id for r in runs}) == len(runs) > 0
     return runs
 

@@ -144,17 +144,3 @@ def test_lr_lives_in_the_state():
     da = jax.tree_util.tree_map(lambda x, y: float(jnp.abs(x - y).max()), a.update(batch)[0].params, a.params)
     db = jax.tree_util.tree_map(lambda x, y: float(jnp.abs(x - y).max()), b.update(batch)[0].params, b.params)
     assert max(jax.tree_util.tree_leaves(da)) > 100 * max(jax.tree_util.tree_leaves(db))
-
-
-def test_short_run_solves_h8():
-    from hr.config import build
-    from hr.toy_study import ToyStudyConfig, run_study
-
-    cfg = build(ToyStudyConfig, dict(horizons=[8], n_step=4, width=64, depth=2, batch_size=128,
-                                     steps=2000, eval_interval=500, seeds=1, ablation_horizons=[],
-                                     dataset_horizons=[]))
-    summary, positions, curves = run_study(cfg, cache_dir=None, progress=False)
-    assert set(summary.method) == {"1-step DQN", "n-step DQN"}
-    assert (summary.final_success == 1.0).all(), summary
-    assert (summary.q_error < 0.5).all(), summary
-    assert len(positions) == 2 * 7  # one Q error per position before the goal, per run

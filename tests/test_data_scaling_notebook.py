@@ -8,9 +8,10 @@ import papermill
 import pytest
 import yaml
 
-from hr import sweep, workbook
+from hr import workbook
 from hr.config import ConfigError, build
-from hr.sweep import DataScalingConfig
+from hr.studies import data_scaling
+from hr.studies.data_scaling import DataScalingConfig
 
 NB = workbook.ROOT / "notebooks" / "data_scaling.ipynb"
 FIGURES = ["teaser", "flat_data", "hrl_data", "flat_main", "hrl_main", "flat_easy", "flat_easy_curves"]
@@ -32,13 +33,13 @@ def test_cpu_preset_is_the_notebook_default():
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
-    runs = sweep.study_runs(cfg)
+    runs = data_scaling.study_runs(cfg)
     assert len({r.id for r in runs}) == len(runs) > 0
 
 
 def test_cpu_preset_is_a_real_small_grid():
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
-    runs = sweep.study_runs(cfg)
+    runs = data_scaling.study_runs(cfg)
     assert len(runs) == 4 * 3 * 2
     assert sorted({r.size for r in runs}) == [100_100, 300_300, 1_001_000]  # 0.1M .. 1M
     assert {r.agent for r in runs} & set(("fbc", "sacbc")) and {r.agent for r in runs} & {"nsacbc", "sharsa"}
@@ -48,7 +49,7 @@ def test_cpu_preset_is_a_real_small_grid():
 
 def test_paper_preset_is_the_papers_grid():
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "paper"))
-    runs = sweep.study_runs(cfg)
+    runs = data_scaling.study_runs(cfg)
     main = [r for r in runs if r.task in cfg.tasks]
     assert len(main) == 9 * 4 * 4 * 4
     assert len(runs) == len(main) + 4 * 2 * 4 * 4  # + flat methods on the two easier tasks
@@ -97,7 +98,7 @@ def test_bad_parameters_name_the_parameter(values, name):
 def test_bad_override_of_a_method_fails_before_any_work(tmp_path):
     cfg = build(DataScalingConfig, {"agent_overrides": {"fbc": {"alpha": 3}}, "dataset_root": str(tmp_path)})
     with pytest.raises(ConfigError, match="fbc on puzzle-3x3.*'alpha'"):
-        sweep.study_runs(cfg)
+        data_scaling.study_runs(cfg)
     assert not any(tmp_path.iterdir())
 
 

@@ -7,9 +7,10 @@ import notebook_checks as checks
 import pandas as pd
 import pytest
 
-from hr import sweep, workbook
+from hr import workbook
 from hr.config import build
-from hr.sweep import StudyConfig
+from hr.studies import data_scaling, flat_ablations
+from hr.studies.flat_ablations import StudyConfig
 
 NAME = "flat_ablations"
 FIGURES = ["flat_abl", "flat_abl_bars"]
@@ -64,8 +65,8 @@ def test_cpu_preset_shares_data_scalings_runs():
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
     assert cpu.sizes == (10,) and cpu.seeds == 1
-    runs = sweep.study_runs(cpu)
-    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
+    runs = flat_ablations.study_runs(cpu)
+    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
     for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         mine = [r for r in runs if r.variant == v]
         assert len(mine) == 1 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
@@ -74,7 +75,7 @@ def test_cpu_preset_shares_data_scalings_runs():
 
 def test_paper_preset_is_the_papers_ablation():
     cfg = preset("paper")
-    runs = sweep.study_runs(cfg)
+    runs = flat_ablations.study_runs(cfg)
     assert len(runs) == len(cfg.variants) * 4 * 4
     assert {r.task for r in runs} == {"cube-octuple", "puzzle-4x5", "puzzle-4x6", "humanoidmaze-giant"}
     assert {r.size for r in runs} == {1_001_000_000, 1_000_250_000}  # the 1B datasets

@@ -3,9 +3,9 @@
 import jax
 import pytest
 
-from hr import model_size as ms
 from hr.agents import AGENTS, agent_config
 from hr.networks import param_count
+from hr.studies import model_size as ms
 
 PUZZLE_4X6 = (115, 5, 24)  # observation, action, goal dims of puzzle-4x6-play-oraclerep-v0
 PUZZLE_3X3 = (55, 5, 9)

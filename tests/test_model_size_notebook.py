@@ -7,9 +7,10 @@ import notebook_checks as checks
 import pandas as pd
 import pytest
 
-from hr import model_size, sweep, workbook
+from hr import workbook
 from hr.config import build
-from hr.sweep import StudyConfig
+from hr.studies import data_scaling, model_size
+from hr.studies.model_size import StudyConfig
 
 NAME = "model_size"
 FIGURES = ["size_scaling", "sacbc_size", "flat_abl_size", "model_size_bars"]
@@ -40,8 +41,8 @@ def test_cpu_preset_shares_data_scalings_runs():
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
     assert cpu.sizes == (10,) and cpu.seeds == 1
-    runs = sweep.study_runs(cpu)
-    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in sweep.study_runs(ds)}
+    runs = model_size.study_runs(cpu)
+    ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
     default = [r for r in runs if r.variant == "MLP [128]x3"]
     assert len(default) == 1
     for r in default:
@@ -60,7 +61,7 @@ def test_paper_preset_is_the_papers_ablation():
     expected = model_size.ladder_variants(model_size.paper_ladder(), train={"Transformer 41M": {"batch_size": 256}})
     expected.update({"n-SAC+BC": {"methods": ["nsacbc"]}, "SHARSA": {"methods": ["sharsa"]}})
     assert cfg.variants == expected
-    runs = sweep.study_runs(cfg)
+    runs = model_size.study_runs(cfg)
     assert len(runs) == len(expected) * 4 * 4
     assert {r.task for r in runs} == {"cube-octuple", "puzzle-4x5", "puzzle-4x6", "humanoidmaze-giant"}
     assert {r.size for r in runs} == {1_001_000_000, 1_000_250_000}  # the 1B datasets

@@ -8,9 +8,10 @@ import pandas as pd
 import pytest
 import yaml
 
-from hr import sweep, workbook
+from hr import workbook
 from hr.config import build
-from hr.sweep import StudyConfig
+from hr.studies import data_scaling, sharsa_ablations
+from hr.studies.sharsa_ablations import StudyConfig
 
 NAME = "sharsa_ablations"
 NB = workbook.ROOT / "notebooks" / f"{NAME}.ipynb"
@@ -54,7 +55,7 @@ def test_cpu_preset_is_the_notebook_default():
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
 def test_presets_are_valid_and_resolve_to_the_ablation_runs(preset):
     cfg = _cfg(preset)
-    runs = sweep.study_runs(cfg)
+    runs = sharsa_ablations.study_runs(cfg)
     assert len({r.id for r in runs}) == len(runs) > 0
     assert {r.agent for r in runs} == {"sharsa"}
     # six settings: the default (named three times) and the five options
@@ -74,8 +75,8 @@ def test_presets_are_valid_and_resolve_to_the_ablation_runs(preset):
 
 
 def test_cpu_default_variant_is_data_scalings_sharsa_run():
-    ours = {(r.variant, r.seed): r for r in sweep.study_runs(_cfg("cpu"))}
-    scaling = sweep.study_runs(build(StudyConfig, workbook.load_preset("data_scaling", "cpu")))
+    ours = {(r.variant, r.seed): r for r in sharsa_ablations.study_runs(_cfg("cpu"))}
+    scaling = data_scaling.study_runs(build(StudyConfig, workbook.load_preset("data_scaling", "cpu")))
     theirs = {r.seed: r for r in scaling if r.agent == "sharsa" and r.num_shards == 10}
     assert set(theirs) == {0, 1}
     for seed, r in theirs.items():
@@ -86,7 +87,7 @@ def test_cpu_default_variant_is_data_scalings_sharsa_run():
 
 def test_paper_preset_is_the_papers():
     cfg = _cfg("paper")
-    runs = sweep.study_runs(cfg)
+    runs = sharsa_ablations.study_runs(cfg)
     assert set(cfg.tasks) == {"cube-octuple", "puzzle-4x5", "puzzle-4x6", "humanoidmaze-giant"}
     assert len(runs) == 6 * 4 * 4 and {r.seed for r in runs} == set(range(4))
     assert {r.size for r in runs if r.task != "humanoidmaze-giant"} == {1_001_000_000}  # 1B
@@ -101,7 +102,8 @@ def test_paper_preset_is_the_papers():
         assert (r.train["batch_size"], r.train["eval_interval"], r.train["eval_episodes"]) == (1024, 250_000, 15)
         assert r.train["steps"] == 5_000_000
     # the default variant is data_scaling's paper SHARSA run at 1B
-    scaling = {r.id for r in sweep.study_runs(build(StudyConfig, workbook.load_preset("data_scaling", "paper")))}
+    ds = build(StudyConfig, workbook.load_preset("data_scaling", "paper"))
+    scaling = {r.id for r in data_scaling.study_runs(ds)}
     assert {r.id for r in runs if r.variant == "SARSA"} <= scaling
     assert cfg.backend == "ray" and cfg.early_step == 1_000_000
 

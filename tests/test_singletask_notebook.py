@@ -7,9 +7,10 @@ import notebook_checks as checks
 import pandas as pd
 import pytest
 
-from hr import sweep, tables, workbook
+from hr import tables, workbook
 from hr.config import build
-from hr.sweep import StudyConfig
+from hr.studies import data_scaling, singletask
+from hr.studies.singletask import StudyConfig
 
 NB = workbook.ROOT / "notebooks" / "singletask.ipynb"
 FIGURES = ["singletask_bars", "singletask_curves"]
@@ -34,16 +35,16 @@ def test_cpu_preset_is_the_notebook_default():
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
-    runs = sweep.singletask_runs(_cfg(preset))
+    runs = singletask.singletask_runs(_cfg(preset))
     assert len({r.id for r in runs}) == len(runs) > 0
     assert all(r.data.dataset_name.split("-")[-3] == "singletask" or "singletask" in r.data.dataset_name
                for r in runs)
 
 
 def test_cpu_preset_uses_the_data_scaling_cpu_play_data():
-    runs = sweep.singletask_runs(_cfg("cpu"))
-    ds = build(sweep.DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
-    gc = [r for r in sweep.study_runs(ds) if r.num_shards == 10]
+    runs = singletask.singletask_runs(_cfg("cpu"))
+    ds = build(data_scaling.DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
+    gc = [r for r in data_scaling.study_runs(ds) if r.num_shards == 10]
     assert {r.data.folder for r in runs} == {gc[0].data.folder}
     assert {dataclasses_without_name(r.data) for r in runs} == {dataclasses_without_name(gc[0].data)}
     assert {r.size for r in runs} == {1_001_000} and len(runs) == 6  # six methods, one seed
@@ -58,7 +59,7 @@ def dataclasses_without_name(spec):
 
 def test_paper_preset_is_the_papers_table():
     cfg = _cfg("paper")
-    runs = sweep.singletask_runs(cfg)
+    runs = singletask.singletask_runs(cfg)
     assert len(runs) == 4 * 6 * 4
     assert {r.data.dataset_name for r in runs} == {
         "cube-quadruple-play-singletask-task1-v0", "puzzle-4x5-play-singletask-task1-v0",

@@ -415,37 +415,6 @@ def test_real_two_run_sweep_on_a_local_ray_instance(tmp_path, local_ray):
     assert set(evals.method) == {"fbc", "sharsa"} and len(evals) == 6
 
 
-def test_command_line_shows_and_checks_a_preset(tmp_path, capsys):
-    assert sweep.main(["--status", "--preset", "ci", f"runs_root={tmp_path}"]) == 0
-    out = capsys.readouterr().out
-    assert "4 runs in" in out and "0 finished" in out and out.count(" new ") >= 4
-    assert sweep.main(["--preset", "ci", "stepz=3"]) == 2
-    assert "'stepz'" in capsys.readouterr().err
-    assert not any(tmp_path.iterdir())
-
-
-def test_command_line_advances_several_notebooks_runs_as_one_set(tmp_path, capsys):
-    root = f"runs_root={tmp_path}"
-    assert sweep.main(["--status", "--notebook", "flat_ablations", "--preset", "ci", root]) == 0
-    flat = capsys.readouterr().out
-    assert sweep.main(["--status", "--notebook", "model_size", "--preset", "ci", root]) == 0
-    size = capsys.readouterr().out
-    assert sweep.main(["--status", "--notebook", "flat_ablations", "--notebook", "model_size",
-                       "--preset", "ci", root]) == 0
-    both = capsys.readouterr().out
-    ids = {name: {line.split()[1] for line in out.splitlines() if line.startswith("  ")}
-           for name, out in (("flat", flat), ("size", size), ("both", both))}
-    assert ids["flat"] & ids["size"]  # the shared default runs ...
-    assert ids["both"] == ids["flat"] | ids["size"]  # ... are listed (and run) once
-    assert f"{len(ids['both'])} runs in" in both
-    # singletask's runs come from its own builder (its variants are the notebook's defaults)
-    assert sweep.main(["--status", "--notebook", "singletask", "--preset", "ci", root]) == 0
-    assert "singletask" in capsys.readouterr().out
-    assert sweep.main(["--status", "--notebook", "toy_horizon", root]) == 2
-    assert "has no sweep" in capsys.readouterr().err
-    assert not any(tmp_path.iterdir())
-
-
 def test_a_run_locked_by_a_live_process_is_left_alone_and_a_stale_lock_is_taken_over(tmp_path):
     import socket
 

@@ -8,9 +8,10 @@ import sys
 
 import pytest
 
-from hr import sweep, workbook
+from hr import workbook
 from hr.config import build
-from hr.toy_study import ToyStudyConfig
+from hr.studies.data_scaling import StudyConfig
+from hr.studies.toy_horizon import ToyStudyConfig
 
 NOTEBOOKS = ["toy_horizon", "data_scaling", "flat_ablations", "model_size", "sharsa_ablations",
              "singletask"]
@@ -19,7 +20,7 @@ NOTEBOOKS = ["toy_horizon", "data_scaling", "flat_ablations", "model_size", "sha
 def resolved(notebook, preset, **changes):
     """The notebook's config for a preset (defaults, then the preset file), as the notebook's
     ResultsWriter gets it."""
-    cls = ToyStudyConfig if notebook == "toy_horizon" else sweep.StudyConfig
+    cls = ToyStudyConfig if notebook == "toy_horizon" else StudyConfig
     values = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset)}
     return dataclasses.asdict(build(cls, {**values, **changes}))
 

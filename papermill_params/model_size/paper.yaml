@@ -2,7 +2,7 @@
 # size?", appendix C "Larger networks" and "Transformers"; figures sacbc_size, flat_abl rows
 # 1-2): SAC+BC on the four tasks' largest 1B datasets with the paper's settings (batch 1024,
 # 5M steps, evaluations every 250K with 15 episodes per goal, 4 seeds), the ladder of
-# hr.model_size.paper_ladder() (MLPs up to [4096]x8 = 591M parameters with the target critic,
+# hr.studies.model_size.paper_ladder() (MLPs up to [4096]x8 = 591M parameters with the target critic,
 # lr 1e-4 for the largest; ResMLPs of the same widths; the two Transformers, 3M and 41M, the
 # larger at batch 256) and horizon reduction (n-SAC+BC, SHARSA at [1024]x4) as the reference:
 # the same runs as data_scaling's paper grid at 1B. A Ray cluster job, one GPU per run:

@@ -3,7 +3,7 @@
 # humanoidmaze-giant-navigate-singletask-task1, trained on 100M (cube) / 1B (others)
 # transitions of play / navigate data with the fixed task's OGBench rewards, measured at 1M
 # gradient steps; SARSA and IQL (kappa 0.7) with AWR alpha 10, SAC+BC and n-SAC+BC with BC
-# alpha 0.1 (0.01 on humanoidmaze: hr.sweep.SINGLETASK_BC_ALPHA), SHARSA with kappa 0.5 and
+# alpha 0.1 (0.01 on humanoidmaze: hr.studies.singletask.SINGLETASK_BC_ALPHA), SHARSA with kappa 0.5 and
 # 0.7; [1024] * 4 networks, batch 1024, 15 episodes, 4 seeds. A Ray cluster job, one GPU per run:
 #   python -m hr.workbook singletask ray_address=auto --preset paper
 # humanoidmaze-giant data needs OGBench's learned expert: put OGBench's files (1000 episodes of

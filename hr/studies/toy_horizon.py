@@ -1,4 +1,6 @@
-"""The combination-lock study of section 4.1: 1-step vs n-step DQN across horizons.
+"""The combination-lock study of section 4.1 (``notebooks/toy_horizon.ipynb``): 1-step vs n-step
+DQN across horizons; its config, runs, training, reading and figures (``toy_env``,
+``toy_horizon``, ``toy_accumulation``, ``toy_abl``, ``toy_data_abl``).
 
 One *run* is (method, horizon, dataset, width, depth, lr, tau, seed). Runs that share every
 shape-determining setting (method, horizon, dataset, width, depth) form a *group* that trains
@@ -27,13 +29,17 @@ from pathlib import Path
 
 import jax
 import jax.numpy as jnp
+import matplotlib
+import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+import seaborn as sns
 
 from hr import provenance
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
+from hr.plotting import CI
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
 
@@ -182,6 +188,18 @@ def init_states(lock, dqn: DQNConfig, members):
     return jax.jit(jax.vmap(init))(keys, lrs, taus)
 
 
+class _Unpickler(pickle.Unpickler):
+    """Reads the groups cached when this study was the module ``hr.toy_study``."""
+
+    def find_class(self, module, name):
+        return super().find_class(__name__ if module == "hr.toy_study" else module, name)
+
+
+def _load_pickle(path: Path):
+    with open(path, "rb") as f:
+        return _Unpickler(f).load()
+
+
 def _atomic_pickle(obj, path: Path):
     tmp = path.with_suffix(path.suffix + ".tmp")
     with open(tmp, "wb") as f:
@@ -203,10 +221,9 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
         cache_dir.mkdir(parents=True, exist_ok=True)
         done_path, ckpt_path = cache_dir / f"{gid}.done.pkl", cache_dir / f"{gid}.ckpt.pkl"
         if done_path.exists():
-            with open(done_path, "rb") as f:
-                # This config's runs (the cached copy may come from another study with the same
-                # group, e.g. the calibration script, whose runs belong to no figure).
-                return {**pickle.load(f), "members": members, "from_cache": True}
+            # This config's runs (the cached copy may come from another study with the same
+            # group, e.g. the calibration script, whose runs belong to no figure).
+            return {**_load_pickle(done_path), "members": members, "from_cache": True}
 
     t0 = time.time()
     n_chunks = cfg.steps // cfg.eval_interval
@@ -215,8 +232,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
     hist = {"loss": [], "q": []}
     start = 0
     if ckpt_path is not None and ckpt_path.exists():
-        with open(ckpt_path, "rb") as f:
-            saved = pickle.load(f)
+        saved = _load_pickle(ckpt_path)
         states = jax.tree_util.tree_map(jnp.asarray, saved["states"])
         hist, start = saved["hist"], saved["chunk"]
         t0 -= saved.get("train_seconds", 0.0)
@@ -484,3 +500,125 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.steps:,} steps, [{cfg.width}] x {cfg.depth}, batch "
                  f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds.)")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def toy_env(lock, ax=None, cols: int = 32):
+    """The combination lock drawn as its chain: positions in reading order (snake layout),
+    each cell coloured by its answer action, the start and goal marked."""
+    H = lock.horizon
+    answers = np.asarray(lock.answers).astype(float)
+    rows = int(np.ceil(H / cols))
+    grid = np.full((rows, cols), np.nan)
+    coords = []
+    for k in range(H):
+        r, c = divmod(k, cols)
+        c = c if r % 2 == 0 else cols - 1 - c
+        grid[r, c] = answers[k]
+        coords.append((r, c))
+    if ax is None:
+        _, ax = plt.subplots(figsize=(min(12, cols * 0.35), rows * 0.35 + 1.2))
+    cmap = matplotlib.colors.ListedColormap(["#4C72B0", "#DD8452"])
+    ax.imshow(grid, cmap=cmap, vmin=0, vmax=1, aspect="equal")
+    ys, xs = zip(*coords)
+    ax.plot(xs, ys, color="k", lw=0.6, alpha=0.5)
+    ax.scatter([xs[0]], [ys[0]], marker="o", s=80, c="white", edgecolors="k", zorder=3, label="start")
+    ax.scatter([xs[-1]], [ys[-1]], marker="*", s=200, c="gold", edgecolors="k", zorder=3, label="goal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    handles = [matplotlib.patches.Patch(color="#4C72B0", label="answer: action 0"),
+               matplotlib.patches.Patch(color="#DD8452", label="answer: action 1")]
+    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="upper left",
+              bbox_to_anchor=(1.01, 1), frameon=False)
+    ax.set_title(f"combination-lock, H = {H}: the correct action moves one cell along the "
+                 f"chain, the wrong one returns to the start", fontsize=9)
+    return ax.figure
+
+
+def _log2_x(ax, values):
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(sorted(set(values)))
+    ax.get_xaxis().set_major_formatter(matplotlib.ticker.ScalarFormatter())
+
+
+def toy_horizon(summary: pd.DataFrame):
+    """Success, TD error and Q error against the horizon, per method (mean, 95% CI over seeds)."""
+    df = summary[summary.study == "horizon"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for ax, (col, label) in zip(axes, [("success", "success rate"), ("td_error", "TD error"),
+                                       ("q_error", "Q error |Q - Q*|")]):
+        sns.lineplot(df, x="horizon", y=col, hue="variant", style="variant", markers=True,
+                     dashes=False, errorbar=CI, ax=ax)
+        _log2_x(ax, df.horizon)
+        ax.set_xlabel("horizon H")
+        ax.set_ylabel(label)
+        if col != "success":
+            ax.set_yscale("log")
+        else:
+            ax.set_ylim(-0.05, 1.05)
+        if ax is not axes[0]:
+            ax.get_legend().remove()
+    fig.tight_layout()
+    return fig
+
+
+def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
+    """Q error at the correct action against the distance to the goal, per horizon, for the
+    runs of the horizon study (default settings)."""
+    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
+    runs = summary[summary.study == "horizon"][keys + ["variant"]].drop_duplicates()
+    df = positions.merge(runs, on=keys)
+    df = df[df.horizon.isin(horizons)]
+    hs = sorted(set(df.horizon))
+    fig, axes = plt.subplots(1, len(hs), figsize=(4.3 * len(hs), 3.4), squeeze=False)
+    for ax, h in zip(axes[0], hs):
+        sub = df[df.horizon == h]
+        sns.lineplot(sub, x="steps_to_goal", y="q_error", hue="variant", errorbar=CI, ax=ax)
+        ax.set_title(f"H = {h}")
+        ax.set_xlabel("steps to the goal from the state")
+        ax.set_ylabel("Q error at the correct action")
+        if ax is not axes[0][0]:
+            ax.get_legend().remove()
+    fig.tight_layout()
+    return fig
+
+
+def _bars(df, x, hue, metrics, title=None, order=None, xlabel=""):
+    fig, axes = plt.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.0))
+    for ax, (col, label) in zip(np.atleast_1d(axes), metrics):
+        sns.barplot(df, x=x, y=col, hue=hue, errorbar=CI, ax=ax, capsize=0.1, order=order)
+        sns.stripplot(df, x=x, y=col, hue=hue, dodge=True, ax=ax, palette="dark:k", size=3,
+                      legend=False, alpha=0.6, order=order)
+        ax.set_ylabel(label)
+        ax.set_xlabel(xlabel)
+        for tick in ax.get_xticklabels():
+            tick.set_rotation(25)
+            tick.set_ha("right")
+        if col == "success":
+            ax.set_ylim(0, 1.05)
+        if title:
+            ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def toy_abl(summary: pd.DataFrame):
+    """1-step DQN under larger models, smaller lr and smaller tau, against n-step DQN."""
+    df = summary[summary.study == "ablation"].copy()
+    df["horizon"] = "H = " + df.horizon.astype(str)
+    # Default 1-step first, then its variants, then n-step DQN.
+    order = sorted(set(df.variant), key=lambda v: (not v.startswith("1-step"), v != "1-step DQN", v))
+    return _bars(df, "variant", "horizon", [("success", "success rate"), ("q_error", "Q error")],
+                 order=order)
+
+
+def toy_data_abl(summary: pd.DataFrame, n_step: int):
+    """1-step DQN trained on the 1-step vs the n-step uniform dataset."""
+    df = summary[summary.study == "dataset"].copy()
+    df["dataset"] = df.dataset.map({"1step": "1-step uniform", "nstep": f"{n_step}-step uniform"})
+    return _bars(df, "horizon", "dataset", [("success", "success rate"), ("q_error", "Q error")],
+                 title="1-step DQN", xlabel="horizon H")

@@ -9,7 +9,7 @@ import yaml
 
 from hr import workbook
 from hr.config import ConfigError, build
-from hr.toy_study import ToyStudyConfig
+from hr.studies.toy_horizon import ToyStudyConfig
 
 NB = workbook.ROOT / "notebooks" / "toy_horizon.ipynb"
 REQUIRED = ["study", "method", "n_step", "horizon", "seed", "width", "depth", "lr", "tau",
@@ -120,7 +120,7 @@ def test_cli_overrides_after_the_preset(monkeypatch):
 def test_cached_group_reports_this_configs_runs(tmp_path):
     """A group cached by another caller (the calibration script: runs of no study) is read back
     with this config's runs, so its rows reach the study's tables."""
-    from hr.toy_study import Run, train_group
+    from hr.studies.toy_horizon import Run, train_group
 
     cfg = ToyStudyConfig(horizons=(8,), n_step=2, width=8, depth=1, batch_size=8, steps=20,
                          eval_interval=10, seeds=1, ablation_horizons=(), dataset_horizons=())
@@ -134,7 +134,7 @@ def test_cached_group_reports_this_configs_runs(tmp_path):
 def test_td_change_compares_the_ends_of_the_last_fifth():
     import numpy as np
 
-    from hr.toy_study import td_change
+    from hr.studies.toy_horizon import td_change
 
     step = np.arange(1, 101) * 10  # 100 chunks of 10 steps, T = 1000
     loss = np.where(step <= 850, 2.0, 1.0)

@@ -1,5 +1,7 @@
-"""The model-size ablation (figure ``sacbc_size``, rows 1-2 of ``flat_abl``): its ladder of
-networks and parameter counts read from the models themselves.
+"""The model-size ablation (``notebooks/model_size.ipynb``; figure ``sacbc_size``, rows 1-2 of
+``flat_abl``): its ladder of networks, parameter counts read from the models themselves and its
+scaling figure. Its runs are variants of the data-scaling grid
+(:func:`hr.studies.data_scaling.study_runs`).
 
 Paper, section 4 and appendix C ("Larger networks", "Transformers"): SAC+BC with wider and
 deeper MLPs "up to 35x larger models with 591M parameters", residual MLPs (ResMLPs) of the same
@@ -21,9 +23,12 @@ import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["PAPER_TRANSFORMERS", "LARGEST_LR", "ladder", "paper_ladder", "ladder_variants",
-           "task_dims", "example_batch", "param_counts", "count_label", "family_of",
-           "architecture", "count_frame", "count_tables", "FAMILIES"]
+from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
+
+__all__ = ["StudyConfig", "study_runs", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
+           "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label", "family_of",
+           "architecture", "count_frame", "count_tables", "FAMILIES", "families",
+           "size_scaling"]
 
 # Appendix C: (T_r, T_l, T_k, T_n, T_m); the larger one ran with batch 256.
 PAPER_TRANSFORMERS = {"Transformer 3M": (2048, 16, 128, 4, 128),
@@ -71,7 +76,7 @@ def paper_ladder() -> dict[str, dict]:
 
 def ladder_variants(rungs: Mapping[str, Mapping[str, Any]], methods: Sequence[str] = ("sacbc",),
                     train: Mapping[str, Mapping[str, Any]] | None = None) -> dict[str, dict]:
-    """The ladder as :class:`hr.sweep.StudyConfig` ``variants``: ``{name: {"methods", "agent",
+    """The ladder as :class:`StudyConfig` ``variants``: ``{name: {"methods", "agent",
     "train"}}`` (``train`` maps a rung's name to its training overrides, e.g. the large
     Transformer's ``{"batch_size": 256}``)."""
     return {name: {"methods": list(methods), "agent": dict(over),
@@ -224,3 +229,65 @@ def count_tables(counts) -> tuple[str, str]:
             "read from the models (with the target critics).}", "\\label{table:model_size_params}",
             "\\end{table}"]
     return md, "\n".join(tex) + "\n"
+
+
+def families(counts) -> list[str]:
+    """The network families of ``count_frame(runs)``, in the order of :data:`FAMILIES`."""
+    return [f for f in FAMILIES.values() if f in set(counts.family)]
+
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def size_scaling(points, counts, families=None, tasks=None, reference=(),
+                 value: str = "success"):
+    """Success against parameter count (log x), one line per network family, one panel per task
+    (figure ``sacbc_size`` as a scaling curve). ``points``: one row per run with ``variant``;
+    ``counts``: ``variant, family, params`` (the parameter counts, read from the models);
+    ``reference`` variants are horizontal blue lines (their mean over seeds) over a band
+    spanning their seeds."""
+    import matplotlib.pyplot as plt
+    import seaborn as sns
+
+    from hr.plotting import CI, REFERENCE_COLOUR
+
+    df = points.merge(counts[["variant", "family", "params"]], on="variant", how="inner")
+    if df.empty:
+        raise ValueError("size_scaling: no points for the counted variants")
+    df[value] = 100 * df[value]
+    families = [f for f in (families or list(dict.fromkeys(counts["family"]))) if f in set(df["family"])]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.6 * len(tasks) + 2.0, 3.6), squeeze=False)
+    pal = dict(zip(families, sns.color_palette("Set2", max(len(families), 3))))
+    for ax, task in zip(axes[0], tasks):
+        sub = df[(df["task"] == task) & df["family"].isin(families)]
+        sns.lineplot(sub, x="params", y=value, hue="family", hue_order=families, palette=pal, marker="o",
+                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
+        for k, ref in enumerate(reference):
+            r = points[(points["task"] == task) & (points["variant"] == ref)][value] * 100
+            if len(r):
+                m = float(r.mean())
+                lo, hi = (float(r.min()), float(r.max())) if len(r) > 1 else (m, m)
+                ax.axhline(m, color=REFERENCE_COLOUR, ls=["--", ":", "-."][k % 3], lw=1.5,
+                           label=f"{ref} (reference)")
+                ax.axhspan(lo, hi, color=REFERENCE_COLOUR, alpha=0.08, lw=0)
+        ax.set_xscale("log")
+        ticks = sorted(set(int(p) for p in sub["params"]))
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([count_label(t) for t in ticks], rotation=35, ha="right", fontsize=8)
+        ax.minorticks_off()
+        ax.set_ylim(-3, 103)
+        ax.set_title(task)
+        ax.set_xlabel("parameters (with target networks)")
+        ax.set_ylabel("success (%), last three evaluations" if ax is axes[0][0] else "")
+    handles, labels = axes[0][-1].get_legend_handles_labels()
+    if axes[0][-1].get_legend() is not None:
+        axes[0][-1].get_legend().remove()
+    axes[0][-1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1), frameon=False, fontsize=8)
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,90 @@
+"""``python -m hr.sweep``: advance the runs of the sweep notebooks without drawing anything.
+
+Each named notebook's runs are built exactly as the notebook builds them (its parameters
+cell's defaults, the preset, then ``key=value`` overrides, through its study module), and the
+union is run once in one pool of workers. ``hr/sweep.py`` runs this module's :func:`main` when
+it is started as a program; the engine itself knows no study.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from hr.config import ConfigError
+from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask
+from hr.studies.data_scaling import StudyConfig
+from hr.sweep import run_status, run_sweep
+
+__all__ = ["SWEEP_NOTEBOOKS", "notebook_runs", "main"]
+
+# The notebooks whose runs `python -m hr.sweep` can advance, and how each builds its runs.
+SWEEP_NOTEBOOKS = {"data_scaling": data_scaling.study_runs, "flat_ablations": flat_ablations.study_runs,
+                   "model_size": model_size.study_runs, "sharsa_ablations": sharsa_ablations.study_runs,
+                   "singletask": singletask.singletask_runs}
+
+
+def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, Any] | None = None):
+    """``(cfg, runs)`` of a sweep notebook's preset (plus ``key=value`` overrides) on top of
+    its parameters cell's defaults, as the notebook itself builds them."""
+    from hr import workbook
+    from hr.config import build
+
+    if notebook not in SWEEP_NOTEBOOKS:
+        raise ConfigError(f"notebook '{notebook}' has no sweep; choose from {sorted(SWEEP_NOTEBOOKS)}")
+    params = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset),
+              **(overrides or {})}
+    params.pop("results_root", None)
+    cfg = build(StudyConfig, params)
+    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
+    [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
+    data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
+    are run once. Each notebook run afterwards reuses every finished run. Execution settings
+    (workers, backend, threads, archive) are the first notebook's."""
+    import argparse
+    import sys
+
+    from hr import workbook
+    from hr.config import parse_override
+
+    ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
+    ap.add_argument("--notebook", action="append", default=None,
+                    help=f"notebook whose runs to advance, repeatable (default: data_scaling; "
+                         f"one of {', '.join(SWEEP_NOTEBOOKS)})")
+    ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
+    ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
+    ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
+    args = ap.parse_intermixed_args(argv)
+    try:
+        overrides = dict(parse_override(o) for o in args.overrides)
+        if args.max_runs is not None:
+            overrides["max_runs"] = args.max_runs
+        cfg, runs_by_id = None, {}
+        for nb in args.notebook or ["data_scaling"]:
+            nb_cfg, nb_runs = notebook_runs(nb, args.preset, overrides)
+            cfg = cfg or nb_cfg
+            for r in nb_runs:
+                runs_by_id.setdefault(r.id, r)
+        runs = list(runs_by_id.values())
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    root = workbook.resolve(cfg.runs_root)
+    archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
+    status = {r.id: run_status(root, r, archive) for r in runs}
+    counts = {s: sum(v == s for v in status.values()) for s in ("finished", "partial", "new")}
+    print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    if args.status:
+        for r in runs:
+            print(f"  {status[r.id]:8s} {r.id} {r.label}")
+        return 0
+    report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
+                       resources=cfg.resources(), threads_per_run=cfg.threads_per_run,
+                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs, archive=archive)
+    print(report)
+    return 1 if report.failed else 0

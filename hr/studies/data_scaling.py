@@ -1,0 +1,282 @@
+"""The data-scaling study (``notebooks/data_scaling.ipynb``, sections 5-6 and appendix A):
+every method trained on 1M to 1B transitions of each task; figures ``teaser``, ``flat_data`` /
+``hrl_data``, ``flat_main`` / ``hrl_main``, ``flat_easy``, tables ``results_1``, ``results_2``.
+
+Its config, :class:`DataScalingConfig`, is the config of every sweep notebook
+(:data:`StudyConfig`): the ablation notebooks are *variants* of this grid, so that the runs they
+share with it (same resolved settings, same run id) are trained once. :func:`study_runs` builds
+the grid's runs for :mod:`hr.sweep`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+
+import matplotlib.pyplot as plt
+import pandas as pd
+import seaborn as sns
+
+from hr import tables
+from hr.plotting import CI, labelled_methods
+from hr.sweep import Run, expand
+
+__all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
+           "teaser"]
+
+
+@dataclasses.dataclass(frozen=True)
+class DataScalingConfig:
+    """Parameters of ``notebooks/data_scaling.ipynb``. Defaults are the ``cpu`` preset.
+
+    The grid is ``methods x tasks x sizes x seeds`` plus ``easy_methods x easy_tasks x sizes x
+    seeds`` (figure ``flat_easy``); runs the two grids share are run once. ``sizes`` are numbers
+    of shards of ``episodes_per_shard`` episodes of ``episode_length`` rows (the paper: 1000 x
+    1001, so 1, 10, 100, 1000 shards are 1M .. 1B); ``task_sizes`` / ``task_data`` override
+    them per task and ``data_folders`` points a task at user-provided OGBench files (needed for
+    humanoidmaze, whose data cannot be generated here). ``steps = None`` is each task's paper
+    value (5M; 2.5M for cube-double and puzzle-4x4). ``early_step`` is the evaluation of table
+    ``results_1`` (the paper's 1M); ``results_2`` and the scaling curves use the mean of the
+    last three evaluations.
+
+    ``variants`` (the ablation notebooks) maps a label to ``{"methods": [...], "agent": {...},
+    "train": {...}}`` (each key optional): that variant runs ``methods`` (default: the grid's)
+    with the agent-config and training overrides given, on every task, size and seed; empty
+    (the default) is the plain grid. Variants that resolve to the same settings are one run.
+    """
+
+    preset: str = "cpu"
+    tasks: tuple[str, ...] = ("puzzle-3x3",)
+    methods: tuple[str, ...] = ("fbc", "sacbc", "nsacbc", "sharsa")
+    easy_tasks: tuple[str, ...] = ()
+    easy_methods: tuple[str, ...] = ("fbc", "iql", "crl", "sacbc")
+    sizes: tuple[int, ...] = (1, 3, 10)
+    task_sizes: dict = dataclasses.field(default_factory=dict)
+    seeds: int = 2
+    steps: int | None = 20_000
+    eval_interval: int = 5_000
+    early_step: int = 5_000
+    eval_episodes: int = 1
+    eval_max_steps: int | None = None
+    batch_size: int = 256
+    hidden: tuple[int, ...] | None = (128, 128, 128)
+    common_overrides: dict = dataclasses.field(default_factory=dict)
+    agent_overrides: dict = dataclasses.field(default_factory=dict)
+    train_overrides: dict = dataclasses.field(default_factory=dict)
+    variants: dict = dataclasses.field(default_factory=dict)
+    episodes_per_shard: int = 100
+    episode_length: int = 1001
+    data_seed: int = 0
+    task_data: dict = dataclasses.field(default_factory=dict)
+    data_folders: dict = dataclasses.field(default_factory=dict)
+    dataset_root: str = "cache/datasets"
+    runs_root: str = "cache/runs"
+    runs_archive: str | None = "results/runs"
+    backend: str = "local"
+    workers: int = 2
+    threads_per_run: int | None = 1
+    generate_workers: int = 2
+    ray_address: str | None = None
+    ray_resources: dict = dataclasses.field(default_factory=lambda: {"num_cpus": 1})
+    eval_workers: int = 1
+    max_runs: int | None = None
+    require_complete: bool = True
+    results_root: str = "results"
+
+    def validate(self) -> None:
+        from hr.agents import AGENTS
+        from hr.config import require
+
+        for name in ("tasks", "methods", "sizes"):
+            require(len(getattr(self, name)) > 0, name, "must not be empty")
+        for name in ("methods", "easy_methods"):
+            unknown = [m for m in getattr(self, name) if m not in AGENTS]
+            require(not unknown, name, f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
+        for name, values in (("sizes", self.sizes), *((f"task_sizes.{t}", v) for t, v in self.task_sizes.items())):
+            require(all(isinstance(k, int) and k >= 1 for k in values), name,
+                    f"must be numbers of shards >= 1, got {list(values)}")
+        require(self.seeds >= 1, "seeds", f"must be >= 1, got {self.seeds}")
+        require(self.steps is None or self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
+        require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
+        require(self.early_step >= 1 and self.early_step % self.eval_interval == 0, "early_step",
+                f"must be a multiple of eval_interval ({self.eval_interval}), got {self.early_step}")
+        if self.steps is not None:
+            require(self.steps // self.eval_interval >= 3, "steps",
+                    f"must allow three evaluations after step 1 (steps {self.steps} / eval_interval "
+                    f"{self.eval_interval} < 3): the scaling points average the last three")
+            require(self.early_step <= self.steps, "early_step",
+                    f"must be at most steps ({self.steps}), got {self.early_step}")
+        require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
+        require(self.batch_size >= 1, "batch_size", "must be >= 1")
+        require(self.hidden is None or (len(self.hidden) > 0 and all(w > 0 for w in self.hidden)),
+                "hidden", f"must be positive widths, got {self.hidden}")
+        require(self.backend in ("local", "ray"), "backend", f"must be 'local' or 'ray', got {self.backend!r}")
+        require(self.workers >= 1, "workers", f"must be >= 1, got {self.workers}")
+        require(self.generate_workers >= 1, "generate_workers", "must be >= 1")
+        require(self.max_runs is None or self.max_runs >= 0, "max_runs", "must be >= 0")
+        for t in self.task_sizes:
+            require(t in self.tasks or t in self.easy_tasks, "task_sizes", f"names a task not in the grid: '{t}'")
+        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders)):
+            for t in mapping:
+                require(t in self.tasks or t in self.easy_tasks, name, f"names a task not in the grid: '{t}'")
+        for t, d in self.task_data.items():
+            bad = set(d) - {"episodes_per_shard", "episode_length"}
+            require(not bad, f"task_data.{t}", f"has unknown key(s) {sorted(bad)}; "
+                    "known: episodes_per_shard, episode_length")
+        for name in ("task_sizes", "common_overrides", "agent_overrides", "train_overrides", "task_data",
+                     "data_folders", "ray_resources"):
+            require(isinstance(getattr(self, name), Mapping), name,
+                    f"must be a mapping, got {getattr(self, name)!r}")
+        for a in self.agent_overrides:
+            require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
+        require(isinstance(self.variants, Mapping), "variants", f"must be a mapping, got {self.variants!r}")
+        for label, v in self.variants.items():
+            require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train"},
+                    f"variants.{label}", f"must be a mapping with keys among methods, agent, train; got {v!r}")
+            unknown = [m for m in v.get("methods", ()) if m not in AGENTS]
+            require(not unknown, f"variants.{label}.methods",
+                    f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
+
+    def resources(self) -> dict:
+        return dict(self.ray_resources)
+
+
+# The same parameters serve every sweep notebook (data scaling, and the ablations through
+# ``variants``).
+StudyConfig = DataScalingConfig
+
+
+def study_runs(cfg: DataScalingConfig) -> list[Run]:
+    """The runs of the data-scaling study, main grid then easy grid, each run once."""
+    train = {"eval_interval": cfg.eval_interval, "save_interval": cfg.eval_interval,
+             "log_interval": max(1, min(cfg.eval_interval // 4, 10_000)),
+             "eval_episodes": cfg.eval_episodes, "eval_max_steps": cfg.eval_max_steps,
+             "batch_size": cfg.batch_size, **cfg.train_overrides}
+    if cfg.steps is not None:
+        train["steps"] = cfg.steps
+    common = dict(cfg.common_overrides)
+    if cfg.hidden is not None:
+        common.setdefault("actor_hidden", list(cfg.hidden))
+        common.setdefault("value_hidden", list(cfg.hidden))
+    execution = {"progress": False, "eval_workers": cfg.eval_workers}
+    runs: dict[str, Run] = {}
+    variants = cfg.variants or {"": {}}
+    for methods, tasks in ((cfg.methods, cfg.tasks), (cfg.easy_methods, cfg.easy_tasks)):
+        for task in tasks:
+            data = {"episodes_per_shard": cfg.episodes_per_shard, "episode_length": cfg.episode_length,
+                    "seed": cfg.data_seed, **cfg.task_data.get(task, {})}
+            for label, v in variants.items():
+                for r in expand(list(v.get("methods", methods)), [task],
+                                list(cfg.task_sizes.get(task, cfg.sizes)), list(range(cfg.seeds)),
+                                variants={label: dict(v.get("agent", {}))}, common_overrides=common,
+                                agent_overrides=cfg.agent_overrides,
+                                train={**train, **v.get("train", {})}, data=data,
+                                data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
+                                dataset_root=cfg.dataset_root, execution=execution):
+                    runs.setdefault(r.id, r)
+    return list(runs.values())
+
+
+
+
+def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
+    """The variant labels of ``cfg`` that name runs of ``runs``, in the config's order."""
+    have = {r.variant for r in runs}
+    return [v for v in cfg.variants if v in have]
+
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# Figures. Inputs are the frames of hr.sweep.load_evals and hr.tables.last_k_average.
+# --------------------------------------------------------------------------------------------
+
+
+def _size_axis(ax, sizes):
+    sizes = sorted(set(int(s) for s in sizes))
+    ax.set_xscale("log")
+    ax.set_xticks(sizes)
+    ax.set_xticklabels([tables.size_label(s) for s in sizes])
+    ax.minorticks_off()
+    ax.set_xlabel("dataset size (transitions)")
+
+
+def scaling(points: pd.DataFrame, methods=None, tasks=None, value: str = "success",
+            ylabel: str = "success (%), last three evaluations"):
+    """Success against dataset size (log scale), one panel per task, one line per method:
+    mean and 95% bootstrap CI over seeds. ``points``: one row per run (task, method, size,
+    seed, value), e.g. from :func:`hr.tables.last_k_average`."""
+    df, order, pal = labelled_methods(points, methods)
+    if df.empty:
+        raise ValueError("scaling: no points for the requested methods")
+    df[value] = 100 * df[value]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    fig, axes = plt.subplots(1, len(tasks), figsize=(4.3 * len(tasks) + 1.6, 3.4), squeeze=False)
+    for ax, task in zip(axes[0], tasks):
+        sub = df[df["task"] == task]
+        sns.lineplot(sub, x="size", y=value, hue="label", hue_order=order, palette=pal, marker="o",
+                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
+        _size_axis(ax, sub["size"])
+        ax.set_ylim(-3, 103)
+        ax.set_title(task)
+        ax.set_ylabel(ylabel if ax is axes[0][0] else "")
+    leg = axes[0][-1].get_legend()
+    if leg is not None:
+        leg.set_title("")
+        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def training_curves(evals: pd.DataFrame, methods=None, tasks=None, value: str = "success"):
+    """Success against gradient steps: one row of panels per task, one panel per dataset size,
+    one line per method (mean and 95% CI over seeds). ``evals``: :func:`hr.sweep.load_evals`."""
+    df, order, pal = labelled_methods(evals, methods)
+    if df.empty:
+        raise ValueError("training_curves: no evaluations for the requested methods")
+    df[value] = 100 * df[value]
+    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
+    sizes = sorted(set(int(s) for s in df["size"]))
+    fig, axes = plt.subplots(len(tasks), len(sizes), figsize=(3.6 * len(sizes) + 1.6, 3.0 * len(tasks)),
+                             squeeze=False, sharey=True)
+    for i, task in enumerate(tasks):
+        for j, size in enumerate(sizes):
+            ax = axes[i][j]
+            sub = df[(df["task"] == task) & (df["size"] == size)]
+            if len(sub):
+                sns.lineplot(sub, x="step", y=value, hue="label", hue_order=order, palette=pal,
+                             errorbar=CI, seed=0, ax=ax, legend=(i == 0 and j == len(sizes) - 1))
+            ax.set_title(f"{task}, {tables.size_label(size)}", fontsize=9)
+            ax.set_ylim(-3, 103)
+            ax.set_xlabel("gradient steps" if i == len(tasks) - 1 else "")
+            ax.set_ylabel("success (%)" if j == 0 else "")
+    leg = axes[0][-1].get_legend()
+    if leg is not None:
+        leg.set_title("")
+        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig
+
+
+def teaser(points: pd.DataFrame, methods=None, value: str = "success"):
+    """The aggregate: success averaged over the tasks against dataset size, standard methods
+    dashed and horizon reduction solid (mean and 95% CI over seeds of the task average)."""
+    df, order, pal = labelled_methods(points, methods)
+    if df.empty:
+        raise ValueError("teaser: no points for the requested methods")
+    n_tasks = df["task"].nunique()
+    agg = df.groupby(["method", "label", "size", "seed"], as_index=False)[value].mean()
+    agg[value] = 100 * agg[value]
+    dashes = {lab: (4, 2) if m in tables.FLAT_METHODS else "" for m, lab in zip(agg["method"], agg["label"])}
+    fig, ax = plt.subplots(figsize=(5.8, 3.8))
+    sns.lineplot(agg, x="size", y=value, hue="label", hue_order=order, palette=pal, style="label",
+                 style_order=order, dashes=dashes, marker="o", errorbar=CI, seed=0, ax=ax)
+    _size_axis(ax, agg["size"])
+    ax.set_ylim(-3, 103)
+    ax.set_ylabel(f"success (%), mean over {n_tasks} task{'s' if n_tasks > 1 else ''}")
+    ax.set_title("standard offline RL (dashed) vs horizon reduction (solid)", fontsize=10)
+    ax.get_legend().set_title("")
+    sns.move_legend(ax, "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
+    fig.tight_layout()
+    return fig

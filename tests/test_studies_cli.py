@@ -1,0 +1,62 @@
+"""The command line of the sweep notebooks (``python -m hr.sweep``, :mod:`hr.studies.cli`), and
+the layering it relies on: the run engine and the shared plotting import no study."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from hr.studies import cli
+
+
+@pytest.mark.parametrize("module", ["hr.sweep", "hr.plotting"])
+def test_the_engine_and_the_shared_plotting_import_no_study(module):
+    code = f"import sys, {module}; print(sorted(m for m in sys.modules if m.startswith('hr.studies')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "JAX_PLATFORMS": "cpu"})
+    assert out.stdout.strip() == "[]"
+
+
+def test_python_m_hr_sweep_runs_the_studies_command_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "hr.sweep", "--status", "--notebook", "data_scaling",
+                          "--preset", "ci", f"runs_root={tmp_path}"], capture_output=True, text=True,
+                         env={**os.environ, "JAX_PLATFORMS": "cpu"})
+    assert out.returncode == 0, out.stderr
+    assert "4 runs in" in out.stdout and out.stdout.count(" new ") >= 4
+    assert not any(tmp_path.iterdir())
+
+
+def test_command_line_shows_and_checks_a_preset(tmp_path, capsys):
+    assert cli.main(["--status", "--preset", "ci", f"runs_root={tmp_path}"]) == 0
+    out = capsys.readouterr().out
+    assert "4 runs in" in out and "0 finished" in out and out.count(" new ") >= 4
+    assert cli.main(["--preset", "ci", "stepz=3"]) == 2
+    assert "'stepz'" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_command_line_advances_several_notebooks_runs_as_one_set(tmp_path, capsys):
+    root = f"runs_root={tmp_path}"
+    assert cli.main(["--status", "--notebook", "flat_ablations", "--preset", "ci", root]) == 0
+    flat = capsys.readouterr().out
+    assert cli.main(["--status", "--notebook", "model_size", "--preset", "ci", root]) == 0
+    size = capsys.readouterr().out
+    assert cli.main(["--status", "--notebook", "flat_ablations", "--notebook", "model_size",
+                       "--preset", "ci", root]) == 0
+    both = capsys.readouterr().out
+    ids = {name: {line.split()[1] for line in out.splitlines() if line.startswith("  ")}
+           for name, out in (("flat", flat), ("size", size), ("both", both))}
+    assert ids["flat"] & ids["size"]  # the shared default runs ...
+    assert ids["both"] == ids["flat"] | ids["size"]  # ... are listed (and run) once
+    assert f"{len(ids['both'])} runs in" in both
+    # singletask's runs come from its own builder (its variants are the notebook's defaults)
+    assert cli.main(["--status", "--notebook", "singletask", "--preset", "ci", root]) == 0
+    assert "singletask" in capsys.readouterr().out
+    assert cli.main(["--status", "--notebook", "toy_horizon", root]) == 2
+    assert "has no sweep" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
