@@ -1,55 +1,316 @@
-"""The shared look of the figures and the plot kinds several studies draw, from results tables
-(pandas frames). Nothing here computes a result, and nothing here knows a study: a study's own
-figures live in its module (``hr/studies/<notebook>.py``)."""
+"""The one visual language of the workbook's figures, and the plot kinds several studies draw.
+
+Nothing here computes a result, and nothing here knows a study: a study's own figures live in
+its module (``hr/studies/<notebook>.py``) and are drawn with the parts below.
+
+- **One style per method** (:data:`METHOD_STYLES`, by the name figures show): standard (flat)
+  offline RL in blues and purples with dashed lines, horizon reduction in reds and oranges with
+  solid lines, the same in every notebook. The default a variant is compared with is dark
+  grey (:data:`DEFAULT_STYLE`), a colour no method has; other variants (an ablation, a network
+  family) take shades of their family that no method has (:func:`styles_for`).
+- **Coinciding lines stay visible**: hollow markers of different shapes, lines drawn thickest
+  first (:func:`lines`).
+- **A bar at zero is visible**: every bar is labelled with its value and has a coloured base
+  (:func:`bars`).
+- **Spreads only from 3 seeds**: a 95% interval of the mean (normal approximation,
+  :func:`seed_interval`) is drawn with 3 or more seeds; with fewer, the seeds
+  themselves are drawn as points and the figure says so (:func:`spread_note`).
+- **Panels wrap** at :data:`PANELS_PER_ROW` a row on a :data:`PAGE_WIDTH` x :data:`ROW_HEIGHT`
+  inch row (:func:`panel_grid`), readable at 100% when saved at :data:`DPI`; **one legend** per
+  figure, above the panels (:func:`finish`); step and size axes read ``10K``, ``1M``
+  (:func:`short_number`).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+
 import matplotlib
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 import seaborn as sns
 
-CI = ("ci", 95)
+DPI = 150  # what hr.workbook.ResultsWriter saves at
+PAGE_WIDTH = 7.0  # inches: a figure row fits a page
+ROW_HEIGHT = 2.5  # inches per row of panels
+PANELS_PER_ROW = 4
+MIN_SEEDS_FOR_SPREAD = 3
+
+STANDARD, REDUCED, DEFAULT, VARIANT = "standard", "horizon reduction", "default", "variant"
+
+
+@dataclasses.dataclass(frozen=True)
+class Style:
+    """How one method (or variant) is drawn: colour, marker, line style, and its family."""
+
+    colour: str
+    marker: str
+    linestyle: str
+    family: str
+
+    def line_kw(self) -> dict:
+        return {"color": self.colour, "marker": self.marker, "linestyle": self.linestyle}
+
+
+# Every method the workbook draws, by the name its figures show (hr.tables.METHOD_LABELS, the
+# single-task names, the combination lock's learners). One mapping for every notebook.
+METHOD_STYLES: dict[str, Style] = {
+    # standard (flat) offline RL: blues and purples, dashed
+    "flow BC": Style("#6baed6", "o", "--", STANDARD),
+    "IQL": Style("#41b6c4", "s", "--", STANDARD),
+    "CRL": Style("#253494", "^", "--", STANDARD),
+    "SAC+BC": Style("#1f78b4", "D", "--", STANDARD),
+    "FQL": Style("#7570b3", "v", "--", STANDARD),
+    "SARSA": Style("#9e9ac8", "P", "--", STANDARD),
+    "1-step DQN": Style("#2b8cbe", "o", "--", STANDARD),
+    # horizon reduction: reds and oranges, solid
+    "n-SAC+BC": Style("#fd8d3c", "s", "-", REDUCED),
+    "HFBC": Style("#fdae6b", "^", "-", REDUCED),
+    "HIQL": Style("#d94801", "v", "-", REDUCED),
+    "SHARSA": Style("#cb181d", "o", "-", REDUCED),
+    "double SHARSA": Style("#67000d", "D", "-", REDUCED),
+    "SHARSA (κ 0.7)": Style("#fb6a4a", "X", "-", REDUCED),
+    "n-step DQN": Style("#e6550d", "s", "-", REDUCED),
+}
+# The same method under the name of its setting (table singletask's default SHARSA).
+METHOD_ALIASES = {"SHARSA (κ 0.5)": "SHARSA"}
+DEFAULT_STYLE = Style("#4d4d4d", "o", "-", DEFAULT)
+# Variants that are not methods (an ablation's change, a network family), per family: shades
+# no method has, one per variant of a figure.
+VARIANT_COLOURS = {STANDARD: ["#1b9e77", "#66a61e", "#88419d", "#02818a", "#8c96c6", "#006d2c",
+                              "#4eb3d3", "#810f7c"],
+                   REDUCED: ["#fec44f", "#e7298a", "#993404", "#fa9fb5", "#ae017e", "#cc4c02"]}
+VARIANT_MARKERS = ["^", "v", "s", "D", "P", "X", "<", ">"]
 
 
 def style():
-    sns.set_theme(style="whitegrid", context="notebook", font_scale=0.95)
+    """The workbook's matplotlib look: seaborn's white grid at paper size (text readable on a
+    page-wide figure)."""
+    sns.set_theme(style="whitegrid", context="paper", font_scale=0.95)
+    plt.rcParams.update({"axes.titlesize": 8, "axes.labelsize": 8, "xtick.labelsize": 7,
+                         "ytick.labelsize": 7, "legend.fontsize": 7, "legend.frameon": False})
 
 
-# --------------------------------------------------------------------------------------------
-# Methods: one colour per method, standard (flat) methods and horizon reduction apart
-# --------------------------------------------------------------------------------------------
-
-# Standard methods in cool colours, horizon reduction in warm ones (as the paper's figures).
-_FLAT_COLOURS = ["#4C72B0", "#64B5CD", "#8172B3", "#55A868", "#937860"]
-_REDUCED_COLOURS = ["#C44E52", "#DD8452", "#DA8BC3", "#E8A33D", "#B5493B"]
+def method_style(label: str) -> Style | None:
+    """The style of a method by the name figures show (``'SHARSA'``, ``'flow BC'``), or None."""
+    return METHOD_STYLES.get(METHOD_ALIASES.get(label, label))
 
 
-def method_palette(methods) -> dict:
-    """``{method: colour}``: standard (flat) methods blue-green, horizon reduction red-orange."""
-    from hr.tables import FLAT_METHODS
+def styles_for(labels: Sequence[str], default: Sequence[str] = (), family: str = STANDARD,
+               methods: Mapping[str, str] | None = None) -> dict[str, Style]:
+    """``{label: Style}`` for the labels of one figure: a method's own style (``methods`` maps
+    a label to the method it names, e.g. ``{'16-step DQN': 'n-step DQN'}``), the default's
+    grey for the labels in ``default``, and for every other label a variant style of
+    ``family`` (:data:`STANDARD` or :data:`REDUCED`), each its own."""
+    out: dict[str, Style] = {}
+    k = 0
+    for label in dict.fromkeys(labels):
+        st = method_style((methods or {}).get(label, label))
+        if label in default:
+            out[label] = DEFAULT_STYLE
+        elif st is not None:
+            out[label] = st
+        else:
+            cols = VARIANT_COLOURS[family]
+            out[label] = Style(cols[k % len(cols)], VARIANT_MARKERS[k % len(VARIANT_MARKERS)],
+                               "--" if family == STANDARD else "-", VARIANT)
+            k += 1
+    return out
 
-    flat = [m for m in methods if m in FLAT_METHODS]
-    other = [m for m in methods if m not in FLAT_METHODS]
-    pal = {m: _FLAT_COLOURS[i % len(_FLAT_COLOURS)] for i, m in enumerate(flat)}
-    pal.update({m: _REDUCED_COLOURS[i % len(_REDUCED_COLOURS)] for i, m in enumerate(other)})
-    return pal
+
+def method_order(methods) -> list[str]:
+    """Method keys (``'sacbc'``) in the paper's order (:data:`hr.tables.METHOD_LABELS`)."""
+    from hr.tables import METHOD_LABELS
+
+    paper = {m: i for i, m in enumerate(METHOD_LABELS)}
+    return sorted(dict.fromkeys(methods), key=lambda m: (paper.get(m, len(paper)), m))
 
 
 def labelled_methods(df: pd.DataFrame, methods=None):
-    """``(frame, order, palette)``: the rows of ``methods`` (default: every method of ``df``, in
+    """``(frame, order, styles)``: the rows of ``methods`` (default: every method of ``df``, in
     the paper's order) with a ``label`` column (the method's name as the paper writes it), the
-    labels in that order, and ``{label: colour}``."""
-    from hr.tables import METHOD_LABELS, method_label
+    labels in that order, and ``{label: Style}``."""
+    from hr.tables import method_label
 
-    paper_order = {m: i for i, m in enumerate(METHOD_LABELS)}
-    default = sorted(set(df["method"]), key=lambda m: (paper_order.get(m, len(paper_order)), m))
-    methods = [m for m in (methods or default) if m in set(df["method"])]
+    methods = [m for m in (methods or method_order(set(df["method"]))) if m in set(df["method"])]
     df = df[df["method"].isin(methods)].copy()
     df["label"] = df["method"].map(method_label)
     order = [method_label(m) for m in methods]
-    pal = {method_label(m): c for m, c in method_palette(methods).items()}
-    return df, order, pal
+    return df, order, styles_for(order)
+
+
+# --------------------------------------------------------------------------------------------
+# Axes, panels, legend
+# --------------------------------------------------------------------------------------------
+
+
+def short_number(v: float) -> str:
+    """``20000 -> '20K'``, ``2_500_000 -> '2.5M'``, ``1e9 -> '1B'``, ``180_000 -> '180K'``."""
+    v = float(v)
+    for scale, unit in ((1e9, "B"), (1e6, "M"), (1e3, "K")):
+        if abs(v) >= scale:
+            return f"{float(f'{v / scale:.3g}'):g}{unit}"
+    return f"{v:g}"
+
+
+def steps_axis(ax, label: str = "gradient steps") -> None:
+    """An x axis of training steps: at most five ticks, read ``0, 5K, 10K``."""
+    ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: short_number(v)))
+    ax.set_xlabel(label)
+
+
+def log_count_axis(ax, values, label: str) -> None:
+    """A log x axis of counts (dataset sizes, parameters): ticks at the values when they are
+    few and far apart, else at 1, 2 and 5 times the powers of ten; read ``0.1M``, ``180K``."""
+    values = sorted(set(float(v) for v in values if v > 0))
+    ax.set_xscale("log")
+    ax.minorticks_off()
+    apart = all(b / a >= 2.5 for a, b in zip(values, values[1:]))
+    if values and apart and len(values) <= 6:
+        ax.set_xticks(values)
+    else:
+        ax.xaxis.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: short_number(v)))
+    if values:
+        lo, hi = values[0], values[-1]
+        pad = (hi / lo) ** 0.08 if hi > lo else 1.5
+        ax.set_xlim(lo / pad, hi * pad)
+    ax.set_xlabel(label)
+
+
+def percent_axis(ax, label: str = "") -> None:
+    """A success axis in percent, 0 to 100, with room for the markers at 0 and 100."""
+    ax.set_ylim(-4, 104)
+    ax.set_yticks([0, 25, 50, 75, 100])
+    ax.set_ylabel(label)
+
+
+def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex: bool = False,
+               width: float | None = None, row_height: float = ROW_HEIGHT):
+    """``(fig, axes)``: ``n`` panels wrapping at ``ncols`` a row, each row ``row_height`` inches
+    of a ``width``-inch figure (default: the page width for 3 or more panels a row, less for
+    fewer); unused cells are hidden."""
+    cols = max(1, min(n, ncols))
+    rows = math.ceil(n / cols)
+    if width is None:
+        width = PAGE_WIDTH if cols >= 3 else {1: 3.6, 2: 5.4}[cols]
+    fig, axes = plt.subplots(rows, cols, figsize=(width, row_height * rows), squeeze=False,
+                             sharey=sharey, sharex=sharex)
+    flat = list(axes.ravel())
+    for ax in flat[n:]:
+        ax.set_visible(False)
+    return fig, flat[:n]
+
+
+def spread_note(n_seeds: int) -> str:
+    """What the figure's spread is, for its caption line."""
+    if n_seeds >= MIN_SEEDS_FOR_SPREAD:
+        return f"mean and 95% interval of the mean over {n_seeds} seeds"
+    if n_seeds == 2:
+        return "mean of 2 seeds, small points: each seed (no interval from fewer than 3 seeds)"
+    return "1 seed (no spread)"
+
+
+def finish(fig, styles: Mapping[str, Style] | None = None, note: str | None = None,
+           ncol: int | None = None):
+    """Lay the figure out with its one legend (``styles``: the labels it names, in order) above
+    the panels and a caption line ``note`` below them."""
+    fig.tight_layout(pad=0.4, h_pad=0.8, w_pad=0.6)
+    if styles:
+        handles = [matplotlib.lines.Line2D([], [], markerfacecolor="none", markersize=5, lw=1.3,
+                                           label=lab, **st.line_kw()) for lab, st in styles.items()]
+        ncol = ncol or min(len(handles), 4)
+        fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=ncol,
+                   frameon=False, fontsize=7, handlelength=2.6, columnspacing=1.2)
+    if note:
+        fig.text(0.5, -0.01, note, ha="center", va="top", fontsize=6.5, color="#444444", wrap=True)
+    return fig
+
+
+# --------------------------------------------------------------------------------------------
+# Plot kinds
+# --------------------------------------------------------------------------------------------
+
+
+def seed_count(df: pd.DataFrame, by: Sequence[str]) -> int:
+    """The fewest rows of any group of ``df`` by ``by`` (the seeds behind each drawn mean)."""
+    if df.empty:
+        return 0
+    return int(df.groupby(list(by)).size().min())
+
+
+def seed_interval(values) -> float:
+    """Half-width of the normal-approximation 95% interval of the mean of ``values`` over seeds,
+    ``1.96 * std / sqrt(n)`` (NaNs dropped); 0 for fewer than 2 values."""
+    v = np.asarray(values, float)
+    v = v[~np.isnan(v)]
+    if len(v) < 2:
+        return 0.0
+    return float(1.96 * v.std(ddof=1) / math.sqrt(len(v)))
+
+
+def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
+          styles: Mapping[str, Style], markevery=None) -> int:
+    """One line per label of ``order`` (column ``by``): the mean of ``y`` at each ``x``, a 95%
+    band with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more, else the seeds as points. Lines are
+    drawn thickest first with hollow markers of their own shapes, so coinciding lines stay
+    visible. Returns the fewest seeds behind a point."""
+    n = seed_count(df[df[by].isin(order)], [by, x])
+    drawn = [lab for lab in order if (df[by] == lab).any()]
+    for k, label in enumerate(drawn):
+        sub = df[df[by] == label]
+        g = sub.groupby(x)[y]
+        mean = g.mean()
+        st = styles[label]
+        frac = k / max(len(drawn) - 1, 1)
+        ax.plot(mean.index, mean.values, lw=4.2 - 3.0 * frac, markersize=9.0 - 5.0 * frac,
+                markerfacecolor="none", markeredgewidth=1.2, zorder=2 + k, markevery=markevery,
+                label=label, **st.line_kw())
+        if n >= MIN_SEEDS_FOR_SPREAD:
+            half = g.agg(seed_interval)
+            ax.fill_between(mean.index, mean - half, mean + half, color=st.colour, alpha=0.15, lw=0,
+                            zorder=1)
+        elif n == 2:
+            xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
+            seeds = sub[sub[x].isin(xs)]
+            ax.scatter(seeds[x], seeds[y], s=7, color=st.colour, alpha=0.6, lw=0, zorder=2 + k)
+    return n
+
+
+def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Mapping[str, Style],
+         fmt: str = "{:.0f}", names: Mapping[str, str] | None = None) -> int:
+    """One bar per label of ``order`` (column ``x``): the mean of ``y``, labelled with its value
+    and drawn on a coloured base so that a bar at zero is seen; the seeds as black points; a
+    95% interval with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more; ``names`` renames tick labels.
+    Returns the fewest seeds behind a bar."""
+    order = [lab for lab in order if (df[x] == lab).any()]
+    n = seed_count(df[df[x].isin(order)], [x])
+    top = max(float(df[y].max()) if len(df) else 0.0, 1e-9)
+    for i, label in enumerate(order):
+        vals = df.loc[df[x] == label, y].to_numpy(float)
+        mean, st = float(np.mean(vals)), styles[label]
+        ax.bar(i, mean, width=0.7, color=st.colour, alpha=0.85, edgecolor=st.colour, lw=0.8, zorder=2)
+        ax.plot([i - 0.35, i + 0.35], [0, 0], color=st.colour, lw=3, solid_capstyle="butt", zorder=3)
+        half = seed_interval(vals) if n >= MIN_SEEDS_FOR_SPREAD else 0.0
+        if half:
+            ax.errorbar(i, mean, yerr=half, color="k", lw=0.8, capsize=2, zorder=4)
+        if len(vals) > 1 or n < MIN_SEEDS_FOR_SPREAD:
+            offsets = np.linspace(-0.15, 0.15, len(vals)) if len(vals) > 1 else np.zeros(1)
+            ax.scatter(i + offsets, vals, s=6, color="k", alpha=0.7, lw=0, zorder=5)
+        ax.annotate(fmt.format(mean), (i, max(mean + half, float(vals.max()))), xytext=(0, 2),
+                    textcoords="offset points", ha="center", va="bottom", fontsize=6.5, zorder=6)
+    ax.set_xticks(range(len(order)))
+    ax.set_xticklabels([(names or {}).get(lab, lab) for lab in order], rotation=35, ha="right",
+                       rotation_mode="anchor", fontsize=6.5)
+    ax.set_xlim(-0.6, len(order) - 0.4)
+    ax.margins(y=0.12)
+    ax.set_ylim(bottom=min(0.0, -0.02 * top))
+    ax.grid(axis="x", visible=False)
+    return n
 
 
 # --------------------------------------------------------------------------------------------
@@ -57,93 +318,83 @@ def labelled_methods(df: pd.DataFrame, methods=None):
 # of hr.sweep.load_evals), horizon reduction as the reference.
 # --------------------------------------------------------------------------------------------
 
-REFERENCE_COLOUR = "#1f5fbf"  # the paper's blue line: horizon reduction
+
+def _panels_by_task(panels: Mapping[str, Sequence[str]], tasks) -> list[tuple[str, str, list[str]]]:
+    return [(title if len(tasks) == 1 else f"{title}: {task}", task, list(labels))
+            for task in tasks for title, labels in panels.items()]
 
 
-def _variant_palette(labels) -> dict:
-    cols = sns.color_palette("flare", max(len(labels), 2))
-    return {lab: cols[i] for i, lab in enumerate(labels)}
-
-
-def variant_curves(evals: pd.DataFrame, rows: dict, tasks=None, reference=(), value: str = "success"):
-    """Training curves of variants: one row of panels per entry of ``rows`` (``{title: [variant
-    labels]}``), one column per task; mean and 95% CI over seeds (and dataset sizes, if
-    several). ``reference`` variants (horizon reduction) are drawn dashed blue in every panel."""
-    df = evals.copy()
-    df[value] = 100 * df[value]
-    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
-    rows = {t: [v for v in labs if v in set(df["variant"])] for t, labs in rows.items()}
-    rows = {t: labs for t, labs in rows.items() if labs}
-    if not rows or not tasks:
-        raise ValueError("variant_curves: no evaluations for the requested variants")
-    reference = [v for v in reference if v in set(df["variant"])]
-    fig, axes = plt.subplots(len(rows), len(tasks), figsize=(4.2 * len(tasks) + 2.4, 2.9 * len(rows)),
-                             squeeze=False, sharey=True)
-    ref_styles = ["--", ":", "-."]
-    for i, (title, labels) in enumerate(rows.items()):
-        pal = _variant_palette(labels)
-        for j, task in enumerate(tasks):
-            ax = axes[i][j]
-            sub = df[(df["task"] == task) & df["variant"].isin(labels)]
-            if len(sub):
-                sns.lineplot(sub, x="step", y=value, hue="variant", hue_order=labels, palette=pal,
-                             errorbar=CI, seed=0, ax=ax, legend=False)
-            for k, ref in enumerate(reference):
-                r = df[(df["task"] == task) & (df["variant"] == ref)]
-                if len(r):
-                    sns.lineplot(r, x="step", y=value, color=REFERENCE_COLOUR, errorbar=CI, seed=0,
-                                 ax=ax, linestyle=ref_styles[k % len(ref_styles)], legend=False)
-            ax.set_ylim(-3, 103)
-            ax.set_title(f"{title}: {task}" if len(tasks) > 1 else title, fontsize=9)
-            ax.set_xlabel("gradient steps" if i == len(rows) - 1 else "")
-            ax.set_ylabel("success (%)" if j == 0 else "")
-        handles = [matplotlib.lines.Line2D([], [], color=pal[lab], label=lab) for lab in labels]
-        handles += [matplotlib.lines.Line2D([], [], color=REFERENCE_COLOUR, label=ref,
-                                            linestyle=ref_styles[k % len(ref_styles)])
-                    for k, ref in enumerate(reference)]
-        axes[i][-1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1), frameon=False,
-                           fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def variant_bars(points: pd.DataFrame, groups: dict, value: str = "success", reference=(), tasks=None,
-                 ylabel: str = "success (%), last three evaluations"):
-    """Success per variant as bars: one panel per entry of ``groups`` (``{title: [variant
-    labels]}``) and one row of panels per task; bar = mean over seeds with its 95% bootstrap
-    CI, dots = the seeds. ``reference`` variants (horizon reduction) are added to every panel
-    as blue bars. ``points``: one row per run with a ``variant`` column (e.g.
-    :func:`hr.tables.last_k_average` with ``variant`` among its keys)."""
-    df = points.copy()
-    df[value] = 100 * df[value]
+def _variant_setup(df, panels, tasks, reference, default_labels, default, family):
     have = set(df["variant"])
-    groups = {t: [v for v in labs if v in have] for t, labs in groups.items()}
-    groups = {t: labs for t, labs in groups.items() if labs}
+    panels = {t: [v for v in labs if v in have] for t, labs in panels.items()}
+    panels = {t: labs for t, labs in panels.items() if labs}
     reference = [v for v in reference if v in have]
     tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
-    if not groups or not tasks:
+    labels = [v for labs in panels.values() for v in labs] + reference
+    styles = styles_for(labels, default=default_labels, family=family)
+    legend = {}
+    for lab, st in styles.items():
+        name = default if (lab in default_labels and default) else lab
+        legend.setdefault(name, st)
+    return panels, reference, tasks, styles, legend
+
+
+def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tasks=None, reference=(),
+                   default_labels: Sequence[str] = (), default: str | None = None, family: str = STANDARD,
+                   value: str = "success", note: str | None = None):
+    """Training curves of variants: one panel per entry of ``panels`` (``{title: [variant
+    labels]}``) and task, wrapping at four a row; ``reference`` variants (horizon reduction)
+    in every panel. The labels of ``default_labels`` are drawn as the default (one legend entry,
+    ``default``); methods in their own style, other variants in shades of ``family``."""
+    df = evals.copy()
+    df[value] = 100 * df[value]
+    panels, reference, tasks, styles, legend = _variant_setup(df, panels, tasks, reference,
+                                                              default_labels, default, family)
+    if not panels or not tasks:
+        raise ValueError("variant_curves: no evaluations for the requested variants")
+    cells = _panels_by_task(panels, tasks)
+    fig, axes = panel_grid(len(cells))
+    n = []
+    for ax, (title, task, labels) in zip(axes, cells):
+        order = [*labels, *[r for r in reference if r not in labels]]
+        sub = df[(df["task"] == task) & df["variant"].isin(order)]
+        n.append(lines(ax, sub, "step", value, "variant", order, styles))
+        percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col() else "")
+        steps_axis(ax)
+        ax.set_title(title)
+    return finish(fig, legend, note=_join(spread_note(min(n)), note))
+
+
+def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], value: str = "success",
+                 reference=(), tasks=None, ylabel: str = "success (%), last three evaluations",
+                 default_labels: Sequence[str] = (), default: str | None = None, family: str = STANDARD,
+                 note: str | None = None):
+    """Success per variant as bars: one panel per entry of ``panels`` (``{title: [variant
+    labels]}``) and task, wrapping at four a row; ``reference`` variants added to every panel.
+    Bars are labelled under the axis, so the figure has no legend; styles as
+    :func:`variant_curves`. ``points``: one row per run with a ``variant`` column."""
+    df = points.copy()
+    df[value] = 100 * df[value]
+    panels, reference, tasks, styles, _ = _variant_setup(df, panels, tasks, reference, default_labels,
+                                                         default, family)
+    if not panels or not tasks:
         raise ValueError("variant_bars: no points for the requested variants")
-    width = max(len(labs) + len(reference) for labs in groups.values())
-    fig, axes = plt.subplots(len(tasks), len(groups), squeeze=False, sharey=True,
-                             figsize=(max(2.4, 0.75 * width + 0.9) * len(groups) + 0.4, 3.5 * len(tasks)))
-    for i, task in enumerate(tasks):
-        for j, (title, labels) in enumerate(groups.items()):
-            ax = axes[i][j]
-            order = [*labels, *[r for r in reference if r not in labels]]
-            pal = {**_variant_palette(labels), **{r: REFERENCE_COLOUR for r in reference}}
-            if labels:
-                pal[labels[0]] = "#9a9a9a"  # the first of a group: the default it is compared with
-            sub = df[(df["task"] == task) & df["variant"].isin(order)]
-            sns.barplot(sub, x="variant", y=value, order=order, hue="variant", hue_order=order,
-                        palette=pal, errorbar=CI, seed=0, capsize=0.15, ax=ax, legend=False)
-            sns.stripplot(sub, x="variant", y=value, order=order, color="k", size=3, alpha=0.6,
-                          ax=ax, legend=False)
-            ax.set_ylim(0, 103)
-            ax.set_title(title if len(tasks) == 1 else f"{title}: {task}", fontsize=9)
-            ax.set_xlabel("")
-            ax.set_ylabel(ylabel if j == 0 else "")
-            ax.tick_params(axis="x", labelrotation=35, labelsize=8)
-            for tick in ax.get_xticklabels():
-                tick.set_ha("right")
-    fig.tight_layout()
-    return fig
+    # the default under its name in a panel: marked as the default
+    names = {lab: lab if "default" in lab else f"{lab} (default)" for lab in default_labels}
+    cells = _panels_by_task(panels, tasks)
+    fig, axes = panel_grid(len(cells))
+    n = []
+    for ax, (title, task, labels) in zip(axes, cells):
+        order = [*labels, *[r for r in reference if r not in labels]]
+        sub = df[(df["task"] == task) & df["variant"].isin(order)]
+        n.append(bars(ax, sub, "variant", value, order, styles, names=names))
+        ax.set_ylabel(ylabel if ax.get_subplotspec().is_first_col() else "")
+        ax.set_title(title)
+    top = max(float(df[value].max()), 10.0)  # percent: a scale of at least 0 to 10
+    for ax in axes:
+        ax.set_ylim(-0.02 * top, 1.18 * top)
+    return finish(fig, note=_join(spread_note(min(n)), note))
+
+
+def _join(*parts) -> str:
+    return "; ".join(p for p in parts if p)

@@ -13,12 +13,9 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 
-import matplotlib.pyplot as plt
 import pandas as pd
-import seaborn as sns
 
-from hr import tables
-from hr.plotting import CI, labelled_methods
+from hr import plotting, tables
 from hr.sweep import Run, expand
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
@@ -189,94 +186,68 @@ def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
 
 
 # --------------------------------------------------------------------------------------------
-# Figures. Inputs are the frames of hr.sweep.load_evals and hr.tables.last_k_average.
+# Figures. Inputs are the frames of hr.sweep.load_evals and hr.tables.last_k_average; every
+# method in its style of hr.plotting.METHOD_STYLES.
 # --------------------------------------------------------------------------------------------
 
 
-def _size_axis(ax, sizes):
-    sizes = sorted(set(int(s) for s in sizes))
-    ax.set_xscale("log")
-    ax.set_xticks(sizes)
-    ax.set_xticklabels([tables.size_label(s) for s in sizes])
-    ax.minorticks_off()
-    ax.set_xlabel("dataset size (transitions)")
+def _tasks(df, tasks):
+    return [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
 
 
 def scaling(points: pd.DataFrame, methods=None, tasks=None, value: str = "success",
             ylabel: str = "success (%), last three evaluations"):
-    """Success against dataset size (log scale), one panel per task, one line per method:
-    mean and 95% bootstrap CI over seeds. ``points``: one row per run (task, method, size,
+    """Success against dataset size (log scale), one panel per task, one line per method (mean
+    over seeds, a 95% interval from 3 seeds). ``points``: one row per run (task, method, size,
     seed, value), e.g. from :func:`hr.tables.last_k_average`."""
-    df, order, pal = labelled_methods(points, methods)
+    df, order, styles = plotting.labelled_methods(points, methods)
     if df.empty:
         raise ValueError("scaling: no points for the requested methods")
     df[value] = 100 * df[value]
-    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.3 * len(tasks) + 1.6, 3.4), squeeze=False)
-    for ax, task in zip(axes[0], tasks):
+    tasks = _tasks(df, tasks)
+    fig, axes = plotting.panel_grid(len(tasks))
+    n = []
+    for ax, task in zip(axes, tasks):
         sub = df[df["task"] == task]
-        sns.lineplot(sub, x="size", y=value, hue="label", hue_order=order, palette=pal, marker="o",
-                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
-        _size_axis(ax, sub["size"])
-        ax.set_ylim(-3, 103)
+        n.append(plotting.lines(ax, sub, "size", value, "label", order, styles))
+        plotting.log_count_axis(ax, sub["size"], "dataset size (transitions)")
+        plotting.percent_axis(ax, ylabel if ax.get_subplotspec().is_first_col() else "")
         ax.set_title(task)
-        ax.set_ylabel(ylabel if ax is axes[0][0] else "")
-    leg = axes[0][-1].get_legend()
-    if leg is not None:
-        leg.set_title("")
-        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
-    fig.tight_layout()
-    return fig
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
 
 
 def training_curves(evals: pd.DataFrame, methods=None, tasks=None, value: str = "success"):
-    """Success against gradient steps: one row of panels per task, one panel per dataset size,
-    one line per method (mean and 95% CI over seeds). ``evals``: :func:`hr.sweep.load_evals`."""
-    df, order, pal = labelled_methods(evals, methods)
+    """Success against gradient steps: one panel per task and dataset size (wrapping at four a
+    row), one line per method. ``evals``: :func:`hr.sweep.load_evals`."""
+    df, order, styles = plotting.labelled_methods(evals, methods)
     if df.empty:
         raise ValueError("training_curves: no evaluations for the requested methods")
     df[value] = 100 * df[value]
-    tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
-    sizes = sorted(set(int(s) for s in df["size"]))
-    fig, axes = plt.subplots(len(tasks), len(sizes), figsize=(3.6 * len(sizes) + 1.6, 3.0 * len(tasks)),
-                             squeeze=False, sharey=True)
-    for i, task in enumerate(tasks):
-        for j, size in enumerate(sizes):
-            ax = axes[i][j]
-            sub = df[(df["task"] == task) & (df["size"] == size)]
-            if len(sub):
-                sns.lineplot(sub, x="step", y=value, hue="label", hue_order=order, palette=pal,
-                             errorbar=CI, seed=0, ax=ax, legend=(i == 0 and j == len(sizes) - 1))
-            ax.set_title(f"{task}, {tables.size_label(size)}", fontsize=9)
-            ax.set_ylim(-3, 103)
-            ax.set_xlabel("gradient steps" if i == len(tasks) - 1 else "")
-            ax.set_ylabel("success (%)" if j == 0 else "")
-    leg = axes[0][-1].get_legend()
-    if leg is not None:
-        leg.set_title("")
-        sns.move_legend(axes[0][-1], "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
-    fig.tight_layout()
-    return fig
+    cells = [(task, size) for task in _tasks(df, tasks) for size in sorted(set(int(s) for s in df["size"]))
+             if ((df["task"] == task) & (df["size"] == size)).any()]
+    fig, axes = plotting.panel_grid(len(cells))
+    n = []
+    for ax, (task, size) in zip(axes, cells):
+        sub = df[(df["task"] == task) & (df["size"] == size)]
+        n.append(plotting.lines(ax, sub, "step", value, "label", order, styles))
+        plotting.steps_axis(ax)
+        plotting.percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col() else "")
+        ax.set_title(f"{task}, {tables.size_label(size)}")
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
 
 
 def teaser(points: pd.DataFrame, methods=None, value: str = "success"):
     """The aggregate: success averaged over the tasks against dataset size, standard methods
-    dashed and horizon reduction solid (mean and 95% CI over seeds of the task average)."""
-    df, order, pal = labelled_methods(points, methods)
+    dashed and horizon reduction solid (mean over seeds of the task average)."""
+    df, order, styles = plotting.labelled_methods(points, methods)
     if df.empty:
         raise ValueError("teaser: no points for the requested methods")
     n_tasks = df["task"].nunique()
     agg = df.groupby(["method", "label", "size", "seed"], as_index=False)[value].mean()
     agg[value] = 100 * agg[value]
-    dashes = {lab: (4, 2) if m in tables.FLAT_METHODS else "" for m, lab in zip(agg["method"], agg["label"])}
-    fig, ax = plt.subplots(figsize=(5.8, 3.8))
-    sns.lineplot(agg, x="size", y=value, hue="label", hue_order=order, palette=pal, style="label",
-                 style_order=order, dashes=dashes, marker="o", errorbar=CI, seed=0, ax=ax)
-    _size_axis(ax, agg["size"])
-    ax.set_ylim(-3, 103)
-    ax.set_ylabel(f"success (%), mean over {n_tasks} task{'s' if n_tasks > 1 else ''}")
-    ax.set_title("standard offline RL (dashed) vs horizon reduction (solid)", fontsize=10)
-    ax.get_legend().set_title("")
-    sns.move_legend(ax, "upper left", bbox_to_anchor=(1.02, 1), frameon=False)
-    fig.tight_layout()
-    return fig
+    fig, (ax,) = plotting.panel_grid(1)
+    n = plotting.lines(ax, agg, "size", value, "label", order, styles)
+    plotting.log_count_axis(ax, agg["size"], "dataset size (transitions)")
+    plotting.percent_axis(ax, f"success (%), mean over {n_tasks} task{'s' if n_tasks > 1 else ''}")
+    return plotting.finish(fig, styles, ncol=2, note="standard offline RL dashed, horizon reduction solid; "
+                           + plotting.spread_note(n))

@@ -9,10 +9,10 @@ methods are the reference (:func:`roles`).
 
 from __future__ import annotations
 
-from hr import tables
+from hr import plotting, tables
 from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
 
-__all__ = ["StudyConfig", "study_runs", "roles"]
+__all__ = ["StudyConfig", "study_runs", "roles", "curves", "bars"]
 
 
 def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:
@@ -23,3 +23,23 @@ def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:
     reference = [v for v in order if {r.agent for r in runs if r.variant == v} <= reduced]
     baseline = order[0]
     return baseline, [v for v in order if v != baseline and v not in reference], reference
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def curves(evals, baseline: str, ablations, reference, tasks=None):
+    """Figure ``flat_abl`` (rows 3-9): one panel per ablation, the default SAC+BC (grey) and the
+    changed one, horizon reduction in every panel."""
+    return plotting.variant_curves(evals, {v: [baseline, v] for v in ablations}, tasks=tasks,
+                                   reference=reference, default_labels=[baseline], default=baseline)
+
+
+def bars(points, baseline: str, ablations, reference, tasks=None):
+    """Success per ablation: the default (grey), the changed SAC+BC, horizon reduction."""
+    return plotting.variant_bars(points, {v: [baseline, v] for v in ablations}, reference=reference,
+                                 tasks=tasks, default_labels=[baseline], default=baseline)

@@ -1,6 +1,6 @@
 """The model-size ablation (``notebooks/model_size.ipynb``; figure ``sacbc_size``, rows 1-2 of
 ``flat_abl``): its ladder of networks, parameter counts read from the models themselves and its
-scaling figure. Its runs are variants of the data-scaling grid
+figures. Its runs are variants of the data-scaling grid
 (:func:`hr.studies.data_scaling.study_runs`).
 
 Paper, section 4 and appendix C ("Larger networks", "Transformers"): SAC+BC with wider and
@@ -23,12 +23,13 @@ import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from hr import plotting
 from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
 
 __all__ = ["StudyConfig", "study_runs", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
-           "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label", "family_of",
-           "architecture", "count_frame", "count_tables", "FAMILIES", "families",
-           "size_scaling"]
+           "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label",
+           "family_of", "architecture", "count_frame", "count_tables", "FAMILIES", "families",
+           "TRANSFORMER_NOTE", "note", "by_family", "sacbc_size", "flat_abl_size", "bars", "size_scaling"]
 
 # Appendix C: (T_r, T_l, T_k, T_n, T_m); the larger one ran with batch 256.
 PAPER_TRANSFORMERS = {"Transformer 3M": (2048, 16, 128, 4, 128),
@@ -244,50 +245,82 @@ def families(counts) -> list[str]:
 # --------------------------------------------------------------------------------------------
 
 
-def size_scaling(points, counts, families=None, tasks=None, reference=(),
-                 value: str = "success"):
+# What the numbers of a Transformer's label are (appendix C's (T_r, T_l, T_k, T_n, T_m)).
+TRANSFORMER_NOTE = ("Transformer (T_r, T_l, T_k, T_n, T_m): the input is projected to T_r = T_l x T_k "
+                    "units and split into T_l tokens of width T_k, then T_n blocks of 4-head attention "
+                    "and an MLP of width T_m")
+
+
+def note(counts) -> str | None:
+    """The figures' caption line for the networks in ``counts``: what a Transformer's numbers are."""
+    return TRANSFORMER_NOTE if "Transformer" in set(counts["family"]) else None
+
+
+def by_family(counts, order) -> dict[str, list[str]]:
+    """``{family: [variant labels in order]}`` of the SAC+BC networks (the references left out)."""
+    return {f: [v for v in order if v in set(counts[counts.family == f].variant)] for f in families(counts)
+            if f != "horizon reduction"}
+
+
+def sacbc_size(evals, counts, order, tasks=None, reference=()):
+    """Figure ``sacbc_size``: training curves of SAC+BC with the MLP ladder (every network if
+    there is no MLP), horizon reduction as the reference."""
+    fams = by_family(counts, order)
+    mlps = fams.get("MLP") or [v for labs in fams.values() for v in labs]
+    return plotting.variant_curves(evals, {"SAC+BC, MLP": mlps}, tasks=tasks, reference=reference,
+                                   note=note(counts))
+
+
+def flat_abl_size(evals, counts, order, tasks=None, reference=()):
+    """Rows 1-2 of figure ``flat_abl``: MLPs and ResMLPs, then Transformers."""
+    fams = by_family(counts, order)
+    panels = {"MLP / ResMLP": fams.get("MLP", []) + fams.get("ResMLP", []),
+              "Transformer": fams.get("Transformer", [])}
+    return plotting.variant_curves(evals, {k: v for k, v in panels.items() if v}, tasks=tasks,
+                                   reference=reference, note=note(counts))
+
+
+def bars(points, counts, order, tasks=None, reference=()):
+    """Success per network, one panel per family, horizon reduction beside each."""
+    return plotting.variant_bars(points, by_family(counts, order), reference=reference, tasks=tasks,
+                                 note=note(counts))
+
+
+def size_scaling(points, counts, families=None, tasks=None, reference=(), value: str = "success"):
     """Success against parameter count (log x), one line per network family, one panel per task
-    (figure ``sacbc_size`` as a scaling curve). ``points``: one row per run with ``variant``;
-    ``counts``: ``variant, family, params`` (the parameter counts, read from the models);
-    ``reference`` variants are horizontal blue lines (their mean over seeds) over a band
-    spanning their seeds."""
-    import matplotlib.pyplot as plt
-    import seaborn as sns
-
-    from hr.plotting import CI, REFERENCE_COLOUR
-
-    df = points.merge(counts[["variant", "family", "params"]], on="variant", how="inner")
+    (figure ``sacbc_size`` as a scaling curve). ``points``: one row per run with ``task`` and
+    ``variant``; ``counts``: ``task, variant, family, params`` (:func:`count_frame`);
+    ``reference`` variants are horizontal lines in their method's style at their mean over
+    seeds."""
+    df = points.merge(counts[["task", "variant", "family", "params"]], on=["task", "variant"], how="inner")
     if df.empty:
         raise ValueError("size_scaling: no points for the counted variants")
     df[value] = 100 * df[value]
-    families = [f for f in (families or list(dict.fromkeys(counts["family"]))) if f in set(df["family"])]
+    fams = [f for f in (families or list(dict.fromkeys(counts["family"])))
+            if f in set(df["family"]) and f != "horizon reduction"]
     tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
-    fig, axes = plt.subplots(1, len(tasks), figsize=(4.6 * len(tasks) + 2.0, 3.6), squeeze=False)
-    pal = dict(zip(families, sns.color_palette("Set2", max(len(families), 3))))
-    for ax, task in zip(axes[0], tasks):
-        sub = df[(df["task"] == task) & df["family"].isin(families)]
-        sns.lineplot(sub, x="params", y=value, hue="family", hue_order=families, palette=pal, marker="o",
-                     errorbar=CI, seed=0, ax=ax, legend=ax is axes[0][-1])
-        for k, ref in enumerate(reference):
-            r = points[(points["task"] == task) & (points["variant"] == ref)][value] * 100
+    styles = plotting.styles_for(fams)
+    ref_styles = plotting.styles_for(list(reference))
+    fig, axes = plotting.panel_grid(len(tasks))
+    n = []
+    for ax, task in zip(axes, tasks):
+        sub = df[(df["task"] == task) & df["family"].isin(fams)]
+        n.append(plotting.lines(ax, sub, "params", value, "family", fams, styles))
+        for k, ref in enumerate(reference):  # thickest first: coinciding references stay visible
+            r = 100 * points[(points["task"] == task) & (points["variant"] == ref)][value]
             if len(r):
-                m = float(r.mean())
-                lo, hi = (float(r.min()), float(r.max())) if len(r) > 1 else (m, m)
-                ax.axhline(m, color=REFERENCE_COLOUR, ls=["--", ":", "-."][k % 3], lw=1.5,
-                           label=f"{ref} (reference)")
-                ax.axhspan(lo, hi, color=REFERENCE_COLOUR, alpha=0.08, lw=0)
-        ax.set_xscale("log")
-        ticks = sorted(set(int(p) for p in sub["params"]))
-        ax.set_xticks(ticks)
-        ax.set_xticklabels([count_label(t) for t in ticks], rotation=35, ha="right", fontsize=8)
-        ax.minorticks_off()
-        ax.set_ylim(-3, 103)
+                st = ref_styles[ref]
+                ax.axhline(float(r.mean()), color=st.colour, ls=st.linestyle, zorder=1,
+                           lw=3.2 - 1.8 * k / max(len(reference) - 1, 1))
+                if len(r) < plotting.MIN_SEEDS_FOR_SPREAD:
+                    for v in r:
+                        ax.axhline(float(v), color=st.colour, ls=":", lw=0.7, alpha=0.5, zorder=1)
+                else:
+                    half = plotting.seed_interval(r)
+                    ax.axhspan(r.mean() - half, r.mean() + half, color=st.colour, alpha=0.1, lw=0)
+        plotting.log_count_axis(ax, sub["params"], "parameters (with target networks)")
+        plotting.percent_axis(ax, "success (%), last three evaluations" if ax.get_subplotspec().is_first_col()
+                              else "")
         ax.set_title(task)
-        ax.set_xlabel("parameters (with target networks)")
-        ax.set_ylabel("success (%), last three evaluations" if ax is axes[0][0] else "")
-    handles, labels = axes[0][-1].get_legend_handles_labels()
-    if axes[0][-1].get_legend() is not None:
-        axes[0][-1].get_legend().remove()
-    axes[0][-1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1), frameon=False, fontsize=8)
-    fig.tight_layout()
-    return fig
+    legend = {**styles, **ref_styles}
+    return plotting.finish(fig, legend, note="; ".join(x for x in (plotting.spread_note(min(n)), note(counts)) if x))

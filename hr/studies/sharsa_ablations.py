@@ -14,14 +14,18 @@ import dataclasses
 
 import pandas as pd
 
+from hr import plotting
 from hr.studies.data_scaling import StudyConfig, study_runs
 
-__all__ = ["StudyConfig", "study_runs", "GROUPS", "label_runs", "panels", "label_evals"]
+__all__ = ["StudyConfig", "study_runs", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
+           "bars", "curves"]
 
 # The three ablations, each a panel; the first label of a panel is the default it is compared with.
 GROUPS = {"value learning": ["SARSA", "IQL κ=0.7", "IQL κ=0.9"],
           "high-level policy extraction": ["rejection sampling", "DDPG+BC (Gaussian)", "FQL (flow)"],
           "value loss": ["BCE", "regression"]}
+# The default SHARSA, named after its choice in each panel: one legend entry.
+DEFAULT = "SHARSA default (SARSA, rejection sampling, BCE)"
 
 
 def label_runs(cfg: StudyConfig) -> dict[str, list[str]]:
@@ -41,3 +45,22 @@ def label_evals(runs_evals: pd.DataFrame, by_label: dict[str, list[str]]) -> pd.
     """One copy of a run's evaluation rows per label that names it, ``variant`` set to it."""
     return pd.concat([runs_evals[runs_evals.run.isin(ids)].assign(variant=label)
                       for label, ids in by_label.items()], ignore_index=True)
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def bars(points, groups, tasks=None):
+    """Figure ``sharsa_abl``: one panel per ablation, the default SHARSA (grey) first."""
+    return plotting.variant_bars(points, groups, tasks=tasks, default_labels=[g[0] for g in groups.values()],
+                                 default=DEFAULT, family=plotting.REDUCED)
+
+
+def curves(evals, groups, tasks=None):
+    """The training curves of figure ``sharsa_abl``: one panel per ablation."""
+    return plotting.variant_curves(evals, groups, tasks=tasks, default_labels=[g[0] for g in groups.values()],
+                                   default=DEFAULT, family=plotting.REDUCED)

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import dataclasses
 
-from hr import tables
+from hr import plotting, tables
 from hr.studies.data_scaling import StudyConfig, study_runs
 from hr.sweep import Run
 
 __all__ = ["StudyConfig", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
-           "method_groups"]
+           "method_groups", "bars", "curves"]
 
 # Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
 # appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
@@ -46,3 +46,27 @@ def method_groups(cfg: StudyConfig) -> tuple[list[str], list[str]]:
     flat = [v for v in cfg.variants if not any(m in tables.HORIZON_REDUCTION_METHODS
                                               for m in cfg.variants[v].get("methods", cfg.methods))]
     return flat, [v for v in cfg.variants if v not in flat]
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# Figures
+# --------------------------------------------------------------------------------------------
+
+
+def _panels(cfg: StudyConfig) -> dict[str, list[str]]:
+    flat, reduced = method_groups(cfg)
+    return {k: v for k, v in (("standard", flat), ("horizon reduction", reduced)) if v}
+
+
+def bars(points, cfg: StudyConfig):
+    """Success per method at ``early_step``: the standard methods in one panel, horizon
+    reduction in the other, every method in its style."""
+    return plotting.variant_bars(points, _panels(cfg), tasks=list(cfg.tasks),
+                                 ylabel=f"success (%) at step {plotting.short_number(cfg.early_step)}")
+
+
+def curves(evals, cfg: StudyConfig):
+    """Success at every evaluation, the standard methods in one panel, horizon reduction in the other."""
+    return plotting.variant_curves(evals, _panels(cfg), tasks=list(cfg.tasks))

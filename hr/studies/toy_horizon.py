@@ -33,13 +33,11 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-import seaborn as sns
 
-from hr import provenance
+from hr import plotting, provenance
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
-from hr.plotting import CI
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
 
@@ -507,11 +505,12 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
 # --------------------------------------------------------------------------------------------
 
 
-def toy_env(lock, ax=None, cols: int = 32):
+def toy_env(lock, cols: int = 32):
     """The combination lock drawn as its chain: positions in reading order (snake layout),
     each cell coloured by its answer action, the start and goal marked."""
     H = lock.horizon
     answers = np.asarray(lock.answers).astype(float)
+    cols = min(cols, H)
     rows = int(np.ceil(H / cols))
     grid = np.full((rows, cols), np.nan)
     coords = []
@@ -520,50 +519,58 @@ def toy_env(lock, ax=None, cols: int = 32):
         c = c if r % 2 == 0 else cols - 1 - c
         grid[r, c] = answers[k]
         coords.append((r, c))
-    if ax is None:
-        _, ax = plt.subplots(figsize=(min(12, cols * 0.35), rows * 0.35 + 1.2))
-    cmap = matplotlib.colors.ListedColormap(["#4C72B0", "#DD8452"])
-    ax.imshow(grid, cmap=cmap, vmin=0, vmax=1, aspect="equal")
+    colours = ("#d9f0d3", "#e7d4e8")  # the two actions (pale: no method's colour)
+    fig, ax = plt.subplots(figsize=(plotting.PAGE_WIDTH, plotting.PAGE_WIDTH * rows / cols + 0.5))
+    ax.imshow(grid, cmap=matplotlib.colors.ListedColormap(colours), vmin=0, vmax=1, aspect="equal")
     ys, xs = zip(*coords)
     ax.plot(xs, ys, color="k", lw=0.6, alpha=0.5)
-    ax.scatter([xs[0]], [ys[0]], marker="o", s=80, c="white", edgecolors="k", zorder=3, label="start")
-    ax.scatter([xs[-1]], [ys[-1]], marker="*", s=200, c="gold", edgecolors="k", zorder=3, label="goal")
+    ax.scatter([xs[0]], [ys[0]], marker="o", s=60, c="white", edgecolors="k", zorder=3, label="start")
+    ax.scatter([xs[-1]], [ys[-1]], marker="*", s=150, c="gold", edgecolors="k", zorder=3, label="goal")
     ax.set_xticks([])
     ax.set_yticks([])
-    handles = [matplotlib.patches.Patch(color="#4C72B0", label="answer: action 0"),
-               matplotlib.patches.Patch(color="#DD8452", label="answer: action 1")]
-    ax.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="upper left",
-              bbox_to_anchor=(1.01, 1), frameon=False)
-    ax.set_title(f"combination-lock, H = {H}: the correct action moves one cell along the "
-                 f"chain, the wrong one returns to the start", fontsize=9)
-    return ax.figure
+    ax.grid(False)
+    handles = [matplotlib.patches.Patch(color=colours[0], label="answer: action 0"),
+               matplotlib.patches.Patch(color=colours[1], label="answer: action 1")]
+    fig.tight_layout(pad=0.3)
+    fig.legend(handles=handles + ax.get_legend_handles_labels()[0], loc="lower center",
+               bbox_to_anchor=(0.5, 1.0), ncol=4, frameon=False, fontsize=7)
+    fig.text(0.5, -0.01, f"combination lock, H = {H}, read along the chain from the start: the correct "
+             "action moves one cell on, the wrong one returns to the start", ha="center", va="top", fontsize=7)
+    return fig
 
 
-def _log2_x(ax, values):
-    ax.set_xscale("log", base=2)
-    ax.set_xticks(sorted(set(values)))
-    ax.get_xaxis().set_major_formatter(matplotlib.ticker.ScalarFormatter())
+def _styles(cfg_n_step: int, labels) -> dict:
+    """1-step DQN and n-step DQN in their method styles, other 1-step variants in shades."""
+    return plotting.styles_for(labels, methods={f"{cfg_n_step}-step DQN": "n-step DQN"})
+
+
+def _n_step(summary: pd.DataFrame) -> int:
+    n = summary.loc[summary.method == "n-step DQN", "n_step"]
+    return int(n.iloc[0]) if len(n) else 0
 
 
 def toy_horizon(summary: pd.DataFrame):
-    """Success, TD error and Q error against the horizon, per method (mean, 95% CI over seeds)."""
+    """Success, TD error and Q error against the horizon, per method (mean over seeds; a 95%
+    interval from 3 seeds)."""
     df = summary[summary.study == "horizon"]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    order = sorted(set(df.variant), key=lambda v: (v != "1-step DQN", v))
+    styles = _styles(_n_step(summary), order)
+    fig, axes = plotting.panel_grid(3, sharey=False)
+    n = []
     for ax, (col, label) in zip(axes, [("success", "success rate"), ("td_error", "TD error"),
                                        ("q_error", "Q error |Q - Q*|")]):
-        sns.lineplot(df, x="horizon", y=col, hue="variant", style="variant", markers=True,
-                     dashes=False, errorbar=CI, ax=ax)
-        _log2_x(ax, df.horizon)
+        n.append(plotting.lines(ax, df, "horizon", col, "variant", order, styles))
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(sorted(set(df.horizon)))
+        ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+        ax.minorticks_off()
         ax.set_xlabel("horizon H")
         ax.set_ylabel(label)
         if col != "success":
             ax.set_yscale("log")
         else:
             ax.set_ylim(-0.05, 1.05)
-        if ax is not axes[0]:
-            ax.get_legend().remove()
-    fig.tight_layout()
-    return fig
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
 
 
 def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
@@ -574,51 +581,48 @@ def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
     df = positions.merge(runs, on=keys)
     df = df[df.horizon.isin(horizons)]
     hs = sorted(set(df.horizon))
-    fig, axes = plt.subplots(1, len(hs), figsize=(4.3 * len(hs), 3.4), squeeze=False)
-    for ax, h in zip(axes[0], hs):
-        sub = df[df.horizon == h]
-        sns.lineplot(sub, x="steps_to_goal", y="q_error", hue="variant", errorbar=CI, ax=ax)
+    order = sorted(set(df.variant), key=lambda v: (v != "1-step DQN", v))
+    styles = _styles(_n_step(summary), order)
+    fig, axes = plotting.panel_grid(len(hs), sharey=False)
+    n = []
+    for ax, h in zip(axes, hs):
+        n.append(plotting.lines(ax, df[df.horizon == h], "steps_to_goal", "q_error", "variant", order,
+                                styles, markevery=max(1, h // 8)))
         ax.set_title(f"H = {h}")
-        ax.set_xlabel("steps to the goal from the state")
-        ax.set_ylabel("Q error at the correct action")
-        if ax is not axes[0][0]:
-            ax.get_legend().remove()
-    fig.tight_layout()
-    return fig
+        ax.set_xlabel("steps to the goal")
+        ax.set_ylabel("Q error at the correct action" if ax.get_subplotspec().is_first_col() else "")
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
 
 
-def _bars(df, x, hue, metrics, title=None, order=None, xlabel=""):
-    fig, axes = plt.subplots(1, len(metrics), figsize=(5.6 * len(metrics), 4.0))
-    for ax, (col, label) in zip(np.atleast_1d(axes), metrics):
-        sns.barplot(df, x=x, y=col, hue=hue, errorbar=CI, ax=ax, capsize=0.1, order=order)
-        sns.stripplot(df, x=x, y=col, hue=hue, dodge=True, ax=ax, palette="dark:k", size=3,
-                      legend=False, alpha=0.6, order=order)
+def _metric_bars(df, x, order, styles, title):
+    """Bars of success and Q error, one panel per metric and horizon."""
+    cells = [(h, col, label) for h in sorted(set(df.horizon)) for col, label in
+             (("success", "success rate"), ("q_error", "Q error"))]
+    fig, axes = plotting.panel_grid(len(cells), sharey=False)
+    n = []
+    for ax, (h, col, label) in zip(axes, cells):
+        n.append(plotting.bars(ax, df[df.horizon == h], x, col, order, styles,
+                               fmt="{:.2f}" if col == "success" else "{:.3g}"))
         ax.set_ylabel(label)
-        ax.set_xlabel(xlabel)
-        for tick in ax.get_xticklabels():
-            tick.set_rotation(25)
-            tick.set_ha("right")
+        ax.set_title(f"{title}, H = {h}")
         if col == "success":
-            ax.set_ylim(0, 1.05)
-        if title:
-            ax.set_title(title)
-    fig.tight_layout()
-    return fig
+            ax.set_ylim(0, 1.15)
+    return plotting.finish(fig, note=plotting.spread_note(min(n)))
 
 
 def toy_abl(summary: pd.DataFrame):
     """1-step DQN under larger models, smaller lr and smaller tau, against n-step DQN."""
-    df = summary[summary.study == "ablation"].copy()
-    df["horizon"] = "H = " + df.horizon.astype(str)
+    df = summary[summary.study == "ablation"]
     # Default 1-step first, then its variants, then n-step DQN.
     order = sorted(set(df.variant), key=lambda v: (not v.startswith("1-step"), v != "1-step DQN", v))
-    return _bars(df, "variant", "horizon", [("success", "success rate"), ("q_error", "Q error")],
-                 order=order)
+    return _metric_bars(df, "variant", order, _styles(_n_step(summary), order), "ablations")
 
 
 def toy_data_abl(summary: pd.DataFrame, n_step: int):
     """1-step DQN trained on the 1-step vs the n-step uniform dataset."""
     df = summary[summary.study == "dataset"].copy()
-    df["dataset"] = df.dataset.map({"1step": "1-step uniform", "nstep": f"{n_step}-step uniform"})
-    return _bars(df, "horizon", "dataset", [("success", "success rate"), ("q_error", "Q error")],
-                 title="1-step DQN", xlabel="horizon H")
+    names = {"1step": "1-step uniform data", "nstep": f"{n_step}-step uniform data"}
+    df["data"] = df.dataset.map(names)
+    order = [names["1step"], names["nstep"]]
+    styles = plotting.styles_for(order, methods={names["1step"]: "1-step DQN"})
+    return _metric_bars(df, "data", order, styles, "1-step DQN")
