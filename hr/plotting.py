@@ -324,6 +324,18 @@ def _panels_by_task(panels: Mapping[str, Sequence[str]], tasks) -> list[tuple[st
             for task in tasks for title, labels in panels.items()]
 
 
+def _variant_panels(df, panels, tasks, reference):
+    """``(fig, axes, cells)``: the panel grid of ``panels`` x ``tasks`` and, per panel, its
+    axes (titled), the variants it draws (its own, then the references) and their rows."""
+    cells = [(title, task, [*labels, *[r for r in reference if r not in labels]])
+             for title, task, labels in _panels_by_task(panels, tasks)]
+    fig, axes = panel_grid(len(cells))
+    for ax, (title, _, _) in zip(axes, cells):
+        ax.set_title(title)
+    return fig, axes, [(ax, order, df[(df["task"] == task) & df["variant"].isin(order)])
+                       for ax, (_, task, order) in zip(axes, cells)]
+
+
 def _variant_setup(df, panels, tasks, reference, default_labels, default, family):
     have = set(df["variant"])
     panels = {t: [v for v in labs if v in have] for t, labs in panels.items()}
@@ -352,16 +364,12 @@ def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tas
                                                               default_labels, default, family)
     if not panels or not tasks:
         raise ValueError("variant_curves: no evaluations for the requested variants")
-    cells = _panels_by_task(panels, tasks)
-    fig, axes = panel_grid(len(cells))
+    fig, axes, cells = _variant_panels(df, panels, tasks, reference)
     n = []
-    for ax, (title, task, labels) in zip(axes, cells):
-        order = [*labels, *[r for r in reference if r not in labels]]
-        sub = df[(df["task"] == task) & df["variant"].isin(order)]
+    for ax, order, sub in cells:
         n.append(lines(ax, sub, "step", value, "variant", order, styles))
         percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col() else "")
         steps_axis(ax)
-        ax.set_title(title)
     return finish(fig, legend, note=_join(spread_note(min(n)), note))
 
 
@@ -381,15 +389,11 @@ def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], valu
         raise ValueError("variant_bars: no points for the requested variants")
     # the default under its name in a panel: marked as the default
     names = {lab: lab if "default" in lab else f"{lab} (default)" for lab in default_labels}
-    cells = _panels_by_task(panels, tasks)
-    fig, axes = panel_grid(len(cells))
+    fig, axes, cells = _variant_panels(df, panels, tasks, reference)
     n = []
-    for ax, (title, task, labels) in zip(axes, cells):
-        order = [*labels, *[r for r in reference if r not in labels]]
-        sub = df[(df["task"] == task) & df["variant"].isin(order)]
+    for ax, order, sub in cells:
         n.append(bars(ax, sub, "variant", value, order, styles, names=names))
         ax.set_ylabel(ylabel if ax.get_subplotspec().is_first_col() else "")
-        ax.set_title(title)
     top = max(float(df[value].max()), 10.0)  # percent: a scale of at least 0 to 10
     for ax in axes:
         ax.set_ylim(-0.02 * top, 1.18 * top)
