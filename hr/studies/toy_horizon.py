@@ -47,24 +47,24 @@ class ToyStudyConfig:
     """Parameters of ``notebooks/toy_horizon.ipynb``. Defaults are the ``cpu`` preset."""
 
     preset: str = "cpu"
-    horizons: tuple[int, ...] = (64, 256, 1024)
+    horizons: tuple[int, ...] = (20, 40, 80, 160, 320)
     n_step: int = 16
-    width: int = 128
+    width: int = 64
     depth: int = 3
-    batch_size: int = 256
+    batch_size: int = 128
     lr: float = 3e-4
     tau: float = 0.005
-    steps: int = 20_000
+    steps: int = 150_000
     eval_interval: int = 1_000
-    seeds: int = 2
+    seeds: int = 3
     lock_seed: int = 0
     # Figure toy_abl: 1-step DQN with larger models, smaller lr, smaller tau (+ n-step default).
-    ablation_horizons: tuple[int, ...] = (256,)
-    ablation_widths: tuple[int, ...] = (256,)
+    ablation_horizons: tuple[int, ...] = (320,)
+    ablation_widths: tuple[int, ...] = (128,)
     ablation_lrs: tuple[float, ...] = (1e-4,)
     ablation_taus: tuple[float, ...] = (0.001,)
     # Figure toy_data_abl: 1-step DQN on the 1-step vs the n-step dataset.
-    dataset_horizons: tuple[int, ...] = (256,)
+    dataset_horizons: tuple[int, ...] = (320,)
     # Figure toy_env: the drawing of the lock.
     env_horizon: int = 512
     cache_dir: str = "cache/toy_horizon"
