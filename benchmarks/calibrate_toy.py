@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import pickle
 import time
 from pathlib import Path
 
@@ -25,11 +24,7 @@ import _record
 import numpy as np
 
 from hr import provenance
-
-try:
-    from hr.studies import toy_horizon as toy
-except ImportError:  # before the studies moved to hr/studies
-    from hr import toy_study as toy
+from hr.studies import toy_horizon as toy
 
 CACHE = provenance.repo_root() / "cache" / "toy_calibration"
 ROWS = CACHE / "runs.jsonl"
@@ -79,7 +74,7 @@ def report() -> None:
     fresh = {}
     for folder in {CACHE / "groups", provenance.repo_root() / "cache" / "toy_horizon"}:
         for f in folder.glob("*.done.pkl"):
-            out = toy._load_pickle(f) if hasattr(toy, "_load_pickle") else pickle.loads(f.read_bytes())
+            out = toy._load_pickle(f)
             for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
                 steps = int(cur["step"][-1])
                 key = (run.method, run.horizon, run.width, round(run.lr, 9), round(run.tau, 9), run.seed, steps)
