@@ -1,9 +1,9 @@
 """The committed results as a reader meets them: executed notebooks without warnings,
 tracebacks, ANSI codes or stray prints; LaTeX tables that compile; provenance from a clean tree.
 
-These check what is committed under ``results/``, not the code: results executed before the
-code that keeps notebooks clean fail them until they are executed again. Run with
-``HR_CHECK_RESULTS=1 python -m pytest -q tests/test_committed_results.py``.
+These check what is committed under ``results/``, not the code: a result executed with older
+code fails them until it is executed again (``python -m hr.workbook <notebook>`` re-draws a sweep
+notebook from the run archive without training). ``HR_SKIP_RESULTS=1`` skips them.
 """
 
 import json
@@ -16,9 +16,13 @@ import pytest
 from hr import workbook
 
 RESULTS = workbook.ROOT / "results"
-pytestmark = pytest.mark.skipif(
-    not os.environ.get("HR_CHECK_RESULTS"),
-    reason="checks the committed results/ (set HR_CHECK_RESULTS=1; results executed with older code fail)")
+pytestmark = pytest.mark.skipif(bool(os.environ.get("HR_SKIP_RESULTS")), reason="HR_SKIP_RESULTS is set")
+
+# Archived runs known to come from a tree with uncommitted changes: the SHARSA regression runs of
+# sharsa_ablations' cpu preset, trained at d8e7e01 with uncommitted edits to the sweep, notebooks
+# and presets (not to the training code). Strict: the check fails once they are retrained clean,
+# so this list has to shrink with them.
+KNOWN_DIRTY = {"runs/07c17e736fb0cc86/provenance.json", "runs/522c4723cbbc6152/provenance.json"}
 
 NOTEBOOKS = sorted(RESULTS.glob("*/*/*.ipynb"))
 TABLES = sorted(p for p in RESULTS.glob("*/*/*.tex"))
@@ -44,7 +48,9 @@ def test_table_compiles(path, tmp_path):
     assert rc == 0, log
 
 
-@pytest.mark.parametrize("path", PROVENANCE, ids=_id)
+@pytest.mark.parametrize("path", [
+    pytest.param(p, marks=pytest.mark.xfail(strict=True, reason="known: trained from a dirty tree; retrain"))
+    if _id(p) in KNOWN_DIRTY else p for p in PROVENANCE], ids=_id)
 def test_results_come_from_a_clean_tree(path):
     prov = json.loads(path.read_text())
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
