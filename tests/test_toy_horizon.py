@@ -43,3 +43,46 @@ def test_groups_cached_when_the_study_was_hr_toy_study_are_read_back(tmp_path, m
     assert out["from_cache"] and out["rows"] == [{"success": 0.25}]
     assert type(out["members"][0]) is toy.Run and out["members"][0] == run
 
+
+
+def _frames(td_late_1step: float):
+    """A two-horizon study by hand: 1 seed per learner, 20 chunks of 10 steps (T = 200); every
+    TD curve flat (change 0) except 1-step DQN's at H = 40, whose last 5% is ``td_late_1step``."""
+    import numpy as np
+    import pandas as pd
+
+    rows, curves = [], []
+    for h, (q1, qn) in {20: (0.2, 0.1), 40: (0.9, 0.3)}.items():
+        for method, q, td in (("1-step DQN", q1, 1.0), ("n-step DQN", qn, 2.0)):
+            key = {"method": method, "horizon": h, "dataset": "1step" if method[0] == "1" else "nstep",
+                   "width": 8, "lr": 3e-4, "tau": 0.005, "seed": 0}
+            rows.append({"study": "horizon", **key, "success": 0.4 if (h, method[0]) == (40, "1") else 0.9,
+                         "final_success": 1.0, "td_error": td, "q_error": q})
+            step = np.arange(1, 21) * 10
+            loss = np.full(20, td)
+            if (h, method[0]) == (40, "1"):
+                loss[step > 190] = td_late_1step
+            curves.append(pd.DataFrame({**key, "step": step, "td_loss": loss}))
+    return pd.DataFrame(rows), pd.concat(curves, ignore_index=True)
+
+
+def test_horizon_table_ratios_and_convergence_by_hand():
+    summary, curves = _frames(td_late_1step=1.0)
+    t = toy.horizon_table(summary, curves, steps=200)
+    assert t.loc[20, "q_ratio"] == pytest.approx(2.0) and t.loc[40, "q_ratio"] == pytest.approx(3.0)
+    assert t.loc[40, "td_ratio"] == pytest.approx(0.5)
+    assert t.converged.all()
+    # 1-step DQN's TD loss halves over the last fifth at H = 40: that horizon is not converged.
+    t = toy.horizon_table(*_frames(td_late_1step=0.5), steps=200)
+    assert t.loc[40, "td_change_1step"] == pytest.approx(0.5)
+    assert t.converged.tolist() == [True, False]
+    assert toy.falloff(t, "1-step") == 40 and toy.falloff(t, "n-step") is None
+
+
+def test_reading_names_the_largest_converged_horizon():
+    summary, curves = _frames(td_late_1step=1.0)
+    cfg = ToyStudyConfig(horizons=(20, 40), n_step=4, steps=200, eval_interval=10, seeds=1,
+                         ablation_horizons=(), dataset_horizons=())
+    text = toy.reading(cfg, summary, curves)
+    assert "Largest converged horizon: H = 40" in text
+    assert "3.00x n-step DQN's (at least 3x)" in text and "grows at every step" in text
