@@ -181,3 +181,14 @@ def test_awr_actor_loss_on_hand_computed_values():
     logp = np.sum(-0.5 * ((a - mean) / np.exp(log_std)) ** 2 - log_std - 0.5 * np.log(2 * np.pi), -1)
     w = np.minimum(np.exp(10.0 * (q - v)), 100.0)
     np.testing.assert_allclose(float(loss), -np.mean(w * logp), rtol=1e-4)
+
+
+def test_paper_table_is_the_papers_and_names_the_notebooks_methods():
+    from hr import workbook
+    from hr.studies import singletask as study
+
+    means, stds = study.paper_table()
+    assert list(means.columns) == list(workbook.notebook_defaults("singletask")["variants"])
+    assert means.loc["puzzle-4x5-play-singletask-task1-v0", "SHARSA (κ 0.7)"] == pytest.approx(0.94)
+    assert stds.loc["humanoidmaze-giant-navigate-singletask-task1-v0", "SAC+BC"] == pytest.approx(0.35)
+    assert means.shape == (4, 6) and (means.to_numpy() <= 1).all()

@@ -14,7 +14,7 @@ from hr.studies.data_scaling import StudyConfig, study_runs
 from hr.sweep import Run
 
 __all__ = ["StudyConfig", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
-           "method_groups", "bars", "curves"]
+           "method_groups", "bars", "curves", "PAPER_TABLE", "paper_table"]
 
 # Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
 # appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
@@ -38,6 +38,36 @@ def singletask_runs(cfg: StudyConfig) -> list[Run]:
         for r in study_runs(one):
             runs.setdefault(r.id, r)
     return list(runs.values())
+
+
+# The paper's table "singletask" (appendix "Additional results"), quoted for reference: success
+# (%) at 1M gradient steps, mean and standard deviation over seeds, on 100M (cube) / 1B (others)
+# transitions with the paper's networks. These are the paper's numbers, not runs of this workbook.
+PAPER_TABLE = {
+    "cube-quadruple-play-singletask-task1-v0":
+        {"SARSA": (0, 0), "IQL": (7, 6), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
+         "SHARSA (κ 0.5)": (50, 9), "SHARSA (κ 0.7)": (60, 8)},
+    "puzzle-4x5-play-singletask-task1-v0":
+        {"SARSA": (4, 3), "IQL": (24, 7), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
+         "SHARSA (κ 0.5)": (94, 3), "SHARSA (κ 0.7)": (94, 2)},
+    "puzzle-4x6-play-singletask-task1-v0":
+        {"SARSA": (2, 2), "IQL": (5, 2), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
+         "SHARSA (κ 0.5)": (14, 6), "SHARSA (κ 0.7)": (14, 7)},
+    "humanoidmaze-giant-navigate-singletask-task1-v0":
+        {"SARSA": (0, 0), "IQL": (2, 2), "SAC+BC": (44, 35), "n-SAC+BC": (88, 3),
+         "SHARSA (κ 0.5)": (26, 4), "SHARSA (κ 0.7)": (87, 3)},
+}
+
+
+def paper_table():
+    """``(means, stds)``: the paper's table :data:`PAPER_TABLE` as two frames (tasks x methods,
+    success as a fraction, so they print with this workbook's table writers)."""
+    import pandas as pd
+
+    means = pd.DataFrame({t: {m: v[0] / 100 for m, v in row.items()} for t, row in PAPER_TABLE.items()}).T
+    stds = pd.DataFrame({t: {m: v[1] / 100 for m, v in row.items()} for t, row in PAPER_TABLE.items()}).T
+    means.index.name = stds.index.name = "task"
+    return means, stds
 
 
 def method_groups(cfg: StudyConfig) -> tuple[list[str], list[str]]:
