@@ -40,11 +40,15 @@ def test_presets_are_valid_and_resolve_to_runs(preset):
 def test_cpu_preset_is_a_real_small_grid():
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
     runs = data_scaling.study_runs(cfg)
-    assert len(runs) == 4 * 3 * 2
-    assert sorted({r.size for r in runs}) == [100_100, 300_300, 1_001_000]  # 0.1M .. 1M
-    assert {r.agent for r in runs} & set(("fbc", "sacbc")) and {r.agent for r in runs} & {"nsacbc", "sharsa"}
-    assert all(max(r.agent_config["value_hidden"]) <= 256 and len(r.agent_config["value_hidden"]) <= 4
-               for r in runs)
+    assert len(runs) == 4 * 2 * 3  # methods x sizes x seeds
+    assert sorted({r.size for r in runs}) == [100_100, 1_001_000]  # 0.1M and 1M
+    assert {r.agent for r in runs} == {"fbc", "sacbc", "nsacbc", "sharsa"}
+    assert {r.seed for r in runs} == {0, 1, 2}
+    assert all(r.agent_config["value_hidden"] == [256] * 4 for r in runs)
+    # 15 episodes per goal at every evaluation a figure reads (10K, 20K, 30K), none at step 1
+    assert {(r.train["eval_episodes"], r.train["eval_from"], r.train["eval_interval"], r.train["steps"])
+            for r in runs} == {(15, 10_000, 10_000, 30_000)}
+    assert cfg.early_step == 10_000
 
 
 def test_paper_preset_is_the_papers_grid():
@@ -158,3 +162,39 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     status = pd.read_csv(out / "sweep_status.csv")
     assert (status["this call"] == "skipped").all()
     assert len(list((tmp_path / "runs").glob("*/done.json"))) == n_runs
+
+
+def _points(values):
+    """One row per run from ``{(method, shards): [success per seed]}`` on puzzle-3x3."""
+    return pd.DataFrame([{"task": "puzzle-3x3", "method": m, "size": 100_100 * k, "seed": s, "success": v,
+                          "last_step": 30_000}
+                         for (m, k), vals in values.items() for s, v in enumerate(vals)])
+
+
+def test_reading_judges_the_papers_comparisons_and_data_scaling():
+    cfg = DataScalingConfig()
+    pts = _points({("fbc", 1): [0.0, 0.0, 0.0], ("sacbc", 1): [0.10, 0.12, 0.14],
+                   ("nsacbc", 1): [0.10, 0.13, 0.13], ("sharsa", 1): [0.30, 0.32, 0.34],
+                   ("fbc", 10): [0.0, 0.0, 0.0], ("sacbc", 10): [0.10, 0.12, 0.14],
+                   ("nsacbc", 10): [0.10, 0.12, 0.14], ("sharsa", 10): [0.50, 0.52, 0.54]})
+    text = data_scaling.reading(cfg, pts)
+    small = text.split("- **puzzle-3x3, 1M")[0]
+    assert "- **puzzle-3x3, 0.1M transitions**" in small
+    assert "best SHARSA (32.0%, above every other one)" in small
+    assert "SHARSA is above SAC+BC (+20.0 points" in small
+    assert "SHARSA is above flow BC (+32.0 points" in small
+    # n-SAC+BC vs SAC+BC: +0.0 mean, interval within +-5 points: a tie
+    assert "n-SAC+BC and SAC+BC are equal to within 5 points" in small
+    # SHARSA's multiple of SAC+BC's mean (32 / 12) and its lead over flow BC
+    assert "SHARSA's mean success is 2.7x SAC+BC's and +32.0 points over flow BC's" in small
+    scaling = text.split("from 0.1M to 1M")[1]
+    assert "Shown to improve with more data: SHARSA (of 4 methods)" in scaling
+    assert "flow BC cannot tell (every value is 0)" in scaling
+
+
+def test_reading_with_one_seed_cannot_tell():
+    pts = _points({("sacbc", 1): [0.1], ("sharsa", 1): [0.4]})
+    text = data_scaling.reading(DataScalingConfig(), pts)
+    assert "cannot tell SHARSA from SAC+BC (fewer than 2 seeds on a side)" in text
+    assert "SHARSA's mean success is 4.0x SAC+BC's." in text
+    assert "improve with more data" not in text  # one size: no scaling reading

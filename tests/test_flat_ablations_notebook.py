@@ -40,7 +40,7 @@ def test_presets_are_valid_and_resolve_to_runs(name):
     assert {r.variant for r in runs} == set(preset(name).variants)  # no two variants are the same run
 
 
-def ablation_checks(runs, default_batch, default_steps):
+def ablation_checks(runs, default_batch, default_steps, longer_factor=5):
     v = by_variant(runs)
     base = v["SAC+BC (default)"]
     assert base.agent == "sacbc" and v["FQL"].agent == "fql"
@@ -52,7 +52,7 @@ def ablation_checks(runs, default_batch, default_steps):
     larger = [r for r in runs if r.train["batch_size"] > default_batch]
     assert len({r.variant for r in larger}) == 1 and larger[0].agent == "sacbc"
     longer = [r for r in runs if r.train["steps"] > default_steps]
-    assert {r.train["steps"] for r in longer} == {5 * default_steps} and longer[0].agent == "sacbc"
+    assert {r.train["steps"] for r in longer} == {longer_factor * default_steps} and longer[0].agent == "sacbc"
     # Each ablation changes one thing: its config differs from the default's only there.
     for name in ("10 critics", "weight decay 0.01", "lr 1e-4", "tau 0.001"):
         diff = {k for k in base.agent_config if base.agent_config[k] != v[name].agent_config[k]}
@@ -64,13 +64,13 @@ def test_cpu_preset_shares_data_scalings_runs():
     cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
-    assert cpu.sizes == (10,) and cpu.seeds == 1
+    assert cpu.sizes == (1,) and cpu.seeds == 2
     runs = flat_ablations.study_runs(cpu)
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
     for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         mine = [r for r in runs if r.variant == v]
-        assert len(mine) == 1 and all(r.id == ds_ids[agent, 10, r.seed] for r in mine), v
-    ablation_checks(runs, 256, 20_000)
+        assert len(mine) == 2 and all(r.id == ds_ids[agent, 1, r.seed] for r in mine), v
+    ablation_checks([r for r in runs if r.seed == 0], 256, 30_000, longer_factor=3)
 
 
 def test_paper_preset_is_the_papers_ablation():

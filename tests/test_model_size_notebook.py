@@ -40,16 +40,16 @@ def test_cpu_preset_shares_data_scalings_runs():
     cpu, ds = preset("cpu"), preset("cpu", "data_scaling")
     for key in DATA_KEYS:
         assert getattr(cpu, key) == getattr(ds, key), key
-    assert cpu.sizes == (10,) and cpu.seeds == 1
+    assert cpu.sizes == (1,) and cpu.seeds == 2
     runs = model_size.study_runs(cpu)
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
-    default = [r for r in runs if r.variant == "MLP [128]x3"]
-    assert len(default) == 1
+    default = [r for r in runs if r.variant == "MLP [256]x4"]
+    assert len(default) == 2
     for r in default:
-        assert r.id == ds_ids["sacbc", 10, r.seed]
+        assert r.id == ds_ids["sacbc", 1, r.seed]
     for v, agent in (("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         for r in (r for r in runs if r.variant == v):
-            assert r.id == ds_ids[agent, 10, r.seed]
+            assert r.id == ds_ids[agent, 1, r.seed]
     # A ladder of small networks: MLPs, ResMLPs and Transformers, all SAC+BC.
     networks = {r.agent_config["network"] for r in runs if r.agent == "sacbc"}
     assert networks == {"mlp", "resmlp", "transformer"}

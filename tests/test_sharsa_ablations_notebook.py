@@ -77,11 +77,12 @@ def test_presets_are_valid_and_resolve_to_the_ablation_runs(preset):
 def test_cpu_default_variant_is_data_scalings_sharsa_run():
     ours = {(r.variant, r.seed): r for r in sharsa_ablations.study_runs(_cfg("cpu"))}
     scaling = data_scaling.study_runs(build(StudyConfig, workbook.load_preset("data_scaling", "cpu")))
-    theirs = {r.seed: r for r in scaling if r.agent == "sharsa" and r.num_shards == 10}
+    theirs = {r.seed: r for r in scaling if r.agent == "sharsa" and r.num_shards == 1 and r.seed < 2}
     assert set(theirs) == {0, 1}
     for seed, r in theirs.items():
         assert ours["SARSA", seed].id == r.id
-    assert all(r.size == 1_001_000 and r.task == "puzzle-3x3" for r in ours.values())
+    assert all(r.size == 100_100 and r.task == "puzzle-3x3" for r in ours.values())
+    assert {r.train["eval_episodes"] for r in ours.values()} == {15}
     assert {r.train["steps"] for r in ours.values()} == {r.train["steps"] for r in scaling}
 
 
@@ -138,3 +139,21 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     executed = (out / f"{NAME}.ipynb").read_text()
     assert "Shown below the default:" in executed  # the computed reading at the end
     assert len(list((tmp_path / "runs").glob("*/done.json"))) == 6
+
+
+def test_reading_judges_each_panels_claim():
+    cfg = _cfg("cpu")
+    seeds = {"SARSA": [0.40, 0.42], "IQL κ=0.7": [0.20, 0.22], "IQL κ=0.9": [0.10, 0.12],
+             "rejection sampling": [0.40, 0.42], "DDPG+BC (Gaussian)": [0.40, 0.43], "FQL (flow)": [0.41, 0.42],
+             "BCE": [0.40, 0.42], "regression": [0.60, 0.62]}
+    pts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "size": 100_100, "seed": s, "success": x}
+                        for v, xs in seeds.items() for s, x in enumerate(xs)])
+    text = sharsa_ablations.reading(cfg, pts, sharsa_ablations.panels(cfg))
+    assert "the default SHARSA 41.0% (seeds 40.0, 42.0; above 0 in every seed)" in text
+    lines = {ln.split(":")[0].strip(" -"): ln for ln in text.splitlines()}
+    assert "SARSA is above IQL κ=0.7 (+20.0 points" in lines["value learning"]
+    assert "holds (the default is shown above every alternative)" in lines["value learning"]
+    assert "a tie (every alternative equal to the default within the margin)" in lines[
+        "high-level policy extraction"]
+    assert "BCE is below regression" in lines["value loss"]
+    assert "does not hold here" in lines["value loss"]

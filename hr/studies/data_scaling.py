@@ -15,11 +15,11 @@ from collections.abc import Mapping
 
 import pandas as pd
 
-from hr import plotting, tables
+from hr import plotting, readings, tables
 from hr.sweep import Run, expand
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
-           "teaser"]
+           "teaser", "PAPER_COMPARISONS", "reading"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,19 +47,19 @@ class DataScalingConfig:
     methods: tuple[str, ...] = ("fbc", "sacbc", "nsacbc", "sharsa")
     easy_tasks: tuple[str, ...] = ()
     easy_methods: tuple[str, ...] = ("fbc", "iql", "crl", "sacbc")
-    sizes: tuple[int, ...] = (1, 3, 10)
+    sizes: tuple[int, ...] = (1, 10)
     task_sizes: dict = dataclasses.field(default_factory=dict)
-    seeds: int = 2
-    steps: int | None = 20_000
-    eval_interval: int = 5_000
-    early_step: int = 5_000
-    eval_episodes: int = 1
+    seeds: int = 3
+    steps: int | None = 30_000
+    eval_interval: int = 10_000
+    early_step: int = 10_000
+    eval_episodes: int = 15
     eval_max_steps: int | None = None
     batch_size: int = 256
-    hidden: tuple[int, ...] | None = (128, 128, 128)
+    hidden: tuple[int, ...] | None = (256, 256, 256, 256)
     common_overrides: dict = dataclasses.field(default_factory=dict)
     agent_overrides: dict = dataclasses.field(default_factory=dict)
-    train_overrides: dict = dataclasses.field(default_factory=dict)
+    train_overrides: dict = dataclasses.field(default_factory=lambda: {"eval_from": 10_000})
     variants: dict = dataclasses.field(default_factory=dict)
     episodes_per_shard: int = 100
     episode_length: int = 1001
@@ -174,8 +174,6 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
     return list(runs.values())
 
 
-
-
 def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
     """The variant labels of ``cfg`` that name runs of ``runs``, in the config's order."""
     have = {r.variant for r in runs}
@@ -183,6 +181,68 @@ def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
 
 
 
+
+
+# --------------------------------------------------------------------------------------------
+# The reading: the paper's comparisons judged from this run's numbers (hr.readings).
+# --------------------------------------------------------------------------------------------
+
+# The paper's claims at a given dataset size, as "a is above b": value horizon reduction beats its
+# flat counterpart (n-step SAC+BC vs SAC+BC), and SHARSA beats the standard methods.
+PAPER_COMPARISONS = (("nsacbc", "sacbc"), ("sharsa", "sacbc"), ("sharsa", "fbc"), ("sharsa", "nsacbc"))
+
+
+def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
+    """The notebook's reading (Markdown), computed from ``points`` (one row per run: task,
+    method, size, seed, success): per task and dataset size, the leader and each of
+    :data:`PAPER_COMPARISONS` whose two methods ran (holds / reversed / tie / cannot tell, from
+    a bootstrap 95% interval over seeds), SHARSA's mean as a multiple of SAC+BC's and in points
+    above flow BC's; then, per method, whether it is shown to improve from the smallest to the
+    largest dataset."""
+    label = tables.method_label
+    lines = []
+    for task in cfg.tasks:
+        sub = points[points.task == task]
+        if sub.empty:
+            lines.append(f"- **{task}**: no finished runs.")
+            continue
+        sizes = sorted(set(int(s) for s in sub["size"]))
+        at = {s: readings.by(sub[sub["size"] == s], "method", order=list(cfg.methods)) for s in sizes}
+        for size in sizes:
+            g = at[size]
+            lines.append(f"- **{task}, {tables.size_label(size)} transitions**: "
+                         + ", ".join(f"{label(m)} {100 * v.mean():.1f}% ({len(v)} seed{'s' * (len(v) > 1)})"
+                                     for m, v in g.items())
+                         + f"; {readings.best({label(m): v for m, v in g.items()})}.")
+            for a, b in PAPER_COMPARISONS:
+                if a in g and b in g:
+                    lines.append(f"  - paper: {label(a)} above {label(b)}: "
+                                 f"{readings.compare(g[a], g[b]).says(label(a), label(b))}.")
+            if "sharsa" in g and ("sacbc" in g or "fbc" in g):
+                sh = 100 * g["sharsa"].mean()
+                parts = []
+                if "sacbc" in g:
+                    sa = 100 * g["sacbc"].mean()
+                    parts.append(f"{sh / sa:.1f}x SAC+BC's" if sa > 0 else "SAC+BC's is 0")
+                if "fbc" in g:
+                    parts.append(f"{sh - 100 * g['fbc'].mean():+.1f} points over flow BC's")
+                lines.append("  - SHARSA's mean success is " + " and ".join(parts) + ".")
+        if len(sizes) > 1:
+            small, big = sizes[0], sizes[-1]
+            more = {m: readings.compare(at[big][m], at[small][m]) for m in at[big] if m in at[small]}
+            helped = [label(m) for m, c in more.items() if c.verdict == "holds"]
+            lines.append(f"- **{task}, from {tables.size_label(small)} to {tables.size_label(big)}** "
+                         "(above = improves with data): "
+                         + "; ".join(f"{label(m)} {c}" for m, c in more.items())
+                         + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
+                         f"(of {len(more)} methods).")
+    steps = sorted(set(int(s) for s in points["last_step"])) if "last_step" in points else []
+    lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
+                 f"evaluation, success = mean of the last three evaluations"
+                 + (f" (last at step {', '.join(f'{s:,}' for s in steps)})" if steps else "")
+                 + "; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
+                 "'cannot tell' means this budget cannot separate the two.)")
+    return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------------------------

@@ -14,11 +14,11 @@ import dataclasses
 
 import pandas as pd
 
-from hr import plotting
+from hr import plotting, readings, tables
 from hr.studies.data_scaling import StudyConfig, study_runs
 
 __all__ = ["StudyConfig", "study_runs", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
-           "bars", "curves"]
+           "CLAIMS", "reading", "bars", "curves"]
 
 # The three ablations, each a panel; the first label of a panel is the default it is compared with.
 GROUPS = {"value learning": ["SARSA", "IQL κ=0.7", "IQL κ=0.9"],
@@ -47,6 +47,58 @@ def label_evals(runs_evals: pd.DataFrame, by_label: dict[str, list[str]]) -> pd.
                       for label, ids in by_label.items()], ignore_index=True)
 
 
+# The paper's claim per panel: its default is at least as good as every alternative.
+CLAIMS = {"value learning": "SARSA is at least as good as IQL value learning",
+          "high-level policy extraction": "rejection sampling is at least as good as DDPG+BC and FQL",
+          "value loss": "BCE is at least as good as regression"}
+
+
+def _claim_verdict(comparisons: dict) -> str:
+    """The panel's claim judged from "default above alternative" comparisons: contradicted when
+    an alternative is shown above the default, holds when every alternative is shown below it or
+    tied with it (at least one shown below), a tie when all are ties, else cannot tell."""
+    v = [c.verdict for c in comparisons.values()]
+    if not v:
+        return "cannot tell (no alternative ran)"
+    if "reversed" in v:
+        return "does not hold here (an alternative is shown above the default)"
+    if all(x == "holds" for x in v):
+        return "holds (the default is shown above every alternative)"
+    if all(x in ("holds", "tie") for x in v):
+        return ("holds (the default is above or equal to within the margin to every alternative)"
+                if "holds" in v else "a tie (every alternative equal to the default within the margin)")
+    return "cannot tell at this budget (an interval straddles 0)"
+
+
+def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]) -> str:
+    """The notebook's reading (Markdown) computed from ``points`` (one row per run and label:
+    task, variant, size, seed, success): per task, whether the default SHARSA is above 0, and per
+    panel of ``groups`` each alternative against the default (hr.readings) and the paper's claim
+    (:data:`CLAIMS`) judged."""
+    lines = []
+    for task in cfg.tasks:
+        g = readings.by(points[points.task == task], "variant")
+        default = next((labs[0] for labs in groups.values() if labs[0] in g), None)
+        if default is None:
+            lines.append(f"- **{task}**: the default SHARSA has no finished runs.")
+            continue
+        d = g[default]
+        lines.append(f"- **{task}**: the default SHARSA {100 * d.mean():.1f}% "
+                     f"(seeds {', '.join(f'{100 * x:.1f}' for x in d)}; "
+                     f"{'above 0 in every seed' if (d > 0).all() else 'not above 0 in every seed'}).")
+        for title, labels in groups.items():
+            base = labels[0]
+            comps = {v: readings.compare(g[base], g[v]) for v in labels[1:] if v in g}
+            parts = [f"{v} {100 * g[v].mean():.1f}% ({c.says(base, v)})" for v, c in comps.items()]
+            claim = CLAIMS.get(title, f"{base} is at least as good as the alternatives")
+            lines.append(f"  - {title}: {base} (default) {100 * g[base].mean():.1f}%; " + "; ".join(parts)
+                         + f". The paper's claim, {claim}: {_claim_verdict(comps)}.")
+    sizes = sorted({int(s) for s in points["size"]}) if len(points) else []
+    lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
+                 f"evaluation, {', '.join(tables.size_label(s) for s in sizes)} transitions; success = mean of "
+                 "the last three evaluations; each comparison is judged from a bootstrap 95% interval over "
+                 "seeds, hr.readings.)")
+    return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------------------------

@@ -15,6 +15,7 @@ eval_episodes: 1
 eval_max_steps: 20
 batch_size: 32
 hidden: [32, 32]
+train_overrides: {}
 episodes_per_shard: 2
 episode_length: 101
 workers: 2

@@ -1,30 +1,31 @@
 # The notebook's defaults: real, small results committed under results/flat_ablations/cpu/.
-# puzzle-3x3 at 1M transitions (10 shards of 100 play episodes of 1001 rows) with exactly the
-# data, network ([128]x3), batch (256), steps (20K), evaluation (every 5K, 1 episode per goal)
-# and seed settings of papermill_params/data_scaling/cpu.yaml, so "SAC+BC (default)", n-SAC+BC
-# and SHARSA are the very runs of data_scaling at 10 shards, shared through the run cache.
+# puzzle-3x3 at 0.1M transitions (1 shard of 100 play episodes of 1001 rows) with exactly the
+# data, network ([256]x4), batch (256), steps (30K), evaluation (10K, 20K, 30K; 15 episodes per
+# goal) settings of papermill_params/data_scaling/cpu.yaml, so "SAC+BC (default)", n-SAC+BC and
+# SHARSA are the very runs of data_scaling at 1 shard (seeds 0 and 1), shared through the run
+# cache and the archive.
 # The ablations (appendix C, rows 3-9 of figure flat_abl), each changing one setting of SAC+BC:
 # FQL (flow policy, alpha 3), 10 critics, weight decay 0.01 (AdamW), lr 1e-4 (from 3e-4),
-# tau 0.001 (from 0.005), batch 1024 (4x), 5x longer training (100K steps, evaluated every 20K
-# to keep the evaluation cost of the default runs). One seed (seed 0; the shared runs have two):
-# 7 new runs.
-# Cost: XLA's count of one update (batch 256 unless named) is 0.35 GFLOP for SAC+BC [128]x3,
-# 0.44 FQL, 1.4 with 10 critics or batch 1024, so the 7 new runs are ~120 TFLOP of training
-# (~45 core-minutes at the ~45 GFLOP/s one core reaches here) plus ~2 min of evaluation each:
-# ~30-40 min of wall time on the 2 free cores. Two seeds would double that, which did not fit
-# the session that ran the four ablation notebooks (`seeds=2` on the command line adds them).
+# tau 0.001 (from 0.005), batch 1024 (4x), 3x longer training (90K steps, evaluated at 30K, 60K
+# and 90K to keep the evaluation cost of the default runs). 2 seeds: 14 new runs.
+# Cost, from SAC+BC [256]x4 measured at ~31 steps/s on one core of this machine (~16 min of
+# training for 30K steps) plus ~4 min of evaluation a run: FQL ~30 min, 10 critics ~60 min,
+# batch 1024 ~70 min, 90K steps ~55 min, the other three ~20 min each: ~9 core-hours for the
+# 14 new runs. Spread it over sessions (`python -m hr.sweep --notebook flat_ablations
+# --max-runs N`; finished runs are archived in results/runs/).
 preset: cpu
 tasks: [puzzle-3x3]
 methods: [sacbc]
 easy_tasks: []
-sizes: [10]
-seeds: 1
-steps: 20000
-eval_interval: 5000
-early_step: 5000
-eval_episodes: 1
+sizes: [1]
+seeds: 2
+steps: 30000
+eval_interval: 10000
+early_step: 10000
+eval_episodes: 15
 batch_size: 256
-hidden: [128, 128, 128]
+hidden: [256, 256, 256, 256]
+train_overrides: {eval_from: 10000}
 variants:
   SAC+BC (default): {methods: [sacbc]}
   FQL: {methods: [fql]}
@@ -33,7 +34,7 @@ variants:
   lr 1e-4: {methods: [sacbc], agent: {lr: 0.0001}}
   tau 0.001: {methods: [sacbc], agent: {tau: 0.001}}
   batch 1024: {methods: [sacbc], train: {batch_size: 1024}}
-  5x steps (100K): {methods: [sacbc], train: {steps: 100000, eval_interval: 20000, save_interval: 20000}}
+  3x steps (90K): {methods: [sacbc], train: {steps: 90000, eval_interval: 30000, save_interval: 30000, eval_from: 30000}}
   n-SAC+BC: {methods: [nsacbc]}
   SHARSA: {methods: [sharsa]}
 episodes_per_shard: 100

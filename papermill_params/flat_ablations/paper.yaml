@@ -21,6 +21,7 @@ eval_episodes: 15
 eval_max_steps: null
 batch_size: 1024
 hidden: null
+train_overrides: {}
 variants:
   SAC+BC (default): {methods: [sacbc]}
   FQL: {methods: [fql]}

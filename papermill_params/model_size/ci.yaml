@@ -15,6 +15,7 @@ eval_episodes: 1
 eval_max_steps: 20
 batch_size: 32
 hidden: [32, 32]
+train_overrides: {}
 variants:
   MLP [32]x2: {methods: [sacbc], agent: {network: mlp, actor_hidden: [32, 32], value_hidden: [32, 32]}}
   MLP [64]x2: {methods: [sacbc], agent: {network: mlp, actor_hidden: [64, 64], value_hidden: [64, 64], lr: 0.0001}}

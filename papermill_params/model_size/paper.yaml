@@ -21,6 +21,7 @@ eval_episodes: 15
 eval_max_steps: null
 batch_size: 1024
 hidden: null
+train_overrides: {}
 variants:
   MLP [1024]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [1024, 1024, 1024, 1024], value_hidden: [1024, 1024, 1024, 1024]}}
   MLP [2048]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [2048, 2048, 2048, 2048], value_hidden: [2048, 2048, 2048, 2048]}}

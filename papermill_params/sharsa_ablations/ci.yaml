@@ -15,6 +15,7 @@ eval_episodes: 1
 eval_max_steps: 20
 batch_size: 32
 hidden: [32, 32]
+train_overrides: {}
 variants:
   SARSA: {methods: [sharsa]}
   IQL κ=0.7: {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.7}}

@@ -21,6 +21,7 @@ eval_episodes: 15
 eval_max_steps: null
 batch_size: 1024
 hidden: null
+train_overrides: {}
 variants:
   SARSA: {methods: [sharsa]}
   IQL κ=0.7: {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.7}}

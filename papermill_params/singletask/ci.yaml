@@ -14,6 +14,7 @@ eval_episodes: 1
 eval_max_steps: 10
 batch_size: 16
 hidden: [16, 16]
+train_overrides: {}
 episodes_per_shard: 2
 episode_length: 101
 workers: 2

@@ -22,6 +22,7 @@ early_step: 25000
 eval_episodes: 5
 batch_size: 256
 hidden: [128, 128, 128]
+train_overrides: {}
 episodes_per_shard: 100
 episode_length: 1001
 data_seed: 0

@@ -22,6 +22,7 @@ eval_episodes: 15
 eval_max_steps: null
 batch_size: 1024
 hidden: null
+train_overrides: {}
 episodes_per_shard: 1000
 episode_length: 1001
 task_data: {humanoidmaze-giant-singletask-task1: {episodes_per_shard: 1000, episode_length: 4001}}
