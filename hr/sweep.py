@@ -527,15 +527,23 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             if (d / DONE).is_file():  # finished by another sweep while we waited
                 return RunResult(run.id, run.label, "skipped")
             _write_json(d / SPEC, run.to_json())
-            fn = _resolve_fn(run_fn)
-            summary = fn(run, d) or {}
             from hr import provenance
 
+            # The tree the run started from is the code it ran; a change while it trained is
+            # recorded beside it (changed_during_run, with the tree at the end).
+            started = provenance.git_commit()
+            started_at = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+            fn = _resolve_fn(run_fn)
+            summary = fn(run, d) or {}
             seconds = time.time() - t0
+            ended = provenance.git_commit()
             _write_json(d / "provenance.json", {
-                **provenance.git_commit(), "run": run.id, "versions": provenance.package_versions(),
+                **started, "run": run.id, "versions": provenance.package_versions(),
                 "device": provenance.device_info(), "wall_time_s": round(seconds, 2),
-                "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")})
+                "started_at": started_at,
+                "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+                "changed_during_run": ended != started,
+                **({"at_finish": ended} if ended != started else {})})
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
                                    "wall_time_s": round(seconds, 2)})
             with contextlib.suppress(FileNotFoundError):

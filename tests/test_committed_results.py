@@ -54,3 +54,4 @@ def test_table_compiles(path, tmp_path):
 def test_results_come_from_a_clean_tree(path):
     prov = json.loads(path.read_text())
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
+    assert not prov.get("changed_during_run"), f"{_id(path)}: the tree changed while it ran: {prov.get('at_finish')}"

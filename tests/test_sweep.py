@@ -465,3 +465,20 @@ def test_a_neutral_setting_at_its_neutral_value_keeps_run_ids(tmp_path, monkeypa
     same = sweep.Run(**{**run.__dict__, "train": {**run.train, "new_option": "old behaviour"}})
     other = sweep.Run(**{**run.__dict__, "train": {**run.train, "new_option": "new behaviour"}})
     assert same.id == before and other.id != before
+
+
+def test_provenance_is_the_tree_the_run_started_from(tmp_path, monkeypatch):
+    """A run records the commit it started from; a tree changed while it trained is flagged."""
+    from hr import provenance
+
+    states = iter([{"commit": "aaa", "dirty": False, "dirty_files": []},
+                   {"commit": "bbb", "dirty": True, "dirty_files": ["hr/train.py"]}])
+    monkeypatch.setattr(provenance, "git_commit", lambda root=None: next(states))
+    run = toy_runs(tmp_path, agents=("fbc",))[0]
+    report = sweep.run_sweep([run], tmp_path / "runs", run_fn=toy_train, progress=False)
+    assert report.ok
+    prov = json.loads((sweep.run_dir(tmp_path / "runs", run) / "provenance.json").read_text())
+    assert (prov["commit"], prov["dirty"]) == ("aaa", False)
+    assert prov["changed_during_run"] is True
+    assert prov["at_finish"] == {"commit": "bbb", "dirty": True, "dirty_files": ["hr/train.py"]}
+    assert prov["started_at"] <= prov["finished_at"]
