@@ -22,7 +22,9 @@ def summarise(folder: Path) -> dict:
     train = list(csv.DictReader((folder / "train.csv").open()))
     evals = list(csv.DictReader((folder / "eval.csv").open()))
     last = train[-1]
+    done = folder / "done.json"
     return {
+        "wall_time_s": json.loads(done.read_text())["wall_time_s"] if done.is_file() else None,
         "folder": str(folder),
         "config": cfg,
         "eval": [{k: float(v) for k, v in r.items()} for r in evals],
@@ -32,6 +34,25 @@ def summarise(folder: Path) -> dict:
     }
 
 
+def summary_table(runs: list[dict]) -> list[str]:
+    """One row per run: agent, seed, network, overall success (%) at each evaluation and the mean
+    of the last three, evaluation time and the run's wall time."""
+    steps = sorted({int(e["step"]) for r in runs for e in r["eval"]})
+    lines = ["| agent | seed | network | " + " | ".join(f"success @ {s:,}" for s in steps)
+             + " | mean of last 3 | evaluation (min) | wall (min) |",
+             "| --- | ---: | --- |" + " ---: |" * (len(steps) + 3)]
+    for r in runs:
+        t, a = r["config"]["train"], r["config"]["agent"]
+        at = {int(e["step"]): 100 * e["eval/overall_success"] for e in r["eval"]}
+        last = [at[s] for s in sorted(at)[-3:]]
+        wall = r["wall_time_s"] if r["wall_time_s"] is not None else r["elapsed_s"]
+        lines.append(f"| {t['agent']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
+                     + " | ".join(f"{at[s]:.1f}" if s in at else "" for s in steps)
+                     + f" | {sum(last) / len(last):.1f} | "
+                     f"{sum(e.get('time/eval_s', 0) for e in r['eval']) / 60:.1f} | {wall / 60:.1f} |")
+    return lines + [""]
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("name")
@@ -39,7 +60,7 @@ def main(argv=None):
     p.add_argument("--note", default="", help="a paragraph put under the title")
     args = p.parse_args(argv)
     runs = [summarise(Path(f)) for f in args.folders]
-    lines = ["# Training runs", ""] + ([args.note, ""] if args.note else [])
+    lines = ["# Training runs", ""] + ([args.note, ""] if args.note else []) + summary_table(runs)
     for r in runs:
         t, a = r["config"]["train"], r["config"]["agent"]
         lines += [

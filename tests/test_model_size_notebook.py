@@ -103,3 +103,19 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     assert prov["preset"] == "ci" and len(prov["run_ids"]) == len(cfg.variants)
     assert prov["param_counts"]["puzzle-3x3 / MLP [32]x2"] == row.params
     assert (out / "model_size.ipynb").exists()
+
+
+def test_reading_compares_sizes_and_the_horizon_reduction_reference():
+    cfg = preset("cpu")
+    rows = [("MLP [128]x4", "MLP", 0.3e6, [0.10, 0.12]), ("MLP [512]x4", "MLP", 4.0e6, [0.30, 0.34]),
+            ("ResMLP [256]x2", "ResMLP", 1.0e6, [0.10, 0.14]), ("ResMLP [256]x4", "ResMLP", 2.0e6, [0.12, 0.12]),
+            ("SHARSA", "horizon reduction", 1.5e6, [0.40, 0.42])]
+    counts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "family": f, "params": n} for v, f, n, _ in rows])
+    pts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "size": 100_100, "seed": s, "success": x}
+                        for v, _, _, xs in rows for s, x in enumerate(xs)])
+    text = model_size.reading(cfg, pts, counts, ["MLP", "ResMLP"], model_size.study_runs(cfg))
+    assert "SAC+BC networks best MLP [512]x4 (32.0%, above every other one)" in text
+    assert "MLP: from 300K to 4.0M parameters (13x): MLP [512]x4 is above MLP [128]x4 (+21.0 points" in text
+    assert "ResMLP: from 1.0M to 2.0M parameters (2x): ResMLP [256]x4 and ResMLP [256]x2 are equal" in text
+    assert "Horizon reduction (SHARSA, 1.5M): 41.0%" in text
+    assert "reach it (above it, or equal to within 5 points): 0 of 4; shown below it: 4 of 4." in text

@@ -9,10 +9,12 @@ methods are the reference (:func:`roles`).
 
 from __future__ import annotations
 
-from hr import plotting, tables
+import pandas as pd
+
+from hr import plotting, readings, tables
 from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
 
-__all__ = ["StudyConfig", "study_runs", "roles", "curves", "bars"]
+__all__ = ["StudyConfig", "study_runs", "roles", "reading", "curves", "bars"]
 
 
 def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:
@@ -25,6 +27,42 @@ def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:
     return baseline, [v for v in order if v != baseline and v not in reference], reference
 
 
+def reading(cfg: StudyConfig, points: pd.DataFrame, runs) -> str:
+    """The notebook's reading (Markdown) from ``points`` (one row per run: task, variant, seed,
+    success): per task, each ablation against the default SAC+BC, and which ablations reach
+    the best horizon-reduction reference (above it, or equal to within the tie margin); each
+    judged from a bootstrap 95% interval over seeds (hr.readings). The paper's claim: none of
+    them closes the gap to horizon reduction."""
+    baseline, ablations, reference = roles(cfg, runs)
+    order = variant_order(cfg, runs)
+    lines = []
+    for task in cfg.tasks:
+        g = readings.by(points[points.task == task], "variant", order=order)
+        if baseline not in g:
+            lines.append(f"- **{task}**: the default has no finished runs.")
+            continue
+        lines.append(f"- **{task}**: {baseline} {100 * g[baseline].mean():.1f}%.")
+        above = []
+        for v in ablations:
+            if v in g:
+                c = readings.compare(g[v], g[baseline])
+                above += [v] if c.verdict == "holds" else []
+                lines.append(f"  - {v}: {100 * g[v].mean():.1f}%; {c.says(v, 'the default')}.")
+        lines.append(f"  - Ablations shown to be above the default: {', '.join(above) or 'none'}.")
+        refs = [v for v in reference if v in g]
+        if refs:
+            rv = max(refs, key=lambda v: g[v].mean())
+            reach = [v for v in ablations if v in g and readings.compare(g[v], g[rv]).verdict in ("holds", "tie")]
+            below = [v for v in ablations if v in g and readings.compare(g[v], g[rv]).verdict == "reversed"]
+            lines.append(f"  - Horizon reduction ({rv}): {100 * g[rv].mean():.1f}%; ablations shown to reach it "
+                         f"(above it, or equal to within {100 * readings.TIE_MARGIN:.0f} points): "
+                         f"{', '.join(reach) or 'none'}; shown below it: {', '.join(below) or 'none'} of "
+                         f"{sum(v in g for v in ablations)}.")
+    lines.append(f"\n(preset `{cfg.preset}`: {len(runs)} runs, {cfg.seeds} seed(s), "
+                 f"{sorted(set(r.train['steps'] for r in runs))} steps, {cfg.eval_episodes} episodes per goal per "
+                 "evaluation; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
+                 "with one seed, none can be.)")
+    return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------------------------

@@ -23,13 +23,15 @@ import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from hr import plotting
+import pandas as pd
+
+from hr import plotting, readings
 from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
 
 __all__ = ["StudyConfig", "study_runs", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
            "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label",
            "family_of", "architecture", "count_frame", "count_tables", "FAMILIES", "families",
-           "TRANSFORMER_NOTE", "note", "by_family", "sacbc_size", "flat_abl_size", "bars", "size_scaling"]
+           "TRANSFORMER_NOTE", "note", "by_family", "reading", "sacbc_size", "flat_abl_size", "bars", "size_scaling"]
 
 # Appendix C: (T_r, T_l, T_k, T_n, T_m); the larger one ran with batch 256.
 PAPER_TRANSFORMERS = {"Transformer 3M": (2048, 16, 128, 4, 128),
@@ -260,6 +262,52 @@ def by_family(counts, order) -> dict[str, list[str]]:
     """``{family: [variant labels in order]}`` of the SAC+BC networks (the references left out)."""
     return {f: [v for v in order if v in set(counts[counts.family == f].variant)] for f in families(counts)
             if f != "horizon reduction"}
+
+
+def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, families: Sequence[str], runs) -> str:
+    """The notebook's reading (Markdown) from ``points`` (one row per run: task, variant, seed,
+    success) and ``counts`` (:func:`count_frame`): per task, the SAC+BC networks from the
+    smallest to the largest, within each family the largest against the smallest, and how many
+    reach the best horizon-reduction reference (above it, or equal within the tie margin); each
+    judged from a bootstrap 95% interval over seeds (hr.readings). The paper's claim: no size of
+    SAC+BC closes the gap to horizon reduction."""
+    pts = points.merge(counts[["task", "variant", "family", "params"]], on=["task", "variant"])
+    lines = []
+    for task in cfg.tasks:
+        sub = pts[pts.task == task]
+        if sub.empty:
+            lines.append(f"- **{task}**: no finished runs.")
+            continue
+        nets = sub[sub.family != "horizon reduction"]
+        params = nets.groupby("variant").params.first().sort_values()
+        g = readings.by(nets, "variant", order=list(params.index))
+        lines.append(f"- **{task}**: SAC+BC networks {readings.best(g)}; "
+                     + ", ".join(f"{v} ({count_label(params[v])}) {100 * x.mean():.1f}%" for v, x in g.items())
+                     + ".")
+        for fam in families:
+            members = [v for v in g if nets[nets.variant == v].family.iloc[0] == fam]
+            if len(members) > 1:
+                small, big = members[0], members[-1]
+                lines.append(f"  - {fam}: from {count_label(params[small])} to {count_label(params[big])} "
+                             f"parameters ({params[big] / params[small]:.0f}x): "
+                             + readings.compare(g[big], g[small]).says(big, small) + ".")
+        ref = readings.by(sub[sub.family == "horizon reduction"], "variant")
+        if ref:
+            rv = max(ref, key=lambda v: ref[v].mean())
+            verdicts = {v: readings.compare(g[v], ref[rv]).verdict for v in g}
+            reach = [v for v, c in verdicts.items() if c in ("holds", "tie")]
+            below = [v for v, c in verdicts.items() if c == "reversed"]
+            rp = sub[sub.variant == rv].params.iloc[0]
+            lines.append(f"  - Horizon reduction ({rv}, {count_label(rp)}): {100 * ref[rv].mean():.1f}%; "
+                         f"SAC+BC networks shown to reach it (above it, or equal to within "
+                         f"{100 * readings.TIE_MARGIN:.0f} points): {len(reach)} of {len(g)}"
+                         + (f" ({', '.join(reach)})" if reach else "")
+                         + f"; shown below it: {len(below)} of {len(g)}.")
+    lines.append(f"\n(preset `{cfg.preset}`: {len(runs)} runs, {cfg.seeds} seed(s), "
+                 f"{sorted(set(r.train['steps'] for r in runs))} steps, {cfg.eval_episodes} episodes per goal per "
+                 "evaluation; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
+                 "with one seed, none can be.)")
+    return "\n".join(lines)
 
 
 def sacbc_size(evals, counts, order, tasks=None, reference=()):
