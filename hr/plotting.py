@@ -374,7 +374,7 @@ def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tas
 
 
 def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], value: str = "success",
-                 reference=(), tasks=None, ylabel: str = "success (%), last three evaluations",
+                 reference=(), tasks=None, ylabel: str = "success (%)",
                  default_labels: Sequence[str] = (), default: str | None = None, family: str = STANDARD,
                  note: str | None = None):
     """Success per variant as bars: one panel per entry of ``panels`` (``{title: [variant

@@ -5,8 +5,8 @@ key columns (by default ``task, method, size, seed``), ``step`` and ``success`` 
 success rate of that evaluation, in [0, 1]). The reductions are the paper's (appendix,
 "Evaluation"):
 
-- a data-scaling point of a run is the mean success over its **last three evaluations**
-  (:func:`last_k_average`; the paper's 4.5M, 4.75M and 5M);
+- a data-scaling point of a run is the mean success over its **last k evaluations**
+  (:func:`last_k_average`; the paper: three, its 4.5M, 4.75M and 5M);
 - table ``results_1`` takes each run at one evaluation step (:func:`at_step`; the paper's 1M);
 - seeds are then averaged (:func:`seed_stats`), and a table (:func:`results_table`) has one
   row per ``(task, size)`` and one column per method.

@@ -22,7 +22,12 @@ pytestmark = pytest.mark.skipif(bool(os.environ.get("HR_SKIP_RESULTS")), reason=
 # sharsa_ablations' cpu preset, trained at d8e7e01 with uncommitted edits to the sweep, notebooks
 # and presets (not to the training code). Strict: the check fails once they are retrained clean,
 # so this list has to shrink with them.
-KNOWN_DIRTY = {"runs/07c17e736fb0cc86/provenance.json", "runs/522c4723cbbc6152/provenance.json"}
+# And the n-SAC+BC and SHARSA runs of data_scaling's calibration (seed 0 at 0.1M): started at
+# 4ee0de4 with the new presets uncommitted, their provenance was then taken at the end of the run,
+# when notebooks, presets and study modules (not hr/train.py, hr/agents or their inputs) had
+# uncommitted edits.
+KNOWN_DIRTY = {"runs/07c17e736fb0cc86/provenance.json", "runs/522c4723cbbc6152/provenance.json",
+               "runs/cf0415a782e466f9/provenance.json", "runs/a882a2c2f2bf9381/provenance.json"}
 
 NOTEBOOKS = sorted(RESULTS.glob("*/*/*.ipynb"))
 TABLES = sorted(p for p in RESULTS.glob("*/*/*.tex"))

@@ -137,7 +137,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     assert prov["variant_runs"]["BCE"] == prov["variant_runs"]["SARSA"]
     assert {"commit", "versions", "device"} <= set(prov)
     executed = (out / f"{NAME}.ipynb").read_text()
-    assert "Shown below the default:" in executed  # the computed reading at the end
+    assert "The paper's claim, SARSA is at least as good as IQL value learning:" in executed  # the reading
     assert len(list((tmp_path / "runs").glob("*/done.json"))) == 6
 
 

@@ -19,7 +19,7 @@ from hr import plotting, readings, tables
 from hr.sweep import Run, expand
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
-           "teaser", "PAPER_COMPARISONS", "reading"]
+           "teaser", "PAPER_COMPARISONS", "reading", "points_label"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,7 +34,9 @@ class DataScalingConfig:
     humanoidmaze, whose data cannot be generated here). ``steps = None`` is each task's paper
     value (5M; 2.5M for cube-double and puzzle-4x4). ``early_step`` is the evaluation of table
     ``results_1`` (the paper's 1M); ``results_2`` and the scaling curves use the mean of the
-    last three evaluations.
+    last ``last_k`` evaluations (the paper: 3, its 4.5M, 4.75M and 5M; a short run evaluated at
+    a third, two thirds and the end of training reads its last one, so that the point is the
+    trained policy, not an average over training).
 
     ``variants`` (the ablation notebooks) maps a label to ``{"methods": [...], "agent": {...},
     "train": {...}}`` (each key optional): that variant runs ``methods`` (default: the grid's)
@@ -54,6 +56,7 @@ class DataScalingConfig:
     eval_interval: int = 10_000
     early_step: int = 10_000
     eval_episodes: int = 15
+    last_k: int = 1
     eval_max_steps: int | None = None
     batch_size: int = 256
     hidden: tuple[int, ...] | None = (256, 256, 256, 256)
@@ -97,10 +100,13 @@ class DataScalingConfig:
         require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
         require(self.early_step >= 1 and self.early_step % self.eval_interval == 0, "early_step",
                 f"must be a multiple of eval_interval ({self.eval_interval}), got {self.early_step}")
+        require(self.last_k >= 1, "last_k", f"must be >= 1, got {self.last_k}")
         if self.steps is not None:
-            require(self.steps // self.eval_interval >= 3, "steps",
-                    f"must allow three evaluations after step 1 (steps {self.steps} / eval_interval "
-                    f"{self.eval_interval} < 3): the scaling points average the last three")
+            need = max(3, self.last_k)
+            require(self.steps // self.eval_interval >= need, "steps",
+                    f"must allow {need} evaluations after step 1 (steps {self.steps} / eval_interval "
+                    f"{self.eval_interval} < {need}): the curves need three and the scaling points "
+                    f"average the last {self.last_k}")
             require(self.early_step <= self.steps, "early_step",
                     f"must be at most steps ({self.steps}), got {self.early_step}")
         require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
@@ -174,6 +180,12 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
     return list(runs.values())
 
 
+def points_label(cfg: DataScalingConfig) -> str:
+    """What a run's point is: ``'the last evaluation'`` or ``'the mean of the last 3
+    evaluations'`` (``last_k``)."""
+    return "the last evaluation" if cfg.last_k == 1 else f"the mean of the last {cfg.last_k} evaluations"
+
+
 def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
     """The variant labels of ``cfg`` that name runs of ``runs``, in the config's order."""
     have = {r.variant for r in runs}
@@ -238,7 +250,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                          f"(of {len(more)} methods).")
     steps = sorted(set(int(s) for s in points["last_step"])) if "last_step" in points else []
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
-                 f"evaluation, success = mean of the last three evaluations"
+                 f"evaluation, success = {points_label(cfg)}"
                  + (f" (last at step {', '.join(f'{s:,}' for s in steps)})" if steps else "")
                  + "; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
                  "'cannot tell' means this budget cannot separate the two.)")
@@ -256,7 +268,7 @@ def _tasks(df, tasks):
 
 
 def scaling(points: pd.DataFrame, methods=None, tasks=None, value: str = "success",
-            ylabel: str = "success (%), last three evaluations"):
+            ylabel: str = "success (%)"):
     """Success against dataset size (log scale), one panel per task, one line per method (mean
     over seeds, a 95% interval from 3 seeds). ``points``: one row per run (task, method, size,
     seed, value), e.g. from :func:`hr.tables.last_k_average`."""

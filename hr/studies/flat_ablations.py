@@ -12,9 +12,9 @@ from __future__ import annotations
 import pandas as pd
 
 from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
+from hr.studies.data_scaling import StudyConfig, points_label, study_runs, variant_order
 
-__all__ = ["StudyConfig", "study_runs", "roles", "reading", "curves", "bars"]
+__all__ = ["StudyConfig", "study_runs", "points_label", "roles", "reading", "curves", "bars"]
 
 
 def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:

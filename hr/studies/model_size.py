@@ -26,9 +26,9 @@ from typing import Any
 import pandas as pd
 
 from hr import plotting, readings
-from hr.studies.data_scaling import StudyConfig, study_runs, variant_order
+from hr.studies.data_scaling import StudyConfig, points_label, study_runs, variant_order
 
-__all__ = ["StudyConfig", "study_runs", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
+__all__ = ["StudyConfig", "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
            "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label",
            "family_of", "architecture", "count_frame", "count_tables", "FAMILIES", "families",
            "TRANSFORMER_NOTE", "note", "by_family", "reading", "sacbc_size", "flat_abl_size", "bars", "size_scaling"]
@@ -367,7 +367,7 @@ def size_scaling(points, counts, families=None, tasks=None, reference=(), value:
                     half = plotting.seed_interval(r)
                     ax.axhspan(r.mean() - half, r.mean() + half, color=st.colour, alpha=0.1, lw=0)
         plotting.log_count_axis(ax, sub["params"], "parameters (with target networks)")
-        plotting.percent_axis(ax, "success (%), last three evaluations" if ax.get_subplotspec().is_first_col()
+        plotting.percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col()
                               else "")
         ax.set_title(task)
     legend = {**styles, **ref_styles}

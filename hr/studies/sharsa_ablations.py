@@ -15,9 +15,9 @@ import dataclasses
 import pandas as pd
 
 from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, study_runs
+from hr.studies.data_scaling import StudyConfig, points_label, study_runs
 
-__all__ = ["StudyConfig", "study_runs", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
+__all__ = ["StudyConfig", "study_runs", "points_label", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
            "CLAIMS", "reading", "bars", "curves"]
 
 # The three ablations, each a panel; the first label of a panel is the default it is compared with.
@@ -95,8 +95,8 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]
                          + f". The paper's claim, {claim}: {_claim_verdict(comps)}.")
     sizes = sorted({int(s) for s in points["size"]}) if len(points) else []
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
-                 f"evaluation, {', '.join(tables.size_label(s) for s in sizes)} transitions; success = mean of "
-                 "the last three evaluations; each comparison is judged from a bootstrap 95% interval over "
+                 f"evaluation, {', '.join(tables.size_label(s) for s in sizes)} transitions; success = "
+                 f"{points_label(cfg)}; each comparison is judged from a bootstrap 95% interval over "
                  "seeds, hr.readings.)")
     return "\n".join(lines)
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 import dataclasses
 
 from hr import plotting, tables
-from hr.studies.data_scaling import StudyConfig, study_runs
+from hr.studies.data_scaling import StudyConfig, points_label, study_runs
 from hr.sweep import Run
 
-__all__ = ["StudyConfig", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
+__all__ = ["StudyConfig", "points_label", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
            "method_groups", "bars", "curves", "PAPER_TABLE", "paper_table"]
 
 # Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,

@@ -12,6 +12,7 @@ steps: 200
 eval_interval: 50
 early_step: 50
 eval_episodes: 1
+last_k: 3
 eval_max_steps: 20
 batch_size: 32
 hidden: [32, 32]

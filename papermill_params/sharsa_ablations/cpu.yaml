@@ -19,6 +19,7 @@ steps: 30000
 eval_interval: 10000
 early_step: 10000
 eval_episodes: 15
+last_k: 1
 batch_size: 256
 hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 10000}

@@ -18,6 +18,7 @@ steps: null
 eval_interval: 250000
 early_step: 1000000
 eval_episodes: 15
+last_k: 3
 eval_max_steps: null
 batch_size: 1024
 hidden: null

@@ -11,6 +11,7 @@ steps: 100
 eval_interval: 25
 early_step: 100
 eval_episodes: 1
+last_k: 3
 eval_max_steps: 10
 batch_size: 16
 hidden: [16, 16]

@@ -20,6 +20,7 @@ steps: 25000
 eval_interval: 5000
 early_step: 25000
 eval_episodes: 5
+last_k: 3
 batch_size: 256
 hidden: [128, 128, 128]
 train_overrides: {}
