@@ -19,7 +19,7 @@ from hr import plotting, readings, tables
 from hr.sweep import Run, expand
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
-           "teaser", "PAPER_COMPARISONS", "reading", "points_label"]
+           "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,6 +186,15 @@ def points_label(cfg: DataScalingConfig) -> str:
     return "the last evaluation" if cfg.last_k == 1 else f"the mean of the last {cfg.last_k} evaluations"
 
 
+def footnote(cfg: DataScalingConfig, detail: str = "") -> str:
+    """The last line of every sweep notebook's reading: the preset, seeds, episodes, what a
+    run's point is, ``detail`` (e.g. the steps or sizes), and how comparisons are judged."""
+    return (f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per evaluation, "
+            f"success = {points_label(cfg)}" + (f"; {detail}" if detail else "")
+            + "; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
+            "'cannot tell' means this budget cannot separate the two, and one seed never can.)")
+
+
 def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
     """The variant labels of ``cfg`` that name runs of ``runs``, in the config's order."""
     have = {r.variant for r in runs}
@@ -249,11 +258,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                          + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
                          f"(of {len(more)} methods).")
     steps = sorted(set(int(s) for s in points["last_step"])) if "last_step" in points else []
-    lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
-                 f"evaluation, success = {points_label(cfg)}"
-                 + (f" (last at step {', '.join(f'{s:,}' for s in steps)})" if steps else "")
-                 + "; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
-                 "'cannot tell' means this budget cannot separate the two.)")
+    lines.append(footnote(cfg, f"last evaluation at step {', '.join(f'{s:,}' for s in steps)}" if steps else ""))
     return "\n".join(lines)
 
 

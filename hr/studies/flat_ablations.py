@@ -12,7 +12,7 @@ from __future__ import annotations
 import pandas as pd
 
 from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, points_label, study_runs, variant_order
+from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs, variant_order
 
 __all__ = ["StudyConfig", "study_runs", "points_label", "roles", "reading", "curves", "bars"]
 
@@ -58,10 +58,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, runs) -> str:
                          f"(above it, or equal to within {100 * readings.TIE_MARGIN:.0f} points): "
                          f"{', '.join(reach) or 'none'}; shown below it: {', '.join(below) or 'none'} of "
                          f"{sum(v in g for v in ablations)}.")
-    lines.append(f"\n(preset `{cfg.preset}`: {len(runs)} runs, {cfg.seeds} seed(s), "
-                 f"{sorted(set(r.train['steps'] for r in runs))} steps, {cfg.eval_episodes} episodes per goal per "
-                 "evaluation; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
-                 "with one seed, none can be.)")
+    lines.append(footnote(cfg, f"{len(runs)} runs, {sorted(set(r.train['steps'] for r in runs))} steps"))
     return "\n".join(lines)
 
 

@@ -26,7 +26,7 @@ from typing import Any
 import pandas as pd
 
 from hr import plotting, readings
-from hr.studies.data_scaling import StudyConfig, points_label, study_runs, variant_order
+from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs, variant_order
 
 __all__ = ["StudyConfig", "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
            "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label",
@@ -303,10 +303,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, famili
                          f"{100 * readings.TIE_MARGIN:.0f} points): {len(reach)} of {len(g)}"
                          + (f" ({', '.join(reach)})" if reach else "")
                          + f"; shown below it: {len(below)} of {len(g)}.")
-    lines.append(f"\n(preset `{cfg.preset}`: {len(runs)} runs, {cfg.seeds} seed(s), "
-                 f"{sorted(set(r.train['steps'] for r in runs))} steps, {cfg.eval_episodes} episodes per goal per "
-                 "evaluation; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
-                 "with one seed, none can be.)")
+    lines.append(footnote(cfg, f"{len(runs)} runs, {sorted(set(r.train['steps'] for r in runs))} steps"))
     return "\n".join(lines)
 
 

@@ -15,7 +15,7 @@ import dataclasses
 import pandas as pd
 
 from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, points_label, study_runs
+from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs
 
 __all__ = ["StudyConfig", "study_runs", "points_label", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
            "CLAIMS", "reading", "bars", "curves"]
@@ -94,10 +94,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]
             lines.append(f"  - {title}: {base} (default) {100 * g[base].mean():.1f}%; " + "; ".join(parts)
                          + f". The paper's claim, {claim}: {_claim_verdict(comps)}.")
     sizes = sorted({int(s) for s in points["size"]}) if len(points) else []
-    lines.append(f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per "
-                 f"evaluation, {', '.join(tables.size_label(s) for s in sizes)} transitions; success = "
-                 f"{points_label(cfg)}; each comparison is judged from a bootstrap 95% interval over "
-                 "seeds, hr.readings.)")
+    lines.append(footnote(cfg, f"{', '.join(tables.size_label(s) for s in sizes)} transitions"))
     return "\n".join(lines)
 
 
