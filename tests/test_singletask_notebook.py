@@ -41,14 +41,20 @@ def test_presets_are_valid_and_resolve_to_runs(preset):
                for r in runs)
 
 
-def test_cpu_preset_uses_the_data_scaling_cpu_play_data():
+def test_cpu_preset_is_on_the_shared_cpu_footing():
+    """The cpu preset trains on the very 0.1M shard of data_scaling's cpu preset, at its network,
+    batch, steps and evaluation settings: six methods, two seeds."""
     runs = singletask.singletask_runs(_cfg("cpu"))
     ds = build(data_scaling.DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
-    gc = [r for r in data_scaling.study_runs(ds) if r.num_shards == 10]
+    gc = [r for r in data_scaling.study_runs(ds) if r.num_shards == 1]
     assert {r.data.folder for r in runs} == {gc[0].data.folder}
     assert {dataclasses_without_name(r.data) for r in runs} == {dataclasses_without_name(gc[0].data)}
-    assert {r.size for r in runs} == {1_001_000} and len(runs) == 6  # six methods, one seed
-    assert all(max(r.agent_config["value_hidden"]) <= 256 for r in runs)
+    assert {r.size for r in runs} == {100_100} and len(runs) == 12  # six methods, two seeds
+    assert {r.data.dataset_name for r in runs} == {"puzzle-3x3-play-singletask-task2-v0"}
+    for r in runs:
+        assert r.agent_config["value_hidden"] == gc[0].agent_config["value_hidden"] == [256] * 4
+        for k in ("steps", "batch_size", "eval_interval", "eval_episodes", "eval_from"):
+            assert r.train[k] == gc[0].train[k], k
 
 
 def dataclasses_without_name(spec):
@@ -104,3 +110,26 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["preset"] == "ci" and len(prov["run_ids"]) == len(cfg.variants)
     assert (out / "singletask.ipynb").exists()
+
+
+def test_reading_judges_the_papers_comparisons():
+    cfg = _cfg("cpu")
+    seeds = {"SARSA": [0.0, 0.0], "IQL": [0.10, 0.12], "SAC+BC": [0.20, 0.40],
+             "n-SAC+BC": [0.0, 0.30], "SHARSA (κ 0.5)": [0.50, 0.52], "SHARSA (κ 0.7)": [0.11, 0.12]}
+    task = cfg.tasks[0]
+    pts = pd.DataFrame([{"task": task, "variant": v, "size": 100_100, "seed": s, "success": x}
+                        for v, xs in seeds.items() for s, x in enumerate(xs)])
+    text = singletask.reading(cfg, pts)
+    assert f"- **{task}**: best SHARSA (κ 0.5) (51.0%, above every other one)" in text
+    assert "SAC+BC 30.0% (seeds 20.0, 40.0)" in text
+    lines = text.splitlines()
+    assert any("above 0 in every seed: SHARSA (κ 0.5), SHARSA (κ 0.7) (of n-SAC+BC, SHARSA (κ 0.5), "
+               "SHARSA (κ 0.7))" in ln for ln in lines)
+    said = {ln.split(":")[1].strip(): ln for ln in lines if ln.strip().startswith("- paper:")}
+    assert "SHARSA (κ 0.5) is above SARSA" in said["SHARSA (κ 0.5) above SARSA"]
+    assert "equal to within 5 points" in said["SHARSA (κ 0.7) above IQL"]
+    assert "cannot tell" in said["n-SAC+BC above SAC+BC"]
+    assert "the best horizon-reduction method against the best standard one: SHARSA (κ 0.5) is above SAC+BC" in text
+    assert "(preset `cpu`: 2 seed(s), 15 episodes per goal per evaluation" in text
+    empty = singletask.reading(cfg, pts.assign(success=0.0))
+    assert "no method solved the task in any evaluated episode" in empty

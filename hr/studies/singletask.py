@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 
-from hr import plotting, tables
-from hr.studies.data_scaling import StudyConfig, points_label, study_runs
+import pandas as pd
+
+from hr import plotting, readings, tables
+from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs
 from hr.sweep import Run
 
 __all__ = ["StudyConfig", "points_label", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
-           "method_groups", "bars", "curves", "PAPER_TABLE", "paper_table"]
+           "method_groups", "bars", "curves", "PAPER_TABLE", "paper_table", "PAPER_COMPARISONS", "reading"]
 
 # Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
 # appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
@@ -77,6 +79,53 @@ def method_groups(cfg: StudyConfig) -> tuple[list[str], list[str]]:
                                               for m in cfg.variants[v].get("methods", cfg.methods))]
     return flat, [v for v in cfg.variants if v not in flat]
 
+
+# --------------------------------------------------------------------------------------------
+# The reading: the paper's comparisons judged from this run's numbers (hr.readings).
+# --------------------------------------------------------------------------------------------
+
+# Table singletask's comparisons as "a is above b", each adding horizon reduction to a flat
+# method with the same value learning: SHARSA (κ 0.5) to SARSA, SHARSA (κ 0.7) to IQL (both
+# expectile 0.7), n-step values to SAC+BC. In the paper the first two hold on the puzzles and
+# cube (e.g. puzzle-4x5: 94% vs 4% and 94% vs 24%); n-SAC+BC above SAC+BC only on
+# humanoidmaze-giant (88% vs 44%; 0% vs 0% on the puzzles).
+PAPER_COMPARISONS = (("SHARSA (κ 0.5)", "SARSA"), ("SHARSA (κ 0.7)", "IQL"), ("n-SAC+BC", "SAC+BC"))
+
+
+def reading(cfg: StudyConfig, points: pd.DataFrame) -> str:
+    """The notebook's reading (Markdown) computed from ``points`` (one row per run: task,
+    variant, seed, success): per task the leader, every method's mean and seeds, whether the
+    horizon-reduction methods are above 0 in every seed, each of :data:`PAPER_COMPARISONS` whose
+    two methods ran, and the best horizon-reduction method against the best standard one
+    (holds / reversed / tie / cannot tell, from a bootstrap 95% interval over seeds)."""
+    flat, reduced = method_groups(cfg)
+    labels = list(cfg.variants)
+    lines = []
+    for task in cfg.tasks:
+        g = readings.by(points[points.task == task], "variant", order=labels)
+        if not g:
+            lines.append(f"- **{task}**: no finished runs.")
+            continue
+        lines.append(f"- **{task}**: {readings.best(g)}; " + ", ".join(
+            f"{v} {100 * x.mean():.1f}% (seeds {', '.join(f'{100 * y:.1f}' for y in x)})" for v, x in g.items()) + ".")
+        hr_runs = {v: x for v, x in g.items() if v in reduced}
+        if hr_runs:
+            above = [v for v, x in hr_runs.items() if (x > 0).all()]
+            lines.append(f"  - above 0 in every seed: {', '.join(above) if above else 'no horizon-reduction method'}"
+                         f" (of {', '.join(hr_runs)}).")
+        for a, b in PAPER_COMPARISONS:
+            if a in g and b in g:
+                lines.append(f"  - paper: {a} above {b}: {readings.compare(g[a], g[b]).says(a, b)}.")
+        f = {v: x for v, x in g.items() if v in flat}
+        if f and hr_runs:
+            fb = max(f, key=lambda v: f[v].mean())
+            rb = max(hr_runs, key=lambda v: hr_runs[v].mean())
+            lines.append(f"  - the best horizon-reduction method against the best standard one: "
+                         f"{readings.compare(hr_runs[rb], f[fb]).says(rb, fb)}.")
+        if not any(x.any() for x in g.values()):
+            lines.append("  - no method solved the task in any evaluated episode: a null result at this budget.")
+    lines.append(footnote(cfg, f"{cfg.steps:,} steps, table at step {cfg.early_step:,}"))
+    return "\n".join(lines)
 
 
 

@@ -1,29 +1,32 @@
 # The notebook's defaults: real, small results committed under results/singletask/cpu/.
-# puzzle-3x3 single-task 1 (OGBench's rewards of its fixed task, no goals) on the 1M-transition
-# play data of the data_scaling cpu preset (the same 10 shards of 100 episodes x 1001 rows,
-# cache/datasets/puzzle-3x3-play-v0-e100-l1001-s0: nothing new is generated when that sweep
-# has run), the six methods of table singletask, [128] * 3 networks, batch 256, 25K steps,
-# evaluations every 5K with 5 episodes of the one task, 1 seed: 6 runs, two at a time.
-# Expected cost on the 2 cores: ~8 TFLOP of training per run (~3 core-minutes) and six
-# evaluations of 5 episodes (~20 s each): ~5 core-minutes a run, ~15-20 min of wall time for
-# the 6 runs, plus ~40 min to generate the data if it does not exist yet. (2 seeds and 10
-# episodes per evaluation, the earlier setting, did not fit the session that ran the ablation
-# notebooks; `seeds=2 eval_episodes=10` on the command line restores them.)
-# The run cache lets it be spread over sessions (finished runs are kept, an interrupted run
-# resumes from its last checkpoint).
+# On the shared footing of the other cpu presets (papermill_params/data_scaling/cpu.yaml and
+# its calibration, results/benchmarks/data_scaling_calibration.md): the same 0.1M transitions
+# of puzzle-3x3 play data (1 shard of 100 episodes x 1001 rows, data seed 0: nothing new is
+# generated), [256] * 4 networks, batch 256, 30K steps, evaluations at 10K, 20K and 30K
+# (`eval_from`: no evaluation at step 1) with 15 episodes of the one task, a run's point its
+# last evaluation; the six methods of table singletask, 2 seeds: 12 runs, two at a time.
+# The task: single-task 2, not the paper's task 1. In the goal-conditioned calibration runs at
+# these settings (per-goal tables of the record above) goal 1 is nearly solved by SHARSA
+# (93-100%) and half-solved by SAC+BC (53-60%), so with rewards it risks a ceiling for every
+# method; goal 2 separates SHARSA (13-33%) from SAC+BC and flow BC (0%). Whether the
+# reward-based task behaves alike is what the first runs show (SHARSA and SAC+BC seed 0).
+# Cost, from the shared runs (two at a time on the 2 cores): ~20 min a run (SARSA, IQL,
+# SAC+BC, n-SAC+BC), ~25 min (SHARSA); an evaluation of 15 episodes ~0.5 min: ~4-5 core-hours.
+# Spread it over sessions (`python -m hr.sweep --notebook singletask --max-runs N`): finished
+# runs are archived in results/runs/ and an interrupted run resumes from its last checkpoint.
 preset: cpu
-tasks: [puzzle-3x3-singletask-task1]
+tasks: [puzzle-3x3-singletask-task2]
 methods: [iql]
-sizes: [10]
-seeds: 1
-steps: 25000
-eval_interval: 5000
-early_step: 25000
-eval_episodes: 5
-last_k: 3
+sizes: [1]
+seeds: 2
+steps: 30000
+eval_interval: 10000
+early_step: 30000
+eval_episodes: 15
+last_k: 1
 batch_size: 256
-hidden: [128, 128, 128]
-train_overrides: {}
+hidden: [256, 256, 256, 256]
+train_overrides: {eval_from: 10000}
 episodes_per_shard: 100
 episode_length: 1001
 data_seed: 0
