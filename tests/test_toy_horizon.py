@@ -45,9 +45,11 @@ def test_groups_cached_when_the_study_was_hr_toy_study_are_read_back(tmp_path, m
 
 
 
-def _frames(td_late_1step: float):
+def _frames(td_late_1step: float, q_late_1step: float | None = None):
     """A two-horizon study by hand: 1 seed per learner, 20 chunks of 10 steps (T = 200); every
-    TD curve flat (change 0) except 1-step DQN's at H = 40, whose last 5% is ``td_late_1step``."""
+    TD curve flat (change 0) except 1-step DQN's at H = 40, whose last 5% is ``td_late_1step``;
+    every Q-error curve flat at the run's Q error, except 1-step DQN's at H = 40, which is
+    ``q_late_1step`` over the last 20% when given."""
     import numpy as np
     import pandas as pd
 
@@ -59,10 +61,12 @@ def _frames(td_late_1step: float):
             rows.append({"study": "horizon", **key, "success": 0.4 if (h, method[0]) == (40, "1") else 0.9,
                          "final_success": 1.0, "td_error": td, "q_error": q})
             step = np.arange(1, 21) * 10
-            loss = np.full(20, td)
+            loss, qe = np.full(20, td), np.full(20, q)
             if (h, method[0]) == (40, "1"):
                 loss[step > 190] = td_late_1step
-            curves.append(pd.DataFrame({**key, "step": step, "td_loss": loss}))
+                if q_late_1step is not None:
+                    qe[step > 160] = q_late_1step
+            curves.append(pd.DataFrame({**key, "step": step, "td_loss": loss, "q_error": qe}))
     return pd.DataFrame(rows), pd.concat(curves, ignore_index=True)
 
 
@@ -86,3 +90,17 @@ def test_reading_names_the_largest_converged_horizon():
     text = toy.reading(cfg, summary, curves)
     assert "Largest converged horizon: H = 40" in text
     assert "3.00x n-step DQN's (at least 3x)" in text and "grows at every step" in text
+    assert "at H = 20, 40: there the Q-error ratio is 2.00, 3.00" in text
+
+
+def test_q_error_levelling_by_hand():
+    # 1-step DQN's Q error at H = 40: 0.9 over (0.6T, 0.8T], 0.45 over (0.8T, T]: it moved by -50%.
+    summary, curves = _frames(td_late_1step=1.0, q_late_1step=0.45)
+    t = toy.horizon_table(summary, curves, steps=200)
+    assert t.loc[40, "q_change_1step"] == pytest.approx(-0.5) and t.loc[40, "q_change_nstep"] == 0
+    assert t.q_levelled.tolist() == [True, False]
+    cfg = ToyStudyConfig(horizons=(20, 40), n_step=4, steps=200, eval_interval=10, seeds=1,
+                         ablation_horizons=(), dataset_horizons=())
+    text = toy.reading(cfg, summary, curves)
+    assert "mean Q error moved -50% / +0% from 60-80% to 80-100% of training" in text
+    assert "at H = 20: there the Q-error ratio is 2.00" in text

@@ -277,6 +277,19 @@ def td_change(loss, step, steps: int) -> float:
     return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
 
 
+def q_change(q_error, step, steps: int) -> float:
+    """Relative change of the Q error between the windows ``(0.6T, 0.8T]`` and ``(0.8T, T]``,
+    ``(late - early) / early``: whether the Q error itself has levelled off (it fluctuates at
+    its floor more than the TD loss does, so wider windows than :func:`td_change`'s; pass a
+    seed-mean curve)."""
+    q, step = np.asarray(q_error, float), np.asarray(step)
+    early = q[(step > 0.6 * steps) & (step <= 0.8 * steps)]
+    late = q[step > 0.8 * steps]
+    if len(early) == 0 or len(late) == 0:
+        return float("nan")
+    return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
+
+
 def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
     """Metrics from per-chunk losses ``[R, C]`` and Q values ``[R, C, H, 2]``."""
     qstar = np.asarray(cl.q_star(lock))
@@ -443,11 +456,26 @@ def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd
     t["q_ratio"] = t.q_error_1step / t.q_error_nstep
     t["td_change_1step"], t["td_change_nstep"] = worst["1-step DQN"], worst["n-step DQN"]
     t["converged"] = ok.reindex(t.index).fillna(False).astype(bool)
+    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
+    runs = hz[keys].drop_duplicates()
+    qc = {}
+    if "q_error" in curves:
+        main = curves.merge(runs, on=keys)
+        for (h, method), g in main.groupby(["horizon", "method"]):
+            mean = g.groupby("step").q_error.mean()
+            qc[h, method] = q_change(mean.to_numpy(), mean.index.to_numpy(), steps)
+    for col, method in (("q_change_1step", "1-step DQN"), ("q_change_nstep", "n-step DQN")):
+        t[col] = [qc.get((h, method), float("nan")) for h in t.index]
+    t["q_levelled"] = (t.q_change_1step.abs() < CONVERGED_TD_CHANGE) & (t.q_change_nstep.abs() < CONVERGED_TD_CHANGE)
     return t
 
 
 def _pct(v: float) -> str:
     return "n/a (too few evaluations)" if v != v else f"{v:.0%}"
+
+
+def _signed(v: float) -> str:
+    return "n/a" if v != v else f"{v:+.0%}"
 
 
 def falloff(table: pd.DataFrame, method: str, level: float = 0.5):
@@ -473,7 +501,8 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
             f"ratio {r.td_ratio:.2f}; Q error {r.q_error_1step:.3g} vs {r.q_error_nstep:.3g}, ratio "
             f"**{r.q_ratio:.2f}**; success {r.success_1step:.2f} vs {r.success_nstep:.2f}; largest |TD change| over "
             f"the last 20% {_pct(r.td_change_1step)} / {_pct(r.td_change_nstep)}: "
-            f"{'converged' if r.converged else 'not converged'}.")
+            f"{'converged' if r.converged else 'not converged'}; mean Q error moved "
+            f"{_signed(r.q_change_1step)} / {_signed(r.q_change_nstep)} from 60-80% to 80-100% of training.")
     conv = t[t.converged]
     if len(conv):
         h = int(conv.index.max())
@@ -485,6 +514,16 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     else:
         lines.append("\nNo horizon converged by this criterion: the Q errors above mix bias with training "
                      "that has not finished, and the TD errors are not yet those of fitted learners.")
+    lev = t[t.q_levelled]
+    if len(lev):
+        lines.append(f"Q errors levelled off for both learners (seed-mean Q error moved by less than "
+                     f"{CONVERGED_TD_CHANGE:.0%} between 60-80% and 80-100% of training) at "
+                     f"H = {', '.join(str(h) for h in lev.index)}: there the Q-error ratio is "
+                     f"{', '.join(f'{v:.2f}' for v in lev.q_ratio)} (what the learners settle at, not "
+                     "training still crossing the chain).")
+    else:
+        lines.append(f"At no horizon have both learners' Q errors levelled off (seed-mean Q error moved by "
+                     f"{CONVERGED_TD_CHANGE:.0%} or more between 60-80% and 80-100% of training).")
     ratios = t.q_ratio.to_numpy()
     grows = bool(np.all(np.diff(ratios) > 0))
     rho = pd.Series(ratios).corr(pd.Series(np.log(t.index.to_numpy(float))), method="spearman")
