@@ -264,17 +264,23 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
 CONVERGED_TD_CHANGE = 0.20  # levelled off: the TD loss moved by less than a fifth over the last fifth
 
 
+def _window_change(values, step, early: tuple[float, float], late: tuple[float, float]) -> float:
+    """``(mean over late - mean over early) / mean over early`` of a curve, the windows given as
+    ``(a, b]`` in steps; nan when a window has no point."""
+    v, step = np.asarray(values, float), np.asarray(step)
+    e = v[(step > early[0]) & (step <= early[1])]
+    lt = v[(step > late[0]) & (step <= late[1])]
+    if len(e) == 0 or len(lt) == 0:
+        return float("nan")
+    return float((lt.mean() - e.mean()) / max(e.mean(), 1e-12))
+
+
 def td_change(loss, step, steps: int) -> float:
     """Relative change of the TD loss over the last 20% of training, ``(late - early) / early``
     (negative while it still falls): ``early`` is the mean chunk loss over steps
     ``(0.8T, 0.85T]``, ``late`` over the last 5%, ``(0.95T, T]``. ``loss`` and ``step`` are
     per-chunk arrays of one run."""
-    loss, step = np.asarray(loss, float), np.asarray(step)
-    early = loss[(step > 0.8 * steps) & (step <= 0.85 * steps)]
-    late = loss[step > 0.95 * steps]
-    if len(early) == 0 or len(late) == 0:
-        return float("nan")
-    return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
+    return _window_change(loss, step, (0.8 * steps, 0.85 * steps), (0.95 * steps, np.inf))
 
 
 def q_change(q_error, step, steps: int) -> float:
@@ -282,12 +288,7 @@ def q_change(q_error, step, steps: int) -> float:
     ``(late - early) / early``: whether the Q error itself has levelled off (it fluctuates at
     its floor more than the TD loss does, so wider windows than :func:`td_change`'s; pass a
     seed-mean curve)."""
-    q, step = np.asarray(q_error, float), np.asarray(step)
-    early = q[(step > 0.6 * steps) & (step <= 0.8 * steps)]
-    late = q[step > 0.8 * steps]
-    if len(early) == 0 or len(late) == 0:
-        return float("nan")
-    return float((late.mean() - early.mean()) / max(early.mean(), 1e-12))
+    return _window_change(q_error, step, (0.6 * steps, 0.8 * steps), (0.8 * steps, np.inf))
 
 
 def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
