@@ -425,11 +425,14 @@ def check_cfg(cfg) -> None:
         raise ConfigError("expected a ToyStudyConfig")
 
 
+RUN_KEYS = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]  # the columns naming one run
+
+
 def convergence(curves: pd.DataFrame, summary: pd.DataFrame, steps: int) -> pd.DataFrame:
     """Per run of the horizon study: its TD loss's relative change over the last 20% of
     training (:func:`td_change`), whether that is within ``CONVERGED_TD_CHANGE``, and whether
     its greedy policy solved the lock at the last evaluation (the targets crossed the chain)."""
-    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
+    keys = RUN_KEYS
     runs = summary[summary.study == "horizon"][keys + ["final_success"]].drop_duplicates(keys)
     rows = []
     for key, g in curves.merge(runs[keys], on=keys).groupby(keys):
@@ -457,11 +460,9 @@ def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd
     t["q_ratio"] = t.q_error_1step / t.q_error_nstep
     t["td_change_1step"], t["td_change_nstep"] = worst["1-step DQN"], worst["n-step DQN"]
     t["converged"] = ok.reindex(t.index).fillna(False).astype(bool)
-    keys = ["method", "horizon", "dataset", "width", "lr", "tau", "seed"]
-    runs = hz[keys].drop_duplicates()
     qc = {}
     if "q_error" in curves:
-        main = curves.merge(runs, on=keys)
+        main = curves.merge(hz[RUN_KEYS].drop_duplicates(), on=RUN_KEYS)
         for (h, method), g in main.groupby(["horizon", "method"]):
             mean = g.groupby("step").q_error.mean()
             qc[h, method] = q_change(mean.to_numpy(), mean.index.to_numpy(), steps)
