@@ -17,14 +17,23 @@ def tracked_files() -> list[Path]:
     return [ROOT / p for p in out.decode().split("\0") if p]
 
 
+# An output the file itself writes, not a citation: ``out.path("x.md")``, ``out / "x.md"`` (quotes
+# escaped inside a notebook's JSON).
+WRITTEN = re.compile(r'(?:\.path\(|/ )\\?"([\w.-]+\.md)\\?"')
+
+
 def citations(text: str) -> list[str]:
-    return CITATION.findall(text)
+    written = set(WRITTEN.findall(text))
+    return [c for c in CITATION.findall(text) if c not in written]
 
 
 def test_the_pattern_finds_citations_and_skips_templates():
     text = ("see semantics.md section 2, [tasks](docs/tasks.md), ../paper/x.md; writes ``stem.md``? "
             "no: <stem>.md, {name}.md, f'{n}.md', with_suffix('.md'), README.md")
     assert citations(text) == ["semantics.md", "docs/tasks.md", "../paper/x.md", "stem.md", "README.md"]
+    # Files a notebook or test writes are outputs, not citations.
+    assert citations('out.path("counts.md").write_text(md); (out / "counts.md").read_text()') == []
+    assert citations('"out.path(\\"counts.md\\")"') == []
 
 
 def test_no_tracked_file_cites_a_document_the_repository_lacks():
