@@ -33,7 +33,7 @@ ROWS = CACHE / "runs.jsonl"
 def calibrate(args) -> None:
     cfg = toy.ToyStudyConfig(
         horizons=tuple(args.horizons), n_step=args.n_step, width=args.width, depth=args.depth,
-        batch_size=args.batch, lr=args.lr, tau=args.tau, steps=args.steps,
+        batch_size=args.batch, lr=args.lr, tau=args.tau, lr_schedule=args.lr_schedule, steps=args.steps,
         eval_interval=args.eval_interval, seeds=args.seeds, ablation_horizons=(),
         dataset_horizons=(), cache_dir=args.cache)
     cfg.validate()
@@ -52,6 +52,7 @@ def calibrate(args) -> None:
                     rec = {"tag": args.tag, "method": method, "horizon": h, "seed": run.seed,
                            "n_step": args.n_step, "width": args.width, "depth": args.depth,
                            "batch_size": args.batch, "lr": args.lr, "tau": args.tau,
+                           "lr_schedule": args.lr_schedule,
                            "steps": args.steps, **row,
                            "td_change_last20": toy.td_change(cur["loss"], cur["step"], args.steps),
                            "group_train_s": round(out.get("train_seconds", float("nan")), 1),
@@ -77,15 +78,17 @@ def report() -> None:
             out = toy._load_pickle(f)
             for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
                 steps = int(cur["step"][-1])
-                key = (run.method, run.horizon, run.width, round(run.lr, 9), round(run.tau, 9), run.seed, steps)
+                key = (run.method, run.horizon, run.width, round(run.lr, 9), round(run.tau, 9), run.seed, steps,
+                       out.get("lr_schedule", "constant"))
                 fresh[key] = (toy.td_change(cur["loss"], cur["step"], steps), row["final_success"])
-    keys_run = ["method", "horizon", "width", "lr", "tau", "seed", "steps"]
+    keys_run = ["method", "horizon", "width", "lr", "tau", "seed", "steps", "lr_schedule"]
+    df["lr_schedule"] = df.get("lr_schedule", pd.Series("constant", index=df.index)).fillna("constant")
     df["lr"], df["tau"] = df.lr.round(9), df.tau.round(9)  # JSON reads 3e-4 back as 0.00030000000000000003
     got = [fresh.get(tuple(r[k] for k in keys_run)) for _, r in df.iterrows()]
     df["td_change_last20"] = [g[0] if g else np.nan for g in got]
     df["final_success"] = [g[1] if g else r.final_success for g, (_, r) in zip(got, df.iterrows())]
     df = df.drop_duplicates(["tag"] + keys_run, keep="last")
-    keys = ["tag", "width", "depth", "batch_size", "n_step", "lr", "tau", "steps", "horizon"]
+    keys = ["tag", "width", "depth", "batch_size", "n_step", "lr", "lr_schedule", "tau", "steps", "horizon"]
     g = df.groupby(keys + ["method"]).agg(
         seeds=("seed", "nunique"), success=("success", "mean"), final_success=("final_success", "mean"),
         td_error=("td_error", "mean"), td_change=("td_change_last20", lambda v: float(np.max(np.abs(v)))),
@@ -102,12 +105,13 @@ def report() -> None:
              "lock at the end (`solved`). `Q ratio` = 1-step Q error / n-step Q error. Wall time is",
              "the training time of a group (all seeds of one learner) on this machine, shared with other",
              "work (load average in the JSON record).", "",
-             "| tag | width x depth | batch | n | steps | H | seeds | success 1-step / n-step | TD error 1 / n "
+             "| tag | width x depth | batch | n | lr | steps | H | seeds | success 1-step / n-step | TD error 1 / n "
              "| TD change 1 / n | solved 1 / n | Q error 1 / n | Q ratio | train s 1 / n |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for _, r in both.iterrows():
         lines.append(
-            f"| {r.tag} | {r.width}x{r.depth} | {r.batch_size} | {r.n_step} | {r.steps} | {r.horizon} | "
+            f"| {r.tag} | {r.width}x{r.depth} | {r.batch_size} | {r.n_step} | {r.lr:g} {r.lr_schedule} | {r.steps} "
+            f"| {r.horizon} | "
             f"{r.seeds_1} | {r.success_1:.2f} / {r.success_n:.2f} | {r.td_error_1:.3g} / {r.td_error_n:.3g} | "
             f"{r.td_change_1:.2f} / {r.td_change_n:.2f} | {r.solved_1:.0f} / {r.solved_n:.0f} | "
             f"{r.q_error_1:.3g} / {r.q_error_n:.3g} | "
@@ -130,6 +134,7 @@ def main():
     ap.add_argument("--batch", type=int, default=128)
     ap.add_argument("--lr", type=float, default=3e-4)
     ap.add_argument("--tau", type=float, default=0.005)
+    ap.add_argument("--lr-schedule", choices=list(toy.LR_SCHEDULES), default="constant")
     ap.add_argument("--steps", type=int, default=100_000)
     ap.add_argument("--eval-interval", type=int, default=1000)
     ap.add_argument("--seeds", type=int, default=2)

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hr.agents.dqn import DQNConfig, DQNState, dqn_target
+from hr.agents.dqn import DQNConfig, DQNState, cosine_lr, dqn_target
 from hr.envs import combination_lock as cl
 from hr.losses import polyak
 
@@ -144,3 +144,33 @@ def test_lr_lives_in_the_state():
     da = jax.tree_util.tree_map(lambda x, y: float(jnp.abs(x - y).max()), a.update(batch)[0].params, a.params)
     db = jax.tree_util.tree_map(lambda x, y: float(jnp.abs(x - y).max()), b.update(batch)[0].params, b.params)
     assert max(jax.tree_util.tree_leaves(da)) > 100 * max(jax.tree_util.tree_leaves(db))
+
+
+def test_cosine_lr_on_hand_computed_points():
+    # lr * (1 + cos(pi * t / T)) / 2: 1 at 0, (1 + cos(pi/4)) / 2 at T/4, 1/2 at T/2, 0 at T and after.
+    got = [float(cosine_lr(2.0, t, 100)) for t in (0, 25, 50, 100, 150)]
+    np.testing.assert_allclose(got, [2.0, 1.0 + np.cos(np.pi / 4), 1.0, 0.0, 0.0], atol=1e-6)
+    assert cosine_lr(2.0, 50, 0) == 2.0  # 0: constant
+    # With a floor f = 0.01: 2 * (0.01 + 0.99 / 2) = 1.01 halfway, 0.02 at T and held after.
+    got = [float(cosine_lr(2.0, t, 100, final=0.01)) for t in (0, 50, 100, 400)]
+    np.testing.assert_allclose(got, [2.0, 1.01, 0.02, 0.02], atol=1e-6)
+
+
+def test_lr_decay_reaches_zero_and_constant_lr_is_unchanged():
+    lock = cl.make_lock(8, 0)
+    batch = cl.sample(lock, jax.random.key(1), 32, "1step", 1)
+    const = DQNState.create(jax.random.key(0), lock.bits, DQNConfig(n_step=1, width=8, depth=1), lr=1e-3)
+    decay = DQNState.create(jax.random.key(0), lock.bits,
+                            DQNConfig(n_step=1, width=8, depth=1, lr_decay_steps=4), lr=1e-3)
+    for _ in range(4):
+        const, _ = const.update(batch)
+        decay, _ = decay.update(batch)
+    # The optimizer's rate is this step's: constant stays at lr, the cosine has reached 0 ...
+    assert float(const.opt_state.hyperparams["learning_rate"]) == pytest.approx(1e-3)
+    assert float(decay.opt_state.hyperparams["learning_rate"]) == pytest.approx(
+        1e-3 * (1 + np.cos(np.pi * 3 / 4)) / 2)  # the 4th update (t = 3) used this
+    # ... so updates past T leave the weights as they are, while constant lr keeps moving them.
+    moved = lambda a, b: max(jax.tree_util.tree_leaves(  # noqa: E731
+        jax.tree_util.tree_map(lambda x, y: float(jnp.abs(x - y).max()), a.params, b.params)))
+    assert moved(decay.update(batch)[0], decay) == 0.0
+    assert moved(const.update(batch)[0], const) > 0.0

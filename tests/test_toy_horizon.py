@@ -104,3 +104,17 @@ def test_q_error_levelling_by_hand():
     text = toy.reading(cfg, summary, curves)
     assert "mean Q error moved -50% / +0% from 60-80% to 80-100% of training" in text
     assert "at H = 20: there the Q-error ratio is 2.00" in text
+
+
+def test_lr_schedules_give_the_dqn_decay_and_their_own_groups():
+    const = ToyStudyConfig(steps=1000, lr_schedule="constant")
+    hold = dataclasses.replace(const, lr_schedule="cosine-hold")
+    assert const.lr_decay == {"lr_decay_steps": 0, "lr_final": 0.0}
+    assert dataclasses.replace(const, lr_schedule="cosine").lr_decay == {"lr_decay_steps": 1000, "lr_final": 0.0}
+    assert hold.lr_decay == {"lr_decay_steps": 800, "lr_final": 0.01}  # the last fifth at 1% of lr
+    (run,) = [r for r in toy.expand_runs(dataclasses.replace(const, horizons=(20,), ablation_horizons=(),
+                                                             dataset_horizons=(), seeds=1))
+              if r.method == "1-step DQN"]
+    ids = {toy._group_id(c, run.group_key, [run]) for c in (const, hold)}
+    assert len(ids) == 2  # an annealed group never reads a constant-lr group's cache
+    assert "constant lr" in toy.lr_label(const) and "held there" in toy.lr_label(hold)

@@ -40,6 +40,7 @@ def test_paper_preset_is_the_papers_settings():
     assert cfg.horizons == (256, 512, 1024, 2048, 4096)
     assert (cfg.n_step, cfg.width, cfg.depth, cfg.batch_size) == (64, 512, 3, 512)
     assert (cfg.steps, cfg.eval_interval, cfg.seeds, cfg.lr, cfg.tau) == (5_000_000, 100_000, 4, 3e-4, 0.005)
+    assert cfg.lr_schedule == "constant"
 
 
 @pytest.mark.parametrize("values,name", [
@@ -52,6 +53,7 @@ def test_paper_preset_is_the_papers_settings():
     ({"horizon": [8]}, "horizon"),       # a typo of 'horizons'
     ({"lr": "fast"}, "lr"),
     ({"horizons": 8}, "horizons"),
+    ({"lr_schedule": "linear"}, "lr_schedule"),
 ])
 def test_bad_parameters_name_the_parameter(values, name):
     with pytest.raises(ConfigError, match=f"'{name}"):

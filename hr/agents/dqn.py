@@ -6,7 +6,9 @@
 with ``gamma = 1``, the sum truncated at the goal (``mask = 0`` there), and ``Q_target`` a
 Polyak average of ``Q_theta`` with rate ``tau``. ``n = 1`` gives 1-step DQN. The learning
 rate and ``tau`` live in the state as arrays, so runs that differ only in them are batched
-with ``jax.vmap``.
+with ``jax.vmap``. The learning rate is constant (the paper's), or with ``lr_decay_steps = T > 0``
+follows a cosine from ``lr`` at step 0 to ``lr_final * lr`` at step ``T`` and stays there:
+``lr_t = lr * (f + (1 - f) * (1 + cos(pi * min(t, T) / T)) / 2)``, ``f = lr_final``.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ class DQNConfig:
     lr: float = 3e-4
     tau: float = 0.005
     double_q: bool = True
+    lr_decay_steps: int = 0  # 0: constant lr (the paper's); T > 0: cosine decay until step T ...
+    lr_final: float = 0.0  # ... to this fraction of lr, held after T
 
     def validate(self):
         require(self.n_step >= 1, "n_step", f"must be at least 1, got {self.n_step}")
@@ -41,6 +45,18 @@ class DQNConfig:
         require(self.batch_size >= 1, "batch_size", f"must be positive, got {self.batch_size}")
         require(self.lr > 0, "lr", f"must be positive, got {self.lr}")
         require(0 < self.tau <= 1, "tau", f"must be in (0, 1], got {self.tau}")
+        require(self.lr_decay_steps >= 0, "lr_decay_steps",
+                f"must be >= 0 (0: constant lr), got {self.lr_decay_steps}")
+        require(0 <= self.lr_final <= 1, "lr_final", f"must be in [0, 1], got {self.lr_final}")
+
+
+def cosine_lr(lr, step, decay_steps: int, final: float = 0.0):
+    """``lr * (f + (1 - f) * (1 + cos(pi * min(step, T) / T)) / 2)`` for ``T = decay_steps > 0``
+    and ``f = final``, else ``lr``."""
+    if decay_steps <= 0:
+        return lr
+    frac = jnp.minimum(step, decay_steps) / decay_steps
+    return lr * (final + (1.0 - final) * 0.5 * (1.0 + jnp.cos(jnp.pi * frac)))
 
 
 def q_network(cfg: DQNConfig) -> nn.Module:
@@ -61,6 +77,7 @@ class DQNState(flax.struct.PyTreeNode):
     params: dict
     target_params: dict
     opt_state: optax.OptState
+    lr: jnp.ndarray  # the base learning rate (the optimizer's is this, decayed if configured)
     tau: jnp.ndarray
     step: jnp.ndarray
     cfg: DQNConfig = flax.struct.field(pytree_node=False)
@@ -68,9 +85,10 @@ class DQNState(flax.struct.PyTreeNode):
     @classmethod
     def create(cls, key, obs_dim: int, cfg: DQNConfig, lr=None, tau=None):
         params = q_network(cfg).init(key, jnp.zeros((1, obs_dim)))
-        opt = optax.inject_hyperparams(optax.adam)(learning_rate=cfg.lr if lr is None else lr)
+        lr = jnp.asarray(cfg.lr if lr is None else lr, jnp.float32)
+        opt = optax.inject_hyperparams(optax.adam)(learning_rate=lr)
         return cls(
-            params=params, target_params=params, opt_state=opt.init(params),
+            params=params, target_params=params, opt_state=opt.init(params), lr=lr,
             tau=jnp.asarray(cfg.tau if tau is None else tau, jnp.float32),
             step=jnp.zeros((), jnp.int32), cfg=cfg,
         )
@@ -91,7 +109,11 @@ class DQNState(flax.struct.PyTreeNode):
     def update(self, batch):
         loss, grads = jax.value_and_grad(self.loss)(self.params, batch)
         opt = optax.inject_hyperparams(optax.adam)(learning_rate=self.cfg.lr)
-        updates, opt_state = opt.update(grads, self.opt_state, self.params)
+        # The optimizer reads its learning rate from the state: this step's (decayed) value.
+        lr_t = cosine_lr(self.lr, self.step, self.cfg.lr_decay_steps, self.cfg.lr_final)
+        opt_state = self.opt_state._replace(
+            hyperparams={**self.opt_state.hyperparams, "learning_rate": jnp.asarray(lr_t, jnp.float32)})
+        updates, opt_state = opt.update(grads, opt_state, self.params)
         params = optax.apply_updates(self.params, updates)
         return self.replace(
             params=params, opt_state=opt_state,

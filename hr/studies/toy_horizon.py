@@ -40,6 +40,10 @@ from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
+# name: (fraction of the steps the cosine decay lasts, fraction of lr it ends at and then holds);
+# see hr.agents.dqn.cosine_lr. "cosine-hold" leaves the last fifth, the window of the TD-convergence
+# check (td_change), at a fixed small rate, so the check asks whether the fit has settled at that rate.
+LR_SCHEDULES = {"constant": None, "cosine": (1.0, 0.0), "cosine-hold": (0.8, 0.01)}
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,7 @@ class ToyStudyConfig:
     batch_size: int = 128
     lr: float = 3e-4
     tau: float = 0.005
+    lr_schedule: str = "cosine-hold"  # LR_SCHEDULES; the paper's is "constant" (its `paper` preset)
     steps: int = 150_000
     eval_interval: int = 1_000
     seeds: int = 3
@@ -87,6 +92,8 @@ class ToyStudyConfig:
         require(self.steps % self.eval_interval == 0, "steps",
                 f"must be a multiple of eval_interval ({self.steps} vs {self.eval_interval})")
         require(self.seeds >= 1, "seeds", f"must be at least 1, got {self.seeds}")
+        require(self.lr_schedule in LR_SCHEDULES, "lr_schedule",
+                f"must be one of {', '.join(LR_SCHEDULES)}, got '{self.lr_schedule}'")
         require(self.env_horizon >= 2, "env_horizon", f"must be at least 2, got {self.env_horizon}")
         require(self.checkpoint_every >= 1, "checkpoint_every", "must be at least 1")
         require(self.workers >= 1, "workers", f"must be at least 1, got {self.workers}")
@@ -98,6 +105,14 @@ class ToyStudyConfig:
             require(0 < v <= 1, "ablation_taus", f"must be in (0, 1], got {v}")
         DQNConfig(n_step=self.n_step, width=self.width, depth=self.depth,
                   batch_size=self.batch_size, lr=self.lr, tau=self.tau).validate()
+
+    @property
+    def lr_decay(self) -> dict:
+        """:class:`DQNConfig`'s ``lr_decay_steps`` and ``lr_final`` for this schedule."""
+        shape = LR_SCHEDULES[self.lr_schedule]
+        if shape is None:
+            return {"lr_decay_steps": 0, "lr_final": 0.0}
+        return {"lr_decay_steps": max(1, round(shape[0] * self.steps)), "lr_final": shape[1]}
 
 
 @dataclass(frozen=True)
@@ -153,6 +168,8 @@ def _group_id(cfg: ToyStudyConfig, key, members) -> str:
         "key": list(key), "members": [(r.lr, r.tau, r.seed) for r in members],
         "batch_size": cfg.batch_size, "steps": cfg.steps, "eval_interval": cfg.eval_interval,
         "lock_seed": cfg.lock_seed, "n_data": cfg.n_step, "version": 1,
+        # Only a non-default schedule enters the id, so the constant-lr groups keep theirs.
+        **({"lr_schedule": cfg.lr_schedule} if cfg.lr_schedule != "constant" else {}),
     }, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -212,7 +229,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
     method, n_step, horizon, dataset, width, depth = key
     lock = cl.make_lock(horizon, cfg.lock_seed)
     dqn = DQNConfig(n_step=n_step, width=width, depth=depth, batch_size=cfg.batch_size,
-                    lr=cfg.lr, tau=cfg.tau)
+                    lr=cfg.lr, tau=cfg.tau, **cfg.lr_decay)
     gid = _group_id(cfg, key, members)
     done_path = ckpt_path = None
     if cache_dir is not None:
@@ -254,6 +271,7 @@ def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | 
 
     out = summarize_group(cfg, lock, members, np.stack(hist["loss"], 1), np.stack(hist["q"], 1))
     out["train_seconds"] = time.time() - t0
+    out["lr_schedule"] = cfg.lr_schedule
     out["trained_at"] = provenance.git_commit()["commit"]
     if done_path is not None:
         _atomic_pickle(out, done_path)
@@ -472,6 +490,15 @@ def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd
     return t
 
 
+def lr_label(cfg: ToyStudyConfig) -> str:
+    """The learning rate and its schedule in words."""
+    d = cfg.lr_decay
+    if not d["lr_decay_steps"]:
+        return f"constant lr {cfg.lr:g}"
+    return (f"lr {cfg.lr:g}, cosine-annealed to {d['lr_final']:.0%} of it by step {d['lr_decay_steps']:,}"
+            + (" and held there" if d["lr_decay_steps"] < cfg.steps else ""))
+
+
 def _pct(v: float) -> str:
     return "n/a (too few evaluations)" if v != v else f"{v:.0%}"
 
@@ -537,7 +564,7 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     lines.append(f"Success (averaged over training) first falls below 0.5 at {say(f1)} for 1-step DQN and at "
                  f"{say(fn)} for {n}-step DQN.")
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.steps:,} steps, [{cfg.width}] x {cfg.depth}, batch "
-                 f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds.)")
+                 f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds, {lr_label(cfg)}.)")
     return "\n".join(lines)
 
 

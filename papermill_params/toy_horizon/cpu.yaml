@@ -3,6 +3,11 @@
 # [64] * 3 and batch 128 keep a group's fused loop cheap enough for 150K steps; 5 horizons span
 # 16x (20 .. 320, all > n); the ablations sit at H = 320, where 1-step DQN's success is neither 0
 # nor 1. About 17 groups of 150K steps, two at a time: 20-40 minutes on 2 idle cores.
+# The paper's lr (3e-4), cosine-annealed to 1% of it over the first 80% of the steps and held there
+# (lr_schedule: cosine-hold): with a constant lr the TD loss never levels off on this budget (no
+# noise floor with deterministic targets; calibration tags A-D), annealed both learners' TD losses
+# settle (|change| < 20% over the last fifth, calibration tags F-G), so the study compares fitted
+# learners, as the paper's claim needs. The `paper` preset keeps the paper's constant lr.
 preset: cpu
 horizons: [20, 40, 80, 160, 320]
 n_step: 16
@@ -11,6 +16,7 @@ depth: 3
 batch_size: 128
 lr: 3.0e-4
 tau: 0.005
+lr_schedule: cosine-hold
 steps: 150000
 eval_interval: 1000
 seeds: 3

@@ -8,6 +8,7 @@ width: 512
 depth: 3
 batch_size: 512
 lr: 3.0e-4
+lr_schedule: constant
 tau: 0.005
 steps: 5000000
 eval_interval: 100000
