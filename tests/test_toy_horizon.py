@@ -100,10 +100,16 @@ def test_q_error_levelling_by_hand():
     assert t.loc[40, "q_change_1step"] == pytest.approx(-0.5) and t.loc[40, "q_change_nstep"] == 0
     assert t.q_levelled.tolist() == [True, False]
     cfg = ToyStudyConfig(horizons=(20, 40), n_step=4, steps=200, eval_interval=10, seeds=1,
-                         ablation_horizons=(), dataset_horizons=())
+                         ablation_horizons=(), dataset_horizons=(), lr_schedule="constant")
     text = toy.reading(cfg, summary, curves)
     assert "mean Q error moved -50% / +0% from 60-80% to 80-100% of training" in text
     assert "at H = 20: there the Q-error ratio is 2.00" in text
+    # Judged over the last fifth (the held rate's windows, (160, 170] vs (190, 200]) the same curve
+    # has levelled: its fall came at 0.8T, before the fifth's first window ends.
+    t = toy.horizon_table(summary, curves, steps=200, q_windows=toy.TD_WINDOWS)
+    assert t.loc[40, "q_change_1step"] == 0 and t.q_levelled.all()
+    held = toy.reading(dataclasses.replace(cfg, lr_schedule="cosine-hold"), summary, curves)
+    assert "from 80-85% to 95-100% of training) at H = 20, 40" in held
 
 
 def test_lr_schedules_give_the_dqn_decay_and_their_own_groups():
@@ -118,3 +124,7 @@ def test_lr_schedules_give_the_dqn_decay_and_their_own_groups():
     ids = {toy._group_id(c, run.group_key, [run]) for c in (const, hold)}
     assert len(ids) == 2  # an annealed group never reads a constant-lr group's cache
     assert "constant lr" in toy.lr_label(const) and "held there" in toy.lr_label(hold)
+    # With the rate held over the last fifth, the Q-levelling check uses that fifth's windows.
+    assert const.q_windows == toy.Q_WINDOWS and hold.q_windows == toy.TD_WINDOWS
+    assert dataclasses.replace(const, lr_schedule="cosine").q_windows == toy.Q_WINDOWS  # no held phase
+    assert toy.windows_label(toy.TD_WINDOWS) == "80-85% to 95-100%"

@@ -114,6 +114,13 @@ class ToyStudyConfig:
             return {"lr_decay_steps": 0, "lr_final": 0.0}
         return {"lr_decay_steps": max(1, round(shape[0] * self.steps)), "lr_final": shape[1]}
 
+    @property
+    def q_windows(self):
+        """The windows of the Q-levelling check (:func:`q_change`): :data:`TD_WINDOWS` when the lr
+        is held at its annealed value over the whole last fifth, else :data:`Q_WINDOWS`."""
+        d = self.lr_decay["lr_decay_steps"]
+        return TD_WINDOWS if 0 < d <= TD_WINDOWS[0][0] * self.steps else Q_WINDOWS
+
 
 @dataclass(frozen=True)
 class Run:
@@ -293,20 +300,37 @@ def _window_change(values, step, early: tuple[float, float], late: tuple[float, 
     return float((lt.mean() - e.mean()) / max(e.mean(), 1e-12))
 
 
+# (early, late) windows as fractions of the steps T: (a, b] and (c, T].
+TD_WINDOWS = ((0.8, 0.85), (0.95, 1.0))  # the TD-convergence check: the ends of the last fifth
+Q_WINDOWS = ((0.6, 0.8), (0.8, 1.0))  # the Q-levelling check at a constant lr: wider, Q errors fluctuate more
+
+
+def _windows_change(values, step, steps: int, windows) -> float:
+    (a, b), (c, _) = windows
+    return _window_change(values, step, (a * steps, b * steps), (c * steps, np.inf))
+
+
+def windows_label(windows) -> str:
+    """``"60-80% to 80-100%"`` for :data:`Q_WINDOWS`."""
+    return " to ".join(f"{round(100 * a)}-{round(100 * b)}%" for a, b in windows)
+
+
 def td_change(loss, step, steps: int) -> float:
     """Relative change of the TD loss over the last 20% of training, ``(late - early) / early``
     (negative while it still falls): ``early`` is the mean chunk loss over steps
-    ``(0.8T, 0.85T]``, ``late`` over the last 5%, ``(0.95T, T]``. ``loss`` and ``step`` are
-    per-chunk arrays of one run."""
-    return _window_change(loss, step, (0.8 * steps, 0.85 * steps), (0.95 * steps, np.inf))
+    ``(0.8T, 0.85T]``, ``late`` over the last 5%, ``(0.95T, T]`` (:data:`TD_WINDOWS`). ``loss``
+    and ``step`` are per-chunk arrays of one run."""
+    return _windows_change(loss, step, steps, TD_WINDOWS)
 
 
-def q_change(q_error, step, steps: int) -> float:
-    """Relative change of the Q error between the windows ``(0.6T, 0.8T]`` and ``(0.8T, T]``,
-    ``(late - early) / early``: whether the Q error itself has levelled off (it fluctuates at
-    its floor more than the TD loss does, so wider windows than :func:`td_change`'s; pass a
-    seed-mean curve)."""
-    return _window_change(q_error, step, (0.6 * steps, 0.8 * steps), (0.8 * steps, np.inf))
+def q_change(q_error, step, steps: int, windows=Q_WINDOWS) -> float:
+    """Relative change of the Q error between two windows, ``(late - early) / early``: whether
+    the Q error itself has levelled off (pass a seed-mean curve). At a constant lr the windows
+    are ``(0.6T, 0.8T]`` and ``(0.8T, T]`` (:data:`Q_WINDOWS`: the Q error fluctuates at its floor
+    more than the TD loss does); when the lr is held at its annealed value over the last fifth,
+    the study passes :data:`TD_WINDOWS` (:attr:`ToyStudyConfig.q_windows`), so that the check asks
+    whether the Q error still moves at that fixed rate, not how it fell while the rate did."""
+    return _windows_change(q_error, step, steps, windows)
 
 
 def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
@@ -461,7 +485,7 @@ def convergence(curves: pd.DataFrame, summary: pd.DataFrame, steps: int) -> pd.D
     return out
 
 
-def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd.DataFrame:
+def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int, q_windows=Q_WINDOWS) -> pd.DataFrame:
     """Per horizon of the main study (means over seeds): success, TD error and Q error of
     both learners, the ratios 1-step / n-step of the TD and Q errors, the largest |TD change|
     over the last 20% of training among each learner's runs, and ``converged``: every run of
@@ -483,7 +507,7 @@ def horizon_table(summary: pd.DataFrame, curves: pd.DataFrame, steps: int) -> pd
         main = curves.merge(hz[RUN_KEYS].drop_duplicates(), on=RUN_KEYS)
         for (h, method), g in main.groupby(["horizon", "method"]):
             mean = g.groupby("step").q_error.mean()
-            qc[h, method] = q_change(mean.to_numpy(), mean.index.to_numpy(), steps)
+            qc[h, method] = q_change(mean.to_numpy(), mean.index.to_numpy(), steps, q_windows)
     for col, method in (("q_change_1step", "1-step DQN"), ("q_change_nstep", "n-step DQN")):
         t[col] = [qc.get((h, method), float("nan")) for h in t.index]
     t["q_levelled"] = (t.q_change_1step.abs() < CONVERGED_TD_CHANGE) & (t.q_change_nstep.abs() < CONVERGED_TD_CHANGE)
@@ -520,7 +544,8 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     the ratio of the Q errors and whether both learners converged; the paper's three claims
     (similar TD errors, a Q error of 1-step DQN that grows with H relative to n-step DQN's, and
     1-step DQN's success falling off first) checked at the largest converged horizon."""
-    t = horizon_table(summary, curves, cfg.steps)
+    t = horizon_table(summary, curves, cfg.steps, cfg.q_windows)
+    qw = windows_label(cfg.q_windows)
     n = cfg.n_step
     lines = [f"Converged (every run of both learners: TD loss moved by less than "
              f"{CONVERGED_TD_CHANGE:.0%} over the last 20% of training, and the lock solved at the end):"]
@@ -531,7 +556,7 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
             f"**{r.q_ratio:.2f}**; success {r.success_1step:.2f} vs {r.success_nstep:.2f}; largest |TD change| over "
             f"the last 20% {_pct(r.td_change_1step)} / {_pct(r.td_change_nstep)}: "
             f"{'converged' if r.converged else 'not converged'}; mean Q error moved "
-            f"{_signed(r.q_change_1step)} / {_signed(r.q_change_nstep)} from 60-80% to 80-100% of training.")
+            f"{_signed(r.q_change_1step)} / {_signed(r.q_change_nstep)} from {qw} of training.")
     conv = t[t.converged]
     if len(conv):
         h = int(conv.index.max())
@@ -546,13 +571,13 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     lev = t[t.q_levelled]
     if len(lev):
         lines.append(f"Q errors levelled off for both learners (seed-mean Q error moved by less than "
-                     f"{CONVERGED_TD_CHANGE:.0%} between 60-80% and 80-100% of training) at "
+                     f"{CONVERGED_TD_CHANGE:.0%} from {qw} of training) at "
                      f"H = {', '.join(str(h) for h in lev.index)}: there the Q-error ratio is "
                      f"{', '.join(f'{v:.2f}' for v in lev.q_ratio)} (what the learners settle at, not "
                      "training still crossing the chain).")
     else:
         lines.append(f"At no horizon have both learners' Q errors levelled off (seed-mean Q error moved by "
-                     f"{CONVERGED_TD_CHANGE:.0%} or more between 60-80% and 80-100% of training).")
+                     f"{CONVERGED_TD_CHANGE:.0%} or more from {qw} of training).")
     ratios = t.q_ratio.to_numpy()
     grows = bool(np.all(np.diff(ratios) > 0))
     rho = pd.Series(ratios).corr(pd.Series(np.log(t.index.to_numpy(float))), method="spearman")
