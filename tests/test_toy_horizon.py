@@ -104,6 +104,7 @@ def test_q_error_levelling_by_hand():
     text = toy.reading(cfg, summary, curves)
     assert "mean Q error moved -50% / +0% from 60-80% to 80-100% of training" in text
     assert "at H = 20: there the Q-error ratio is 2.00" in text
+    assert "There the seed-mean Q errors still move (-50% 1-step, +0% 4-step" in text  # H = 40
     # Judged over the last fifth (the held rate's windows, (160, 170] vs (190, 200]) the same curve
     # has levelled: its fall came at 0.8T, before the fifth's first window ends.
     t = toy.horizon_table(summary, curves, steps=200, q_windows=toy.TD_WINDOWS)

@@ -565,6 +565,11 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
         lines.append(f"\nLargest converged horizon: H = {h}. TD errors {'are' if td_alike else 'are not'} "
                      f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
                      f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
+        if not r.q_levelled:
+            lines.append(f"There the seed-mean Q errors still move ({_signed(r.q_change_1step)} 1-step, "
+                         f"{_signed(r.q_change_nstep)} {n}-step, from {qw} of training) while the TD losses "
+                         "have settled: a small TD error with a Q error still being corrected, so the ratio "
+                         "is where training left it, not a floor.")
     else:
         lines.append("\nNo horizon converged by this criterion: the Q errors above mix bias with training "
                      "that has not finished, and the TD errors are not yet those of fitted learners.")
