@@ -705,6 +705,12 @@ def _metric_bars(df, x, order, styles, title):
         ax.set_title(f"{title}, H = {h}")
         if col == "success":
             ax.set_ylim(0, 1.15)
+        else:
+            means = df[df.horizon == h].groupby(x)[col].mean()
+            if (means > 0).all() and means.max() > 100 * means.min():
+                ax.set_yscale("log")  # errors 0.01 .. 50 side by side: a linear axis hides the small ones
+                ax.set_ylim(means.min() / 4, means.max() * 8)
+                ax.set_ylabel(f"{label} (log scale)")
     return plotting.finish(fig, note=plotting.spread_note(min(n)))
 
 
