@@ -122,8 +122,10 @@ def test_cloned_envs_share_models_and_match_fresh_ones(name):
         fresh = make_env(name)  # envs carry state across episodes: compare first episodes
         ob_c, info_c = seeded_reset(env, 20 + k, k)
         ob_f, info_f = seeded_reset(fresh, 20 + k, k)
-        np.testing.assert_array_equal(ob_c, ob_f)
-        np.testing.assert_array_equal(info_c["goal"], info_f["goal"])
+        # Observations and goals alike up to MuJoCo's alignment-level differences (a cube goal
+        # once differed by 2.8e-17 in a full-suite run).
+        np.testing.assert_allclose(ob_c, ob_f, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(info_c["goal"], info_f["goal"], rtol=0, atol=1e-12)
         rng = np.random.default_rng(k)
         for _ in range(40):
             a = rng.uniform(-1, 1, dim)
