@@ -52,11 +52,10 @@ class DQNConfig:
 
 def cosine_lr(lr, step, decay_steps: int, final: float = 0.0):
     """``lr * (f + (1 - f) * (1 + cos(pi * min(step, T) / T)) / 2)`` for ``T = decay_steps > 0``
-    and ``f = final``, else ``lr``."""
+    and ``f = final`` (optax's cosine decay), else ``lr``."""
     if decay_steps <= 0:
         return lr
-    frac = jnp.minimum(step, decay_steps) / decay_steps
-    return lr * (final + (1.0 - final) * 0.5 * (1.0 + jnp.cos(jnp.pi * frac)))
+    return lr * optax.cosine_decay_schedule(1.0, decay_steps, alpha=final)(step)
 
 
 def q_network(cfg: DQNConfig) -> nn.Module:

@@ -175,7 +175,7 @@ def _group_id(cfg: ToyStudyConfig, key, members) -> str:
         "key": list(key), "members": [(r.lr, r.tau, r.seed) for r in members],
         "batch_size": cfg.batch_size, "steps": cfg.steps, "eval_interval": cfg.eval_interval,
         "lock_seed": cfg.lock_seed, "n_data": cfg.n_step, "version": 1,
-        # Only a non-default schedule enters the id, so the constant-lr groups keep theirs.
+        # Only an annealed schedule enters the id, so constant-lr groups keep their earlier ids.
         **({"lr_schedule": cfg.lr_schedule} if cfg.lr_schedule != "constant" else {}),
     }, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
