@@ -8,9 +8,10 @@
 # FQL (flow policy, alpha 3), 10 critics, weight decay 0.01 (AdamW), lr 1e-4 (from 3e-4),
 # tau 0.001 (from 0.005), batch 1024 (4x), 3x longer training (90K steps, evaluated at 30K, 60K
 # and 90K to keep the evaluation cost of the default runs). 2 seeds: 14 new runs.
-# Cost, from SAC+BC [256]x4 measured at ~31 steps/s on one core of this machine (~16 min of
-# training for 30K steps) plus ~4 min of evaluation a run: FQL ~30 min, 10 critics ~60 min,
-# batch 1024 ~70 min, 90K steps ~55 min, the other three ~20 min each: ~9 core-hours for the
+# Cost, measured (results/benchmarks/study_costs.md: each setting's fused step timed against
+# the default SAC+BC in one process, anchored to its 29.9 steps/s in the archived runs):
+# training FQL ~32 min, 10 critics ~81, batch 1024 ~58, 90K steps ~50, weight decay / lr / tau
+# ~16-18 each, plus ~4.5 min of evaluation a run: ~10 core-hours for the
 # 14 new runs. Spread it over sessions (`python -m hr.sweep --notebook flat_ablations
 # --max-runs N`; finished runs are archived in results/runs/).
 preset: cpu

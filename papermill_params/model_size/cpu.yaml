@@ -8,10 +8,11 @@
 # [256]x8 (twice as deep); ResMLPs [256]x2 and [256]x4 ([W]xD: D residual blocks of two dense
 # layers); the Transformer (T_r, T_l, T_k, T_n, T_m) = (256, 8, 32, 2, 64), the paper's 3M one
 # scaled down. 6 new settings, 12 new runs.
-# Cost, from SAC+BC [256]x4 measured at ~31 steps/s on one core of this machine (1.9 GFLOP a
-# step: ~16 min of training for 30K steps) and scaled by each rung's dense FLOPs, plus ~4 min of
-# evaluation a run: [128]x4 ~8 min, [512]x4 ~60 min, [256]x8 ~35 min, ResMLP [256]x2 ~20 min,
-# ResMLP [256]x4 ~40 min, the Transformer ~20 min: ~6-7 core-hours for the 12 new runs. Spread
+# Cost, measured (results/benchmarks/study_costs.md: each rung's fused step timed against
+# [256]x4 in one process, anchored to [256]x4's 29.9 steps/s in the archived runs): training
+# [128]x4 ~6 min, [512]x4 ~55, [256]x8 ~34, ResMLP [256]x2 ~21, ResMLP [256]x4 ~40, the
+# Transformer ~39 (2.3x [256]x4), plus ~4.5 min of evaluation a run: ~7.4 core-hours for the
+# 12 new runs. Spread
 # it over sessions (`python -m hr.sweep --notebook model_size --max-runs N`; finished runs are
 # archived in results/runs/).
 preset: cpu
