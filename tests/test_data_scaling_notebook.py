@@ -190,6 +190,9 @@ def test_reading_judges_the_papers_comparisons_and_data_scaling():
     scaling = text.split("from 0.1M to 1M")[1]
     assert "Shown to improve with more data: SHARSA (of 4 methods)" in scaling
     assert "flow BC cannot tell (every value is 0)" in scaling
+    # the update budget per size: 30K x 256 = 7.68M samples over 100,100 and 1,001,000 rows
+    assert ("every size trains the same 30,000 steps of batch 256 (7.7M sampled transitions): "
+            "76.7 passes over 0.1M, 7.7 passes over 1M") in scaling
 
 
 def test_reading_with_one_seed_cannot_tell():

@@ -257,6 +257,12 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                          + "; ".join(f"{label(m)} {c}" for m, c in more.items())
                          + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
                          f"(of {len(more)} methods).")
+            if cfg.steps is not None:
+                seen = cfg.steps * cfg.batch_size
+                lines.append(f"  - every size trains the same {cfg.steps:,} steps of batch {cfg.batch_size} "
+                             f"({seen / 1e6:.1f}M sampled transitions): "
+                             + ", ".join(f"{seen / s:.1f} passes over {tables.size_label(s)}" for s in sizes)
+                             + "; a comparison across sizes is at this fixed update budget.")
     steps = sorted(set(int(s) for s in points["last_step"])) if "last_step" in points else []
     lines.append(footnote(cfg, f"last evaluation at step {', '.join(f'{s:,}' for s in steps)}" if steps else ""))
     return "\n".join(lines)
