@@ -10,6 +10,10 @@
 # (93-100%) and half-solved by SAC+BC (53-60%), so with rewards it risks a ceiling for every
 # method; goal 2 separates SHARSA (13-33%) from SAC+BC and flow BC (0%). Whether the
 # reward-based task behaves alike is what the first runs show (SHARSA and SAC+BC seed 0).
+# It does not: on single-task 2, SHARSA (κ 0.5), SAC+BC and SARSA seed 0 were 0.0% at 10K, 20K
+# and 30K steps (archived runs c061f9dbc31e138d, 730dd915c75f75b8, 268671e18161593c), so this
+# task cannot tell at this budget; single-task 1 is being checked the same way before the
+# preset's task changes (the remaining 9 runs of task 2 are not worth running).
 # Cost, from the shared runs (two at a time on the 2 cores): ~20 min a run (SARSA, IQL,
 # SAC+BC, n-SAC+BC), ~25 min (SHARSA); an evaluation of 15 episodes ~0.5 min: ~4-5 core-hours.
 # Spread it over sessions (`python -m hr.sweep --notebook singletask --max-runs N`): finished
