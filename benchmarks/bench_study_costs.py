@@ -37,7 +37,7 @@ from hr import data, provenance  # noqa: E402
 from hr.agents import AGENTS, agent_config, task_of  # noqa: E402
 from hr.studies.cli import notebook_runs  # noqa: E402
 from hr.studies.model_size import task_dims  # noqa: E402
-from hr.sweep import Run, dataset_name_for_task  # noqa: E402
+from hr.sweep import Run, dataset_name_for_task, load_evals, load_train  # noqa: E402
 from hr.train import make_chunk, make_sampler  # noqa: E402
 
 
@@ -90,28 +90,24 @@ class Timed:
 
 def archive_anchor(run, archive):
     """Median training steps/s and mean evaluation seconds of the archive's finished runs with
-    ``run``'s settings (any seed), or ``(None, None, 0)``."""
-    import pandas as pd
-
-    rates, evals, n = [], [], 0
-    for d in sorted(Path(archive).glob("*/run.json")):
-        if not (d.parent / "done.json").exists():
-            continue
-        if _setting(Run.from_json(json.loads(d.read_text()))) != _setting(run):
-            continue
-        train = pd.read_csv(d.parent / "train.csv")
-        ev = pd.read_csv(d.parent / "eval.csv")
-        eval_steps = set(ev["step"])
-        # The row after an evaluation step also carries that evaluation's time: drop both.
-        steps = list(train["step"])
-        skip = {s for i, s in enumerate(steps) if i > 0 and any(steps[i - 1] <= e < s for e in eval_steps)}
-        rates += [r for s, r in zip(train["step"], train["time/steps_per_s"]) if s not in skip and s != steps[0]]
-        if "time/eval_s" in ev:
-            evals += list(ev["time/eval_s"])
-        n += 1
+    ``run``'s setting, any seed (read by ``hr.sweep.load_train`` / ``load_evals``), or
+    ``(None, None, 0)``. A run's first row (compilation) and each row whose interval holds an
+    evaluation are left out of the rate."""
+    archive = Path(archive)
+    peers = [p for p in (Run.from_json(json.loads(f.read_text())) for f in sorted(archive.glob("*/run.json")))
+             if _setting(p) == _setting(run)]
+    train = load_train(peers, archive, archive=archive)
+    evals = load_evals(peers, archive, archive=archive)
+    rates = []
+    for rid, t in train.groupby("run"):
+        at = set(evals.loc[evals["run"] == rid, "step"])
+        prev = t["step"].shift()
+        keep = [p == p and not any(p <= e < s for e in at) for p, s in zip(prev, t["step"])]
+        rates += list(t.loc[keep, "time/steps_per_s"])
     if not rates:
         return None, None, 0
-    return float(np.median(rates)), (float(np.mean(evals)) if evals else None), n
+    eval_s = float(evals["time/eval_s"].mean()) if "time/eval_s" in evals else None
+    return float(np.median(rates)), eval_s, int(train["run"].nunique())
 
 
 def main(argv=None):
