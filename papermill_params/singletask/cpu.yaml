@@ -5,21 +5,20 @@
 # generated), [256] * 4 networks, batch 256, 30K steps, evaluations at 10K, 20K and 30K
 # (`eval_from`: no evaluation at step 1) with 15 episodes of the one task, a run's point its
 # last evaluation; the six methods of table singletask, 2 seeds: 12 runs, two at a time.
-# The task: single-task 2, not the paper's task 1. In the goal-conditioned calibration runs at
-# these settings (per-goal tables of the record above) goal 1 is nearly solved by SHARSA
-# (93-100%) and half-solved by SAC+BC (53-60%), so with rewards it risks a ceiling for every
-# method; goal 2 separates SHARSA (13-33%) from SAC+BC and flow BC (0%). Whether the
-# reward-based task behaves alike is what the first runs show (SHARSA and SAC+BC seed 0).
-# It does not: on single-task 2, SHARSA (κ 0.5), SAC+BC and SARSA seed 0 were 0.0% at 10K, 20K
-# and 30K steps (archived runs c061f9dbc31e138d, 730dd915c75f75b8, 268671e18161593c), so this
-# task cannot tell at this budget; single-task 1 is being checked the same way before the
-# preset's task changes (the remaining 9 runs of task 2 are not worth running).
+# The task: single-task 1, the paper's. Chosen by seed-0 checks of SHARSA (κ 0.5) and SAC+BC
+# (record: results/benchmarks/singletask_task_check.md). Single-task 2 was tried first (goal 2
+# separates SHARSA, 13-33%, from SAC+BC and flow BC, 0%, in the goal-conditioned calibration
+# runs) but is hopeless here: SHARSA, SAC+BC and SARSA seed 0 were 0.0% at 10K, 20K and 30K
+# steps (archived runs c061f9dbc31e138d, 730dd915c75f75b8, 268671e18161593c); without hindsight
+# goal relabelling, 0.1M play transitions rarely show that task's reward. Single-task 1 is
+# neither trivial nor hopeless: SHARSA 6.7/6.7/53.3% and SAC+BC 0/0/13.3% at 10K/20K/30K
+# (a2032bdfb23862f4, c1299adbefc15bd8, now this preset's own seed-0 runs).
 # Cost, from the shared runs (two at a time on the 2 cores): ~20 min a run (SARSA, IQL,
 # SAC+BC, n-SAC+BC), ~25 min (SHARSA); an evaluation of 15 episodes ~0.5 min: ~4-5 core-hours.
 # Spread it over sessions (`python -m hr.sweep --notebook singletask --max-runs N`): finished
 # runs are archived in results/runs/ and an interrupted run resumes from its last checkpoint.
 preset: cpu
-tasks: [puzzle-3x3-singletask-task2]
+tasks: [puzzle-3x3-singletask-task1]
 methods: [iql]
 sizes: [1]
 seeds: 2
