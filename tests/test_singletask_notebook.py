@@ -43,14 +43,14 @@ def test_presets_are_valid_and_resolve_to_runs(preset):
 
 def test_cpu_preset_is_on_the_shared_cpu_footing():
     """The cpu preset trains on the very 0.1M shard of data_scaling's cpu preset, at its network,
-    batch, steps and evaluation settings: six methods, two seeds."""
+    batch, steps and evaluation settings: six methods, three seeds, on single-task 1."""
     runs = singletask.singletask_runs(_cfg("cpu"))
     ds = build(data_scaling.DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
     gc = [r for r in data_scaling.study_runs(ds) if r.num_shards == 1]
     assert {r.data.folder for r in runs} == {gc[0].data.folder}
     assert {dataclasses_without_name(r.data) for r in runs} == {dataclasses_without_name(gc[0].data)}
-    assert {r.size for r in runs} == {100_100} and len(runs) == 12  # six methods, two seeds
-    assert {r.data.dataset_name for r in runs} == {"puzzle-3x3-play-singletask-task2-v0"}
+    assert {r.size for r in runs} == {100_100} and len(runs) == 18  # six methods, three seeds
+    assert {r.data.dataset_name for r in runs} == {"puzzle-3x3-play-singletask-task1-v0"}
     for r in runs:
         assert r.agent_config["value_hidden"] == gc[0].agent_config["value_hidden"] == [256] * 4
         for k in ("steps", "batch_size", "eval_interval", "eval_episodes", "eval_from"):
@@ -130,6 +130,6 @@ def test_reading_judges_the_papers_comparisons():
     assert "equal to within 5 points" in said["SHARSA (κ 0.7) above IQL"]
     assert "cannot tell" in said["n-SAC+BC above SAC+BC"]
     assert "the best horizon-reduction method against the best standard one: SHARSA (κ 0.5) is above SAC+BC" in text
-    assert "(preset `cpu`: 2 seed(s), 15 episodes per goal per evaluation" in text
+    assert "(preset `cpu`: 3 seed(s), 15 episodes per goal per evaluation" in text
     empty = singletask.reading(cfg, pts.assign(success=0.0))
     assert "no method solved the task in any evaluated episode" in empty
