@@ -23,7 +23,9 @@ def summarise(folder: Path) -> dict:
     evals = list(csv.DictReader((folder / "eval.csv").open()))
     last = train[-1]
     done = folder / "done.json"
+    run = folder / "run.json"  # a sweep run (hr.sweep) also names its variant
     return {
+        "variant": json.loads(run.read_text()).get("variant") if run.is_file() else None,
         "wall_time_s": json.loads(done.read_text())["wall_time_s"] if done.is_file() else None,
         "folder": str(folder),
         "config": cfg,
@@ -35,18 +37,20 @@ def summarise(folder: Path) -> dict:
 
 
 def summary_table(runs: list[dict]) -> list[str]:
-    """One row per run: agent, seed, network, overall success (%) at each evaluation and the mean
-    of the last three, evaluation time and the run's wall time."""
+    """One row per run: agent (and the sweep's variant label, if any), task, seed, network,
+    overall success (%) at each evaluation and the mean of the last three, evaluation time and
+    the run's wall time."""
     steps = sorted({int(e["step"]) for r in runs for e in r["eval"]})
-    lines = ["| agent | seed | network | " + " | ".join(f"success @ {s:,}" for s in steps)
+    lines = ["| agent | task | seed | network | " + " | ".join(f"success @ {s:,}" for s in steps)
              + " | mean of last 3 | evaluation (min) | wall (min) |",
-             "| --- | ---: | --- |" + " ---: |" * (len(steps) + 3)]
+             "| --- | --- | ---: | --- |" + " ---: |" * (len(steps) + 3)]
     for r in runs:
         t, a = r["config"]["train"], r["config"]["agent"]
         at = {int(e["step"]): 100 * e["eval/overall_success"] for e in r["eval"]}
         last = [at[s] for s in sorted(at)[-3:]]
         wall = r["wall_time_s"] if r["wall_time_s"] is not None else r["elapsed_s"]
-        lines.append(f"| {t['agent']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
+        agent = f"{t['agent']} ({r['variant']})" if r.get("variant") else t["agent"]
+        lines.append(f"| {agent} | {t['env']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
                      + " | ".join(f"{at[s]:.1f}" if s in at else "" for s in steps)
                      + f" | {sum(last) / len(last):.1f} | "
                      f"{sum(e.get('time/eval_s', 0) for e in r['eval']) / 60:.1f} | {wall / 60:.1f} |")
