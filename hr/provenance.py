@@ -21,6 +21,16 @@ def repo_root() -> Path:
     return here if (here / "pyproject.toml").exists() else Path.cwd()
 
 
+def shown_path(path, root: Path | None = None) -> str:
+    """``path`` as committed results show it: relative to the checkout when inside it (a clone's
+    ``/work/clone/cache/datasets/x`` is ``cache/datasets/x`` on every machine), else unchanged."""
+    p = Path(path)
+    try:
+        return p.resolve().relative_to((root or repo_root()).resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def git_commit(root: Path | None = None) -> dict:
     root = root or repo_root()
 
