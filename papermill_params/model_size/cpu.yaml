@@ -14,7 +14,9 @@
 # [128]x4 ~6 min, [512]x4 ~55, [256]x8 ~34, ResMLP [256]x2 ~21, ResMLP [256]x4 ~40, the
 # Transformer ~39 (2.3x [256]x4), plus ~4.5 min of evaluation a run: ~7.4 core-hours for the
 # first 12 new runs; ResMLP [128]x2 was added after that record (about the width and depth of
-# [128]x4; measured: 10.5 min a run as run, two at a time, evaluation included). Spread
+# [128]x4; measured: 10.5 min a run as run, two at a time, evaluation included). As run, two at a
+# time, evaluation included: ResMLP [256]x4 43 min, MLP [512]x4 52 min a run; the 14 new runs
+# ~7.1 core-hours in all (the runs' done.json wall times). Spread
 # it over sessions (`python -m hr.sweep --notebook model_size --max-runs N`; finished runs are
 # archived in results/runs/).
 preset: cpu
