@@ -22,8 +22,9 @@ def repo_root() -> Path:
 
 
 def shown_path(path, root: Path | None = None) -> str:
-    """``path`` as committed results show it: relative to the checkout when inside it (a clone's
-    ``/work/clone/cache/datasets/x`` is ``cache/datasets/x`` on every machine), else unchanged."""
+    """``path`` relative to ``root`` (default: the checkout) when inside it, else unchanged: how
+    committed results show folders (a clone's ``/work/clone/cache/datasets/x`` is
+    ``cache/datasets/x`` on every machine) and how the runner names its output folder."""
     p = Path(path)
     try:
         return p.resolve().relative_to((root or repo_root()).resolve()).as_posix()

@@ -212,10 +212,7 @@ def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:
     counts = [(len(list(out_dir.glob(f"*.{ext}"))), what) for ext, what in
               (("png", "figure"), ("tex", "table"), ("csv", "CSV file"))]
     parts = [f"{n} {what}{'s' if n > 1 else ''}" for n, what in counts if n]
-    try:
-        shown = out_dir.relative_to(Path.cwd())
-    except ValueError:
-        shown = out_dir
+    shown = provenance.shown_path(out_dir, root=Path.cwd())
     return (f"{notebook} ({out_dir.name}) finished in {hr_progress.format_seconds(seconds)}: "
             + ", ".join(parts + ["the executed notebook and provenance.json"]) + f" in {shown}")
 
