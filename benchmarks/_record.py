@@ -23,9 +23,11 @@ def machine() -> dict:
 
 
 def write(name: str, record: dict, markdown: str) -> tuple[Path, Path]:
-    """Write ``<name>.json`` and ``<name>.md`` atomically under results/benchmarks/."""
+    """Write ``<name>.json`` and ``<name>.md`` atomically under results/benchmarks/, with the
+    checkout's folders relative to it (a record names no machine's layout)."""
     RESULTS.mkdir(parents=True, exist_ok=True)
-    record = {**record, "machine": machine(),
+    markdown = provenance.without_root(markdown)
+    record = {**provenance.relative_paths(record), "machine": machine(),
               "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")}
     dev = record["machine"]["device"]
     markdown = (

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import importlib.metadata
+import json
 import os
 import platform
 import subprocess
@@ -30,6 +31,43 @@ def shown_path(path, root: Path | None = None) -> str:
         return p.resolve().relative_to((root or repo_root()).resolve()).as_posix()
     except ValueError:
         return str(path)
+
+
+def relative_paths(obj, root: Path | None = None):
+    """``obj`` (JSON-like: dicts, lists, strings) with every absolute path inside ``root``
+    (default: the checkout) written relative to it, by :func:`shown_path`: what committed
+    records (archived runs' ``config.json`` / ``run.json``, benchmark records) hold, so that a
+    clone shows no other machine's layout. Strings that are not such paths are unchanged."""
+    root = (root or repo_root()).resolve()
+    if isinstance(obj, dict):
+        return {k: relative_paths(v, root) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [relative_paths(v, root) for v in obj]
+    if isinstance(obj, str) and obj.startswith("/"):
+        return shown_path(obj, root)
+    return obj
+
+
+def without_root(text: str, root: Path | None = None) -> str:
+    """``text`` with the checkout's absolute prefix (``/work/clone/``) removed wherever it
+    appears: for printed output (an executed notebook's cells) that names files of the
+    checkout."""
+    prefix = str((root or repo_root()).resolve()).rstrip("/") + "/"
+    return text.replace(prefix, "")
+
+
+def rewrite_json_paths(src: Path, dst: Path) -> bool:
+    """Write the JSON file ``src`` to ``dst`` with :func:`relative_paths` applied, in the same
+    layout (indent, final newline); False (nothing written) when it has no such path."""
+    text = src.read_text()
+    record = json.loads(text)
+    shown = relative_paths(record)
+    if shown == record:
+        return False
+    lines = text.splitlines()
+    indent = len(lines[1]) - len(lines[1].lstrip()) if len(lines) > 1 else None
+    dst.write_text(json.dumps(shown, indent=indent or None) + ("\n" if text.endswith("\n") else ""))
+    return True
 
 
 def git_commit(root: Path | None = None) -> dict:

@@ -54,7 +54,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hr import locks
+from hr import locks, provenance
 from hr.config import ConfigError
 from hr.locks import LockedError as _Busy
 
@@ -463,7 +463,9 @@ def archive_run(root: str | os.PathLike, run: Run, archive: str | os.PathLike) -
     for name in sorted(ARCHIVED_FILES, key=lambda n: n == DONE):
         if (src / name).is_file():
             tmp = dst / f".{name}.{os.getpid()}.tmp"
-            shutil.copyfile(src / name, tmp)
+            # folders of this checkout are written relative to it
+            if not (name.endswith(".json") and provenance.rewrite_json_paths(src / name, tmp)):
+                shutil.copyfile(src / name, tmp)
             os.replace(tmp, dst / name)
     return dst
 
@@ -527,7 +529,6 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             if (d / DONE).is_file():  # finished by another sweep while we waited
                 return RunResult(run.id, run.label, "skipped")
             _write_json(d / SPEC, run.to_json())
-            from hr import provenance
 
             # The tree the run started from is the code it ran; a change while it trained is
             # recorded beside it (changed_during_run, with the tree at the end).

@@ -200,9 +200,36 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
             raise ConfigError(f"{nb_path.name} finished without committing its results")
         # The notebook moved its results into place as its last step; add the executed copy.
         out_dir = Path(json.loads(receipt.read_text())["final"])
-        shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
+        write_executed(executed, out_dir / f"{notebook}.ipynb", source=nb_path)
         os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
     return out_dir
+
+
+def write_executed(executed: Path, final: Path, source: Path, root: Path | None = None) -> None:
+    """Write the executed notebook ``executed`` to ``final`` + ``.tmp`` as a committed result
+    shows it: papermill's input and output paths, and every folder of the checkout that a cell
+    printed, relative to the checkout ``root`` (default: this one): no machine's layout, no
+    temporary folder."""
+    nb = json.loads(Path(executed).read_text())
+    meta = nb.get("metadata", {}).get("papermill")
+    if meta is not None:
+        meta["input_path"] = provenance.shown_path(source, root)
+        meta["output_path"] = provenance.shown_path(final, root)
+    def shown(text):  # a notebook's text: a string or a list of lines
+        if isinstance(text, list):
+            return [provenance.without_root(t, root) for t in text]
+        return provenance.without_root(text, root)
+
+    for cell in nb.get("cells", []):
+        for output in cell.get("outputs", []):
+            for key in ("text", "evalue"):
+                if key in output:
+                    output[key] = shown(output[key])
+            data = output.get("data", {})
+            for mime in data:
+                if mime.startswith("text/"):
+                    data[mime] = shown(data[mime])
+    Path(f"{final}.tmp").write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n")
 
 
 def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:

@@ -8,6 +8,7 @@ notebook from the run archive without training). ``HR_SKIP_RESULTS=1`` skips the
 
 import json
 import os
+import re
 
 import latex_check
 import notebook_checks
@@ -60,3 +61,26 @@ def test_results_come_from_a_clean_tree(path):
     prov = json.loads(path.read_text())
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
     assert not prov.get("changed_during_run"), f"{_id(path)}: the tree changed while it ran: {prov.get('at_finish')}"
+
+
+# An absolute path of a machine's file system: '/work/x', '/home/u/x', '/tmp/x', '/root/x', ...
+ABSOLUTE = re.compile(r"(?<![\w.~:/])/(?:work|home|root|tmp|Users|mnt|opt|srv|var|data|scratch)/[\w.-]")
+TEXT_SUFFIXES = {".json", ".md", ".csv", ".tex", ".ipynb", ".txt", ".yaml"}
+
+
+def test_committed_results_name_no_absolute_path():
+    """Results are free of the machine that made them: folders relative to the checkout."""
+    found = []
+    for path in sorted(RESULTS.rglob("*")):
+        if path.suffix in TEXT_SUFFIXES and path.is_file():
+            for n, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
+                if ABSOLUTE.search(line):
+                    found.append(f"{path.relative_to(RESULTS)}:{n}: {line.strip()[:120]}")
+    assert not found, "\n".join(found[:20])
+
+
+def test_the_absolute_path_check_sees_one():
+    assert ABSOLUTE.search('"data": "/work/run/cache/datasets/x"')
+    assert ABSOLUTE.search("results in /tmp/tmpab12/out")
+    assert not ABSOLUTE.search('"data": "cache/datasets/x"')
+    assert not ABSOLUTE.search("1/2 of runs; see https://example.org/work/x")

@@ -1,0 +1,67 @@
+"""Committed records name folders relative to the checkout, never one machine's layout."""
+
+import json
+from pathlib import Path
+
+from hr import provenance, workbook
+
+
+def test_relative_paths_rewrites_only_paths_inside_the_checkout(tmp_path):
+    root = tmp_path / "clone"
+    (root / "cache").mkdir(parents=True)
+    record = {"data": f"{root}/cache/datasets/x", "out": [f"{root}/cache/runs/a"],
+              "elsewhere": "/mnt/shared/data", "note": "not a path", "n": 3}
+    assert provenance.relative_paths(record, root) == {
+        "data": "cache/datasets/x", "out": ["cache/runs/a"], "elsewhere": "/mnt/shared/data",
+        "note": "not a path", "n": 3}
+
+
+def test_rewrite_json_paths_keeps_the_layout(tmp_path):
+    src, dst = tmp_path / "a.json", tmp_path / "b.json"
+    src.write_text(json.dumps({"out": f"{provenance.repo_root()}/cache/runs/x", "k": [1]}, indent=1))
+    assert provenance.rewrite_json_paths(src, dst)
+    assert dst.read_text() == json.dumps({"out": "cache/runs/x", "k": [1]}, indent=1)
+    src.write_text(json.dumps({"out": "cache/runs/x"}, indent=2) + "\n")
+    assert not provenance.rewrite_json_paths(src, tmp_path / "c.json")
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_executed_notebook_is_written_without_the_checkouts_folder(tmp_path):
+    root = tmp_path / "clone"
+    (root / "results" / "t" / "cpu").mkdir(parents=True)
+    nb = {"cells": [{"cell_type": "code", "source": ["x"], "outputs": [
+        {"output_type": "stream", "name": "stdout", "text": [f"results in {root}/results/t/cpu (2 s)\n"]},
+        {"output_type": "execute_result", "data": {"text/plain": f"'{root}/cache/x'",
+                                                    "image/png": "iVBOR"}}]}],
+          "metadata": {"papermill": {"input_path": f"{root}/notebooks/t.ipynb",
+                                     "output_path": "/tmp/tmpab12/t.ipynb"}}}
+    executed = tmp_path / "t.ipynb"
+    executed.write_text(json.dumps(nb))
+    final = root / "results" / "t" / "cpu" / "t.ipynb"
+    workbook.write_executed(executed, final, source=root / "notebooks" / "t.ipynb", root=root)
+    written = Path(f"{final}.tmp").read_text()
+    out = json.loads(written)
+    assert out["cells"][0]["outputs"][0]["text"] == ["results in results/t/cpu (2 s)\n"]
+    assert out["cells"][0]["outputs"][1]["data"] == {"text/plain": "'cache/x'", "image/png": "iVBOR"}
+    assert out["metadata"]["papermill"] == {"input_path": "notebooks/t.ipynb",
+                                            "output_path": "results/t/cpu/t.ipynb"}
+    assert str(root) not in written and "/tmp/" not in written
+
+
+def test_archived_run_records_name_the_checkouts_folders_relatively(tmp_path, monkeypatch):
+    from test_sweep import toy_runs, toy_train
+
+    from hr import sweep
+
+    monkeypatch.setattr(provenance, "repo_root", lambda: tmp_path)
+    runs = toy_runs(tmp_path)
+    root, archive = tmp_path / "cache" / "runs", tmp_path / "results" / "runs"
+    assert sweep.run_sweep(runs, root, run_fn=toy_train, progress=False, archive=archive).ok
+    for r in runs:
+        spec = (sweep.run_dir(root, r) / "run.json").read_text()
+        assert str(tmp_path) in spec  # the cache holds the machine's folders ...
+        for f in sweep.run_dir(archive, r).glob("*.json"):  # ... the archive does not
+            assert str(tmp_path) not in f.read_text(), f.name
+        kept = json.loads((sweep.run_dir(archive, r) / "run.json").read_text())
+        assert kept["data"]["folder"] == provenance.shown_path(r.data.folder, tmp_path)
+        assert kept["id"] == r.id
