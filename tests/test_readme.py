@@ -31,17 +31,31 @@ def test_every_embedded_figure_exists():
 FINDINGS = re.compile(r"^### `(\w+)`", re.M)
 
 
-def _percentages(text: str) -> set[str]:
-    return set(re.findall(r"(?<![\d.])(\d+\.\d)%", text))
+QUOTED = re.compile(r"(?<![\w.\[])(\d+\.\d+)(?![\w.\]])")  # 32.0(%), 0.284; not [256]x4, 0.1M, v0.2
+
+
+def _quoted(text: str) -> set[str]:
+    return set(QUOTED.findall(text))
+
+
+def _computed(notebook: str) -> set[str]:
+    """Every number of the study's committed tables and CSVs as a finding may quote it: as
+    written, and rounded to 1, 2 or 3 decimals, as a fraction or in percent."""
+    out = set()
+    for path in (ROOT / "results" / notebook / "cpu").glob("*"):
+        if path.suffix in (".md", ".csv"):
+            for token in re.findall(r"-?\d+\.\d+(?:e-?\d+)?", path.read_text()):
+                x = float(token)
+                out |= {token, f"{x:.1f}", f"{x:.2f}", f"{x:.3f}", f"{100 * x:.1f}"}
+    return out
 
 
 @pytest.mark.parametrize("notebook", sorted(set(FINDINGS.findall(README))))
-def test_every_success_rate_a_finding_quotes_is_in_its_studys_results(notebook):
-    text = _section(f"### `{notebook}`")
-    tables = "\n".join(p.read_text() for p in (ROOT / "results" / notebook / "cpu").glob("*.md"))
-    quoted = _percentages(text)
-    missing = {q for q in quoted if not re.search(rf"(?<![\d.]){re.escape(q)}(?![\d])", tables)}
-    assert not missing, f"{notebook}: {sorted(missing)} quoted but not in results/{notebook}/cpu/*.md"
+def test_every_number_a_finding_quotes_is_in_its_studys_results(notebook):
+    quoted = _quoted(_section(f"### `{notebook}`"))
+    assert quoted, f"{notebook}: the finding quotes no number"
+    missing = quoted - _computed(notebook)
+    assert not missing, f"{notebook}: {sorted(missing)} quoted but not in results/{notebook}/cpu/"
 
 
 def test_every_study_has_a_finding():
