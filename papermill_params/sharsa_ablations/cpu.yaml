@@ -5,8 +5,8 @@
 # default SHARSA variant (SARSA, rejection sampling, BCE) *is* data_scaling's SHARSA run at 1
 # shard (same run ids, shared through cache/runs and results/runs) and is trained once.
 # 6 distinct settings x 2 seeds = 12 runs, 2 of them data_scaling's, two at a time.
-# Cost on one idle core: a SHARSA run ~15-20 min (the FQL variant more: ten Euler steps of the
-# high-level flow per training step), so the 10 new runs are ~3 core-hours. Spread it over
+# Cost, as run (the runs' done.json wall times, two at a time on the 2 cores; `python -m hr.costs`):
+# the 10 new runs took ~6.5 core-hours, 14-66 min a run (some beside other jobs). Spread it over
 # sessions with `python -m hr.sweep --notebook sharsa_ablations --max-runs N`; finished runs
 # are archived and an interrupted run resumes from its last checkpoint.
 preset: cpu
