@@ -214,6 +214,7 @@ def test_ray_backend_needs_ray(tmp_path):
     assert not any(tmp_path.iterdir())  # refused before touching the folder
 
 
+@pytest.mark.slow  # minutes on 2 cores: in the slow test command
 def test_ray_backend_makes_the_same_shards(cube, tmp_path):
     ray = pytest.importorskip("ray")
     out, _ = cube

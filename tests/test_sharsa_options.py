@@ -29,6 +29,7 @@ def _apply(agent, name, *args, target=False):
     return agent.nets[name].apply({"params": params}, *args)
 
 
+@pytest.mark.slow  # minutes on 2 cores: in the slow test command
 @pytest.mark.parametrize("name,options", OPTIONS, ids=[f"{n}-{'-'.join(map(str, o.values()))}" for n, o in OPTIONS])
 def test_option_trains_acts_and_restores(name, options, dataset, tmp_path):  # noqa: F811
     agent, sample, batch = make_agent(name, dataset, **options)

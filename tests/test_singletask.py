@@ -143,6 +143,7 @@ METHODS = {
 }
 
 
+@pytest.mark.slow  # minutes on 2 cores: in the slow test command
 @pytest.mark.parametrize("label", list(METHODS))
 def test_every_singletask_method_trains_with_finite_losses(label):
     agent, over = METHODS[label]

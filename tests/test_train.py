@@ -57,6 +57,7 @@ def read_csv(path):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
 
 
+@pytest.mark.slow  # minutes on 2 cores: in the slow test command
 def test_resume_matches_uninterrupted_run(data_dir, tmp_path):
     whole = train(run_cfg(data_dir, tmp_path / "whole"), TINY)
     # Killed after step 50: the checkpoint is at 40 and the CSV already has the row of 50.
@@ -87,6 +88,7 @@ def test_resume_refuses_other_settings(data_dir, tmp_path):
         train(run_cfg(data_dir, tmp_path / "r", steps=10, eval_interval=0, seed=3), TINY)
 
 
+@pytest.mark.slow  # minutes on 2 cores: in the slow test command
 def test_sharsa_losses_fall(data_dir, tmp_path):
     result = train(run_cfg(data_dir, tmp_path / "learn", agent="sharsa", steps=400,
                            log_interval=50, batch_size=64, eval_interval=0, save_interval=400),
