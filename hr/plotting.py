@@ -5,16 +5,18 @@ its module (``hr/studies/<notebook>.py``) and are drawn with the parts below.
 
 - **One style per method** (:data:`METHOD_STYLES`, by the name figures show): standard (flat)
   offline RL in blues and purples with dashed lines, horizon reduction in reds and oranges with
-  solid lines, the same in every notebook. The default a variant is compared with is dark
-  grey (:data:`DEFAULT_STYLE`), a colour no method has; other variants (an ablation, a network
-  family) take shades of their family that no method has (:func:`styles_for`).
-- **Coinciding lines stay visible**: hollow markers of different shapes, lines drawn thickest
-  first (:func:`lines`).
-- **A bar at zero is visible**: every bar is labelled with its value and has a coloured base
+  solid lines, the same in every notebook. The default a variant is compared with is its
+  method, in the method's style (``SAC+BC (default)`` is SAC+BC's blue); other variants (an
+  ablation, a network, a network family) take colours and markers that no method has
+  (:func:`styles_for`, :data:`GROUP_STYLES`), so a colour or a marker never means two things.
+- **Coinciding lines stay visible**: hollow markers of different shapes, every line the same
+  width (:func:`lines`: no line is emphasised by its drawing order).
+- **A bar at zero is visible**: every bar is labelled with its value to one decimal
   (:func:`bars`).
-- **Spreads only from 3 seeds**: a 95% interval of the mean (normal approximation,
-  :func:`seed_interval`) is drawn with 3 or more seeds; with fewer, the seeds
-  themselves are drawn as points and the figure says so (:func:`spread_note`).
+- **One interval**: bands and whiskers are :func:`hr.stats.interval`'s 95% Student-t interval of
+  the mean over seeds, clipped to the values' range (0-100% for success), the same as the
+  tables' and the readings'; from 2 seeds on, with the seeds drawn as points below 3 (the
+  figure's caption line says which, :func:`spread_note`).
 - **Panels wrap** at :data:`PANELS_PER_ROW` a row on a :data:`PAGE_WIDTH` x :data:`ROW_HEIGHT`
   inch row (:func:`panel_grid`), readable at 100% when saved at :data:`DPI`; **one legend** per
   figure, above the panels (:func:`finish`); step and size axes read ``10K``, ``1M``
@@ -33,11 +35,16 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 
+from hr import stats
+
 DPI = 150  # what hr.workbook.ResultsWriter saves at
 PAGE_WIDTH = 7.0  # inches: a figure row fits a page
 ROW_HEIGHT = 2.5  # inches per row of panels
 PANELS_PER_ROW = 4
-MIN_SEEDS_FOR_SPREAD = 3
+MIN_SEEDS_FOR_SPREAD = 2  # a t interval exists from 2 seeds (and is wide there)
+PERCENT = (0.0, 100.0)  # the range of a success axis in percent: intervals are clipped to it
+LINE_WIDTH = 1.4
+MARKER_SIZE = 5.0
 
 STANDARD, REDUCED, DEFAULT, VARIANT = "standard", "horizon reduction", "default", "variant"
 
@@ -77,13 +84,15 @@ METHOD_STYLES: dict[str, Style] = {
 }
 # The same method under the name of its setting (table singletask's default SHARSA).
 METHOD_ALIASES = {"SHARSA (κ 0.5)": "SHARSA"}
-DEFAULT_STYLE = Style("#4d4d4d", "o", "-", DEFAULT)
-# Variants that are not methods (an ablation's change, a network family), per family: shades
-# no method has, one per variant of a figure.
+# Variants that are not methods (an ablation's change, a network), per family: shades no method
+# has, one per variant of a figure, with markers no method has.
 VARIANT_COLOURS = {STANDARD: ["#1b9e77", "#66a61e", "#88419d", "#02818a", "#8c96c6", "#006d2c",
                               "#4eb3d3", "#810f7c"],
                    REDUCED: ["#fec44f", "#e7298a", "#993404", "#fa9fb5", "#ae017e", "#cc4c02"]}
-VARIANT_MARKERS = ["^", "v", "s", "D", "P", "X", "<", ">"]
+VARIANT_MARKERS = ["<", ">", "h", "p", "d", "H", "8"]
+# Groups drawn as one line (model_size's network families): their own colours and markers.
+GROUP_STYLES = {"MLP": Style("#525252", "*", "--", VARIANT), "ResMLP": Style("#8c6d31", "1", "--", VARIANT),
+                "Transformer": Style("#636363", "2", "--", VARIANT)}
 
 
 def style():
@@ -99,18 +108,36 @@ def method_style(label: str) -> Style | None:
     return METHOD_STYLES.get(METHOD_ALIASES.get(label, label))
 
 
+def method_of(label: str) -> str | None:
+    """The method a figure's label names: the method itself (``'SAC+BC'``), or its default
+    under another name (``'SAC+BC (default)'``, ``'SHARSA default (SARSA, ...)'``, ``'SARSA
+    (SHARSA default)'``); None for a label that is no method (a variant, a network)."""
+    import re
+
+    if method_style(label) is not None:
+        return METHOD_ALIASES.get(label, label)
+    m = re.fullmatch(r"(.+) \(default\)", label) or re.search(r"(?:^|\()([^()]+?) default\b", label)
+    return m.group(1) if m and m.group(1) in METHOD_STYLES else None
+
+
 def styles_for(labels: Sequence[str], default: Sequence[str] = (), family: str = STANDARD,
-               methods: Mapping[str, str] | None = None) -> dict[str, Style]:
+               methods: Mapping[str, str] | None = None, default_method: str | None = None) -> dict[str, Style]:
     """``{label: Style}`` for the labels of one figure: a method's own style (``methods`` maps
-    a label to the method it names, e.g. ``{'16-step DQN': 'n-step DQN'}``), the default's
-    grey for the labels in ``default``, and for every other label a variant style of
-    ``family`` (:data:`STANDARD` or :data:`REDUCED`), each its own."""
+    a label to the method it names, e.g. ``{'16-step DQN': 'n-step DQN'}``), the style of
+    ``default_method`` (the method the defaults are) for the labels in ``default``, a group's
+    (:data:`GROUP_STYLES`), and for every other label a variant style of ``family``
+    (:data:`STANDARD` or :data:`REDUCED`), each its own."""
     out: dict[str, Style] = {}
     k = 0
+    if default and method_style(default_method or "") is None:
+        raise ValueError(f"styles_for: the defaults {list(default)} need the method they are "
+                         f"(default_method), got {default_method!r}")
     for label in dict.fromkeys(labels):
         st = method_style((methods or {}).get(label, label))
         if label in default:
-            out[label] = DEFAULT_STYLE
+            out[label] = method_style(default_method)
+        elif label in GROUP_STYLES:
+            out[label] = GROUP_STYLES[label]
         elif st is not None:
             out[label] = st
         else:
@@ -194,8 +221,8 @@ def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex:
     """``(fig, axes)``: ``n`` panels wrapping at ``ncols`` a row, each row ``row_height`` inches
     of a ``width``-inch figure (default: the page width for 3 or more panels a row, less for
     fewer); unused cells are hidden."""
-    cols = max(1, min(n, ncols))
-    rows = math.ceil(n / cols)
+    rows = math.ceil(n / max(1, min(n, ncols)))
+    cols = max(1, math.ceil(n / rows))  # balanced rows: as few empty cells as the rows allow
     if width is None:
         width = PAGE_WIDTH if cols >= 3 else {1: 3.6, 2: 5.4}[cols]
     fig, axes = plt.subplots(rows, cols, figsize=(width, row_height * rows), squeeze=False,
@@ -206,12 +233,13 @@ def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex:
     return fig, flat[:n]
 
 
-def spread_note(n_seeds: int) -> str:
+def spread_note(n_seeds: int, bounded: bool = True) -> str:
     """What the figure's spread is, for its caption line."""
-    if n_seeds >= MIN_SEEDS_FOR_SPREAD:
-        return f"mean and 95% interval of the mean over {n_seeds} seeds"
+    rule = stats.INTERVAL_RULE if bounded else stats.INTERVAL_RULE.split(", clipped")[0]
+    if n_seeds >= 3:
+        return f"mean and {rule} ({n_seeds} seeds)"
     if n_seeds == 2:
-        return "mean of 2 seeds, small points: each seed (no interval from fewer than 3 seeds)"
+        return f"mean and {rule} (2 seeds: wide), small points: each seed"
     return "1 seed (no spread)"
 
 
@@ -243,22 +271,19 @@ def seed_count(df: pd.DataFrame, by: Sequence[str]) -> int:
     return int(df.groupby(list(by)).size().min())
 
 
-def seed_interval(values) -> float:
-    """Half-width of the normal-approximation 95% interval of the mean of ``values`` over seeds,
-    ``1.96 * std / sqrt(n)`` (NaNs dropped); 0 for fewer than 2 values."""
-    v = np.asarray(values, float)
-    v = v[~np.isnan(v)]
-    if len(v) < 2:
-        return 0.0
-    return float(1.96 * v.std(ddof=1) / math.sqrt(len(v)))
+def band(values, bounds=PERCENT) -> tuple[float, float, float]:
+    """``(mean, low, high)`` of ``values`` over seeds: :func:`hr.stats.interval` within ``bounds``
+    (the mean itself for low and high when one seed gives no interval)."""
+    iv = stats.interval(values, bounds)
+    return (iv.mean, iv.low, iv.high) if iv.known else (iv.mean, iv.mean, iv.mean)
 
 
 def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
-          styles: Mapping[str, Style], markevery=None) -> int:
-    """One line per label of ``order`` (column ``by``): the mean of ``y`` at each ``x``, a 95%
-    band with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more, else the seeds as points. Lines are
-    drawn thickest first with hollow markers of their own shapes, so coinciding lines stay
-    visible. Returns the fewest seeds behind a point."""
+          styles: Mapping[str, Style], markevery=None, bounds=PERCENT) -> int:
+    """One line per label of ``order`` (column ``by``): the mean of ``y`` at each ``x`` and its
+    interval as a band (:func:`band`, within ``bounds``) with :data:`MIN_SEEDS_FOR_SPREAD` seeds
+    or more, the seeds as points below 3. Every line has the same width, with hollow markers of
+    its own shape, so coinciding lines stay visible. Returns the fewest seeds behind a point."""
     n = seed_count(df[df[by].isin(order)], [by, x])
     drawn = [lab for lab in order if (df[by] == lab).any()]
     for k, label in enumerate(drawn):
@@ -266,15 +291,14 @@ def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
         g = sub.groupby(x)[y]
         mean = g.mean()
         st = styles[label]
-        frac = k / max(len(drawn) - 1, 1)
-        ax.plot(mean.index, mean.values, lw=4.2 - 3.0 * frac, markersize=9.0 - 5.0 * frac,
-                markerfacecolor="none", markeredgewidth=1.2, zorder=2 + k, markevery=markevery,
+        ax.plot(mean.index, mean.values, lw=LINE_WIDTH, markersize=MARKER_SIZE,
+                markerfacecolor="none", markeredgewidth=1.1, zorder=2 + k, markevery=markevery,
                 label=label, **st.line_kw())
         if n >= MIN_SEEDS_FOR_SPREAD:
-            half = g.agg(seed_interval)
-            ax.fill_between(mean.index, mean - half, mean + half, color=st.colour, alpha=0.15, lw=0,
-                            zorder=1)
-        elif n == 2:
+            lows_highs = np.array([band(v, bounds)[1:] for _, v in g])
+            ax.fill_between(mean.index, lows_highs[:, 0], lows_highs[:, 1], color=st.colour, alpha=0.15,
+                            lw=0, zorder=1)
+        if n == 2:
             xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
             seeds = sub[sub[x].isin(xs)]
             ax.scatter(seeds[x], seeds[y], s=7, color=st.colour, alpha=0.6, lw=0, zorder=2 + k)
@@ -282,26 +306,27 @@ def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
 
 
 def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Mapping[str, Style],
-         fmt: str = "{:.0f}", names: Mapping[str, str] | None = None) -> int:
+         fmt: str = "{:.1f}", names: Mapping[str, str] | None = None, bounds=PERCENT) -> int:
     """One bar per label of ``order`` (column ``x``): the mean of ``y``, labelled with its value
-    and drawn on a coloured base so that a bar at zero is seen; the seeds as black points; a
-    95% interval with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more; ``names`` renames tick labels.
-    Returns the fewest seeds behind a bar."""
+    (so that a bar at zero is seen); the seeds as black points; the interval (:func:`band`,
+    within ``bounds``) as a whisker with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more; ``names``
+    renames tick labels. Returns the fewest seeds behind a bar."""
     order = [lab for lab in order if (df[x] == lab).any()]
     n = seed_count(df[df[x].isin(order)], [x])
     top = max(float(df[y].max()) if len(df) else 0.0, 1e-9)
     for i, label in enumerate(order):
         vals = df.loc[df[x] == label, y].to_numpy(float)
-        mean, st = float(np.mean(vals)), styles[label]
+        mean, low, high = band(vals, bounds)
+        st = styles[label]
         ax.bar(i, mean, width=0.7, color=st.colour, alpha=0.85, edgecolor=st.colour, lw=0.8, zorder=2)
-        ax.plot([i - 0.35, i + 0.35], [0, 0], color=st.colour, lw=3, solid_capstyle="butt", zorder=3)
-        half = seed_interval(vals) if n >= MIN_SEEDS_FOR_SPREAD else 0.0
-        if half:
-            ax.errorbar(i, mean, yerr=half, color="k", lw=0.8, capsize=2, zorder=4)
+        if n >= MIN_SEEDS_FOR_SPREAD and high > low:
+            ax.errorbar(i, mean, yerr=[[mean - low], [high - mean]], color="k", lw=0.8, capsize=2, zorder=4)
+        else:
+            high = mean
         if len(vals) > 1 or n < MIN_SEEDS_FOR_SPREAD:
             offsets = np.linspace(-0.15, 0.15, len(vals)) if len(vals) > 1 else np.zeros(1)
             ax.scatter(i + offsets, vals, s=6, color="k", alpha=0.7, lw=0, zorder=5)
-        ax.annotate(fmt.format(mean), (i, max(mean + half, float(vals.max()))), xytext=(0, 2),
+        ax.annotate(fmt.format(mean), (i, max(high, float(vals.max()))), xytext=(0, 2),
                     textcoords="offset points", ha="center", va="bottom", fontsize=6.5, zorder=6)
     ax.set_xticks(range(len(order)))
     ax.set_xticklabels([(names or {}).get(lab, lab) for lab in order], rotation=35, ha="right",
@@ -336,14 +361,14 @@ def _variant_panels(df, panels, tasks, reference):
                        for ax, (_, task, order) in zip(axes, cells)]
 
 
-def _variant_setup(df, panels, tasks, reference, default_labels, default, family):
+def _variant_setup(df, panels, tasks, reference, default_labels, default, family, default_method):
     have = set(df["variant"])
     panels = {t: [v for v in labs if v in have] for t, labs in panels.items()}
     panels = {t: labs for t, labs in panels.items() if labs}
     reference = [v for v in reference if v in have]
     tasks = [t for t in (tasks or list(dict.fromkeys(df["task"]))) if t in set(df["task"])]
     labels = [v for labs in panels.values() for v in labs] + reference
-    styles = styles_for(labels, default=default_labels, family=family)
+    styles = styles_for(labels, default=default_labels, family=family, default_method=default_method)
     legend = {}
     for lab, st in styles.items():
         name = default if (lab in default_labels and default) else lab
@@ -353,15 +378,16 @@ def _variant_setup(df, panels, tasks, reference, default_labels, default, family
 
 def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tasks=None, reference=(),
                    default_labels: Sequence[str] = (), default: str | None = None, family: str = STANDARD,
-                   value: str = "success", note: str | None = None):
+                   value: str = "success", note: str | None = None, default_method: str | None = None):
     """Training curves of variants: one panel per entry of ``panels`` (``{title: [variant
     labels]}``) and task, wrapping at four a row; ``reference`` variants (horizon reduction)
     in every panel. The labels of ``default_labels`` are drawn as the default (one legend entry,
-    ``default``); methods in their own style, other variants in shades of ``family``."""
+    ``default``) in the style of ``default_method``; methods in their own style, other variants
+    in shades of ``family``."""
     df = evals.copy()
     df[value] = 100 * df[value]
     panels, reference, tasks, styles, legend = _variant_setup(df, panels, tasks, reference,
-                                                              default_labels, default, family)
+                                                              default_labels, default, family, default_method)
     if not panels or not tasks:
         raise ValueError("variant_curves: no evaluations for the requested variants")
     fig, axes, cells = _variant_panels(df, panels, tasks, reference)
@@ -376,7 +402,7 @@ def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tas
 def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], value: str = "success",
                  reference=(), tasks=None, ylabel: str = "success (%)",
                  default_labels: Sequence[str] = (), default: str | None = None, family: str = STANDARD,
-                 note: str | None = None):
+                 note: str | None = None, default_method: str | None = None):
     """Success per variant as bars: one panel per entry of ``panels`` (``{title: [variant
     labels]}``) and task, wrapping at four a row; ``reference`` variants added to every panel.
     Bars are labelled under the axis, so the figure has no legend; styles as
@@ -384,11 +410,11 @@ def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], valu
     df = points.copy()
     df[value] = 100 * df[value]
     panels, reference, tasks, styles, _ = _variant_setup(df, panels, tasks, reference, default_labels,
-                                                         default, family)
+                                                         default, family, default_method)
     if not panels or not tasks:
         raise ValueError("variant_bars: no points for the requested variants")
-    # the default under its name in a panel: marked as the default
-    names = {lab: lab if "default" in lab else f"{lab} (default)" for lab in default_labels}
+    # the default under its name in a panel: marked as its method's default
+    names = {lab: lab if "default" in lab else f"{lab} ({default_method} default)" for lab in default_labels}
     fig, axes, cells = _variant_panels(df, panels, tasks, reference)
     n = []
     for ax, order, sub in cells:

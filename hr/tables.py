@@ -8,14 +8,20 @@ success rate of that evaluation, in [0, 1]). The reductions are the paper's (app
 - a data-scaling point of a run is the mean success over its **last k evaluations**
   (:func:`last_k_average`; the paper: three, its 4.5M, 4.75M and 5M);
 - table ``results_1`` takes each run at one evaluation step (:func:`at_step`; the paper's 1M);
-- seeds are then averaged (:func:`seed_stats`), and a table (:func:`results_table`) has one
-  row per ``(task, size)`` and one column per method.
+- seeds are then averaged (:func:`seed_stats`: the mean and the one interval of
+  :mod:`hr.stats`, a 95% Student-t interval clipped to [0, 100]%), and a table
+  (:func:`results_table`) has one row per ``(task, size)`` and one column per method; a cell
+  reads ``mean [low, high]`` (``[n/a]`` for one seed, whose spread is unknown).
 
 Bold marks a best that the numbers support (:func:`bold_mask`, :data:`BOLD_RULE`): the paper
 bolds every value within 95% of its row's best, which bolds a whole row of zeros and every
-value of a single-seed run; here a cell is bold only when it is near the best, above 0, and
-above every other cell beyond both cells' spread (mean ± standard deviation over seeds). The
-spread of a single seed is unknown and printed ``n/a``.
+value of a single-seed run; here the cell with the row's highest mean is bold only when the
+claim rule of :mod:`hr.stats` shows it above *every* other cell of the row (at least four seeds
+a side, Welch's t test at 5%), so at most one cell a row, and none on a tie. A quoted table
+(the paper's own numbers) passes its own bold (``bold=``).
+
+Every table has a caption line (:func:`caption`: what the number is, at which step, over how
+many seeds and episodes), in its Markdown as in its LaTeX.
 
 Writers give the same table as CSV (long form, numbers), Markdown and LaTeX
 (:func:`write_table`; labels are escaped for LaTeX, Greek letters and other non-ASCII
@@ -29,6 +35,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
+
+from hr import stats as hr_stats
+from hr.stats import Interval
 
 __all__ = [
     "RUN_KEYS",
@@ -50,10 +59,11 @@ __all__ = [
     "to_latex",
     "tex_escape",
     "write_table",
+    "caption",
+    "seed_note",
 ]
 
 RUN_KEYS = ("task", "method", "size", "seed")
-BOLD_FRACTION = 0.95
 
 # The paper's names of the agents (hr.agents.AGENTS keys), standard methods first.
 METHOD_LABELS = {
@@ -67,9 +77,8 @@ HORIZON_REDUCTION_METHODS = ("nsacbc", "hfbc", "hiql", "sharsa", "dsharsa")
 # n-step returns shorten the value horizon, a hierarchy the policy horizon; SHARSA does both.
 HORIZON_REDUCTION_TYPE = {"nsacbc": "value", "hfbc": "policy", "hiql": "policy",
                           "sharsa": "value & policy", "dsharsa": "value & policy"}
-BOLD_RULE = ("bold: a value above 0, within 95% of its row's best, and above every other value of "
-             "the row beyond both values' spread (mean ± std over seeds); none when the best is 0, "
-             "when every value is near the best, or when a spread is unknown (one seed)")
+BOLD_RULE = (f"bold: the row's highest mean when it is shown above every other value of the row "
+             f"({hr_stats.CLAIM_RULE}); none on a tie or with fewer seeds")
 
 
 def method_label(name: str) -> str:
@@ -151,31 +160,39 @@ def at_step(evals: pd.DataFrame, at: int, keys: Sequence[str] = RUN_KEYS, step: 
 
 def seed_stats(points: pd.DataFrame, by: Sequence[str] = ("task", "method", "size"),
                value: str = "success") -> pd.DataFrame:
-    """Mean, standard deviation (ddof 1) and count over seeds, per ``by``.
+    """Mean, standard deviation (ddof 1), count and the interval ``low, high`` over seeds, per
+    ``by`` (:func:`hr.stats.seed_intervals`).
 
-    The standard deviation of a single seed is unknown, not 0: it is NaN (printed ``n/a``).
+    The spread of a single seed is unknown, not 0: its std and interval are NaN (``n/a``).
     """
     by = list(by)
     _check_columns(points, [*by, value], "seed_stats")
-    g = points.groupby(by, sort=True)[value]
-    return g.agg(mean="mean", std="std", n="count").reset_index()
+    return hr_stats.seed_intervals(points, by, value)
 
 
 def results_table(stats: pd.DataFrame, rows: Sequence[str] = ("task", "size"), cols: str = "method",
                   col_order: Sequence[str] | None = None, row_order: Sequence | None = None,
-                  mean: str = "mean", err: str | None = "std") -> tuple[pd.DataFrame, pd.DataFrame | None]:
+                  mean: str = "mean", err: str | None = "interval") -> tuple[pd.DataFrame, pd.DataFrame | None]:
     """``(means, errs)``: wide frames indexed by ``rows`` with one column per ``cols`` value.
 
-    ``col_order`` fixes (and restricts to) the method order; methods that have no value in a
-    row are NaN there. ``errs`` is None when ``err`` is None.
+    ``errs`` holds each cell's :class:`hr.stats.Interval` (``err='interval'``, the default:
+    ``stats`` is :func:`seed_stats`'s), or the numbers of column ``err`` (a quoted table's std),
+    or is None (``err=None``). ``col_order`` fixes (and restricts to) the method order; methods
+    that have no value in a row are NaN there.
     """
     rows = list(rows)
-    _check_columns(stats, [*rows, cols, mean] + ([err] if err else []), "results_table")
+    need = ["mean", "std", "n", "low", "high"] if err == "interval" else ([err] if err else [])
+    _check_columns(stats, [*rows, cols, mean, *need], "results_table")
     if stats.duplicated([*rows, cols]).any():
         raise ValueError(f"results_table: more than one value per ({', '.join(rows)}, {cols}); "
                          "reduce over seeds first (seed_stats)")
     means = stats.pivot(index=rows, columns=cols, values=mean)
-    errs = stats.pivot(index=rows, columns=cols, values=err) if err else None
+    if err == "interval":
+        cells = stats.assign(_iv=[Interval(r["mean"], r["std"], int(r["n"]), r["low"], r["high"])
+                                  for _, r in stats.iterrows()])
+        errs = cells.pivot(index=rows, columns=cols, values="_iv")
+    else:
+        errs = stats.pivot(index=rows, columns=cols, values=err) if err else None
     if col_order is not None:
         unknown = [c for c in col_order if c not in means.columns]
         if unknown and len(unknown) == len(col_order):
@@ -191,53 +208,75 @@ def results_table(stats: pd.DataFrame, rows: Sequence[str] = ("task", "size"), c
     return means, errs
 
 
-def bold_mask(means: pd.DataFrame, errs: pd.DataFrame | None = None,
-              fraction: float = BOLD_FRACTION) -> pd.DataFrame:
+def bold_mask(means: pd.DataFrame, errs: pd.DataFrame | None = None) -> pd.DataFrame:
     """True where a value is a best that the numbers support (:data:`BOLD_RULE`).
 
-    Per row, with ``best`` the largest value and ``s(x)`` the spread of cell ``x`` (its entry
-    in ``errs``; 0 for every cell when ``errs`` is None, i.e. exact values):
-
-    - the *top* cells are those at or above ``fraction * best`` (the paper's 95% rule); the
-      *others* are the remaining non-NaN cells;
-    - a top cell ``t`` is bold when ``best > 0``, there is at least one other cell, and for
-      every other cell ``o``: ``t - s(t) > o + s(o)`` (the mean ± spread intervals do not
-      touch), with both spreads known.
-
-    So a row whose best is 0 has no bold value, nor does a row where every value is near the
-    best (nothing was beaten), nor a row where a compared spread is NaN (one seed: unknown).
-    NaN values are never bold.
+    Per row, the cell with the highest mean is bold when ``errs`` holds its
+    :class:`hr.stats.Interval` and the claim rule (:func:`hr.stats.compare_stats`) holds for it
+    against *every* other non-NaN cell of the row. So at most one cell a row is bold; none when
+    two cells share the highest mean (a tie), when the best is 0, when the row has one value,
+    or when a side has fewer than :data:`hr.stats.MIN_SEEDS` seeds. Without intervals (``errs``
+    None or numbers: exact or quoted values) nothing is bold; a quoted table passes its own.
     """
-    if not 0 < fraction <= 1:
-        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
     values = means.astype(float)
     if (values < 0).any().any():
         raise ValueError("bold_mask: the rule is for success rates (non-negative values)")
-    if errs is None:
-        spread = values * 0.0
-    else:
-        spread = errs.reindex(index=values.index, columns=values.columns).astype(float)
     bold = pd.DataFrame(False, index=values.index, columns=values.columns)
+    if errs is None:
+        return bold
+    errs = errs.reindex(index=values.index, columns=values.columns)
     for r in values.index:
-        row, s = values.loc[r], spread.loc[r]
-        present = row.notna()
-        if not present.any():
+        row = values.loc[r].dropna()
+        if len(row) < 2:
             continue
-        best = row[present].max()
-        if not best > 0:
+        cells = {c: errs.at[r, c] for c in row.index}
+        if not all(isinstance(iv, Interval) for iv in cells.values()):
             continue
-        # A small tolerance so that 0.95 * best computed in floating point does not miss a tie.
-        top = present & (row >= best * fraction - 1e-12)
-        others = present & ~top
-        if not others.any():
-            continue
-        ceiling = (row[others] + s[others]).max()  # NaN when any other spread is unknown
-        if s[others].isna().any():
-            continue
-        for c in row.index[top]:
-            if not pd.isna(s[c]) and row[c] - s[c] > ceiling + 1e-12:  # touching is no win
-                bold.at[r, c] = True
+        top = row.idxmax()
+        t = cells[top]
+        if all(hr_stats.compare_stats(t.mean, _sd(t), t.n, o.mean, _sd(o), o.n).verdict == "holds"
+               for c, o in cells.items() if c != top):
+            bold.at[r, top] = True
     return bold
+
+
+def _sd(iv: Interval) -> float:
+    return 0.0 if pd.isna(iv.std) else float(iv.std)
+
+
+def seed_note(errs: pd.DataFrame | None) -> str:
+    """How many seeds a table's cells average: ``'3 seeds'``, or ``'2-3 seeds (3: SAC+BC
+    (default), SHARSA; 2: the others)'`` when columns differ."""
+    if errs is None:
+        return ""
+    ns = {}
+    for c in errs.columns:
+        for iv in errs[c]:
+            if isinstance(iv, Interval):
+                ns.setdefault(c, set()).add(iv.n)
+    counts = sorted({n for v in ns.values() for n in v})
+    if not counts:
+        return ""
+    if len(counts) == 1:
+        return f"{counts[0]} seed{'s' * (counts[0] != 1)}"
+    by_n = {n: [str(c) for c, v in ns.items() if n in v] for n in counts}
+    common = max(by_n, key=lambda n: len(by_n[n]))
+    parts = [f"{n}: {', '.join(cs)}" for n, cs in by_n.items() if n != common]
+    return f"{counts[0]}-{counts[-1]} seeds ({'; '.join(parts)}; {common}: the others)"
+
+
+def caption(title: str, what: str, errs: pd.DataFrame | None, episodes: str | None = None,
+            extra: str | None = None) -> str:
+    """A table's caption line, plain text: ``'<title>: success (%) at <what>, mean [95% t
+    interval] over <seeds>, <episodes>; <bold rule>.'``, from the table's own cells."""
+    seeds = seed_note(errs)
+    parts = [f"{title}: success (%) at {what}, mean [{hr_stats.INTERVAL_RULE.replace(' of the mean over seeds', '')}]"
+             + (f" over {seeds}" if seeds else "")]
+    if episodes:
+        parts.append(episodes)
+    if extra:
+        parts.append(extra)
+    return "; ".join(parts) + f"; {BOLD_RULE}."
 
 
 def size_label(n: float) -> str:
@@ -260,16 +299,17 @@ def _fmt(v: float, scale: float, digits: int) -> str:
 
 
 def format_cells(means: pd.DataFrame, errs: pd.DataFrame | None = None, style: str = "plain",
-                 fraction: float = BOLD_FRACTION, scale: float = 100.0, digits: int = 1) -> pd.DataFrame:
-    """Cells as strings, ``mean ± err`` in percent by default, bold per :func:`bold_mask`.
+                 scale: float = 100.0, digits: int = 1, bold: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Cells as strings in percent by default: ``mean [low, high]`` for an interval cell,
+    ``mean ± err`` for a number (a quoted std); bold per :func:`bold_mask`, or ``bold`` given.
 
-    ``style``: ``'plain'`` (a ``*`` after a bold mean), ``'markdown'`` (``**mean** ± err``) or
-    ``'latex'`` (``\\textbf{mean} {\\tiny $\\pm$ err}``). Bold covers the mean only. A missing
+    ``style``: ``'plain'`` (a ``*`` after a bold mean), ``'markdown'`` (``**mean** [low, high]``)
+    or ``'latex'`` (``\\textbf{mean} {\\tiny [low, high]}``). Bold covers the mean only. A missing
     value is ``'-'``; an unknown spread (NaN, one seed) is ``n/a``.
     """
     if style not in ("plain", "markdown", "latex"):
         raise ValueError(f"style must be 'plain', 'markdown' or 'latex', got {style!r}")
-    bold = bold_mask(means, errs, fraction)
+    bold = bold_mask(means, errs) if bold is None else bold.reindex_like(means).fillna(False).astype(bool)
     out = pd.DataFrame(index=means.index, columns=means.columns, dtype=object)
     for r in means.index:
         for c in means.columns:
@@ -282,8 +322,12 @@ def format_cells(means: pd.DataFrame, errs: pd.DataFrame | None = None, style: s
                 text = {"plain": f"{text}*", "markdown": f"**{text}**", "latex": rf"\textbf{{{text}}}"}[style]
             if errs is not None:
                 e = errs.at[r, c]
-                e = "n/a" if pd.isna(e) else _fmt(e, scale, digits)
-                text = rf"{text} {{\tiny $\pm$ {e}}}" if style == "latex" else f"{text} ± {e}"
+                if isinstance(e, Interval):
+                    e = e.text(scale, digits)
+                    text = rf"{text} {{\tiny {e}}}" if style == "latex" else f"{text} {e}"
+                else:
+                    e = "n/a" if pd.isna(e) else _fmt(e, scale, digits)
+                    text = rf"{text} {{\tiny $\pm$ {e}}}" if style == "latex" else f"{text} ± {e}"
             out.at[r, c] = text
     return out
 
@@ -313,8 +357,9 @@ def _md_escape(s: str) -> str:
 
 
 def to_markdown(means: pd.DataFrame, errs: pd.DataFrame | None = None,
-                header_rows: dict | None = None, **kw) -> str:
-    """A GitHub Markdown table (bold per :func:`bold_mask`).
+                header_rows: dict | None = None, caption: str | None = None, **kw) -> str:
+    """A GitHub Markdown table (bold per :func:`bold_mask`), after its ``caption`` line (plain
+    text, in italics) when given.
 
     ``header_rows`` (``{label: {column: text}}``) adds descriptive rows above the values, as
     the paper's "Horizon Reduction Type" row of table ``singletask``.
@@ -329,7 +374,8 @@ def to_markdown(means: pd.DataFrame, errs: pd.DataFrame | None = None,
         lines.append("| " + " | ".join(_md_escape(t) for t in lead + texts) + " |")
     for labels, (_, row) in zip(_row_labels(means.index), cells.iterrows()):
         lines.append("| " + " | ".join([_md_escape(x) for x in labels] + list(row)) + " |")
-    return "\n".join(lines) + "\n"
+    head = [f"*{_md_escape(caption)}*", ""] if caption else []
+    return "\n".join(head + lines) + "\n"
 
 
 # LaTeX for characters pdflatex does not take as text (without extra packages).
@@ -367,11 +413,6 @@ def _tex_char(ch: str) -> str:
     return f"[U+{ord(ch):04X}]"
 
 
-def _tex_unicode(s: str) -> str:
-    """Only the non-ASCII characters of ``s`` replaced (for text that is LaTeX already)."""
-    return "".join(ch if ch.isascii() else _tex_char(ch) for ch in s)
-
-
 def tex_escape(s: str) -> str:
     """Plain text as LaTeX that pdflatex compiles: special characters escaped, Greek letters
     and other non-ASCII characters as LaTeX (``'SHARSA (κ 0.5)' -> 'SHARSA ($\\kappa$ 0.5)'``)."""
@@ -382,8 +423,7 @@ def to_latex(means: pd.DataFrame, errs: pd.DataFrame | None = None, caption: str
              label: str | None = None, header_rows: dict | None = None, **kw) -> str:
     """A LaTeX ``tabular`` (booktabs rules), wrapped in a ``table`` when a caption is given.
 
-    Row and column labels and ``header_rows`` are plain text (escaped here); ``caption`` is
-    LaTeX (only its non-ASCII characters are converted).
+    Row and column labels, ``header_rows`` and ``caption`` are plain text (escaped here).
     """
     cells = format_cells(means, errs, style="latex", **kw)
     names = [tex_escape(n or "") for n in means.index.names]
@@ -408,25 +448,29 @@ def to_latex(means: pd.DataFrame, errs: pd.DataFrame | None = None, caption: str
     body = "\n".join(lines)
     if caption is None:
         return body + "\n"
-    head = [r"\begin{table}[t]", r"\centering", rf"\caption{{{_tex_unicode(caption)}}}"]
+    head = [r"\begin{table}[t]", r"\centering", rf"\caption{{{tex_escape(caption)}}}"]
     if label:
         head.append(rf"\label{{{label}}}")
     return "\n".join(head + [body, r"\end{table}"]) + "\n"
 
 
 def long_form(means: pd.DataFrame, errs: pd.DataFrame | None = None,
-              fraction: float = BOLD_FRACTION) -> pd.DataFrame:
+              bold: pd.DataFrame | None = None) -> pd.DataFrame:
     """The table as numbers, one row per cell in table order: the index columns, ``method``,
-    ``mean``, ``std`` (when ``errs`` is given; empty for one seed) and ``bold``."""
+    ``mean``, then ``std, n, low, high`` for interval cells (empty for one seed) or ``std`` for
+    numbers, and ``bold``."""
     ids = [n or f"level_{i}" for i, n in enumerate(means.index.names)]
-    bold = bold_mask(means, errs, fraction)
+    bold = bold_mask(means, errs) if bold is None else bold.reindex_like(means).fillna(False).astype(bool)
     rows = []
     for r in means.index:
         key = r if isinstance(r, tuple) else (r,)
         for c in means.columns:
             row = {**dict(zip(ids, key)), "method": c, "mean": means.at[r, c]}
-            if errs is not None:
-                row["std"] = errs.at[r, c]
+            e = errs.at[r, c] if errs is not None else None
+            if isinstance(e, Interval):
+                row.update(std=e.std, n=e.n, low=e.low, high=e.high)
+            elif errs is not None:
+                row["std"] = e
             row["bold"] = bool(bold.at[r, c])
             rows.append(row)
     return pd.DataFrame(rows)
@@ -439,7 +483,7 @@ def write_table(means: pd.DataFrame, errs: pd.DataFrame | None, stem: str | Path
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex")]
-    long_form(means, errs, kw.get("fraction", BOLD_FRACTION)).to_csv(paths[0], index=False)
-    paths[1].write_text(to_markdown(means, errs, header_rows=header_rows, **kw))
+    long_form(means, errs, kw.get("bold")).to_csv(paths[0], index=False)
+    paths[1].write_text(to_markdown(means, errs, header_rows=header_rows, caption=caption, **kw))
     paths[2].write_text(to_latex(means, errs, caption=caption, label=label, header_rows=header_rows, **kw))
     return paths

@@ -1,8 +1,9 @@
 """The visual language, checked on every figure function of every study, drawn from small
-synthetic frames: one colour per method across all figures (standard methods cool, horizon
-reduction warm, the default's grey no method's), one legend per figure, a pixel size that fits
-a page, no colliding tick labels, bars labelled with their value (a zero bar is seen), spreads
-only from 3 seeds."""
+synthetic frames: one colour, marker and line per method across all figures (standard methods
+cool, horizon reduction warm, a method's default in the method's style, variants in colours and
+markers no method has), one line width, one legend per figure, a pixel size that fits a page, no
+colliding tick labels, bars labelled with their value to one decimal (a zero bar is seen), the
+interval of hr.stats from 2 seeds."""
 
 from __future__ import annotations
 
@@ -127,6 +128,14 @@ def every_figure(seeds: int) -> dict:
     return figs
 
 
+NOTEBOOK_FIGURES = {"toy_horizon": ["toy_horizon", "toy_accumulation", "toy_abl", "toy_data_abl"],
+                    "data_scaling": ["flat_data", "hrl_data", "teaser", "hrl_main"],
+                    "flat_ablations": ["flat_abl", "flat_abl_bars"],
+                    "model_size": ["size_scaling", "sacbc_size", "flat_abl_size", "model_size_bars"],
+                    "sharsa_ablations": ["sharsa_abl", "sharsa_abl_curves"],
+                    "singletask": ["singletask_bars", "singletask_curves"]}
+
+
 @pytest.fixture(scope="module")
 def figures():
     figs = every_figure(seeds=2)
@@ -144,6 +153,17 @@ def _png_size(fig) -> tuple[int, int]:
 
 def _legends(fig):
     return list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend() is not None]
+
+
+def _drawn_styles(fig) -> dict[str, set]:
+    """``{label: {(colour, marker, linestyle)}}`` of a figure's legend entries."""
+    out: dict[str, set] = {}
+    for leg in _legends(fig):
+        for handle, text in zip(leg.legend_handles, leg.get_texts()):
+            if isinstance(handle, matplotlib.lines.Line2D):
+                out.setdefault(text.get_text(), set()).add(
+                    (matplotlib.colors.to_hex(handle.get_color()), handle.get_marker(), handle.get_linestyle()))
+    return out
 
 
 def _drawn_colours(fig) -> dict[str, set]:
@@ -165,9 +185,13 @@ def _drawn_colours(fig) -> dict[str, set]:
 def test_the_palette_is_one_mapping_and_keeps_the_families_apart():
     colours = [st.colour for st in plotting.METHOD_STYLES.values()]
     assert len(set(colours)) == len(colours)  # no two methods share a colour
-    assert plotting.DEFAULT_STYLE.colour not in colours
     variant = {c for cols in plotting.VARIANT_COLOURS.values() for c in cols}
-    assert not variant & set(colours) and plotting.DEFAULT_STYLE.colour not in variant
+    groups = {st.colour for st in plotting.GROUP_STYLES.values()}
+    assert not variant & set(colours) and not groups & (set(colours) | variant)
+    # a marker never means a method and a variant, nor a variant and a group
+    markers = {st.marker for st in plotting.METHOD_STYLES.values()}
+    group_markers = {st.marker for st in plotting.GROUP_STYLES.values()}
+    assert not set(plotting.VARIANT_MARKERS) & markers and not group_markers & (markers | set(plotting.VARIANT_MARKERS))
     for label in tables.METHOD_LABELS.values():
         assert plotting.method_style(label) is not None, label
     for st in plotting.METHOD_STYLES.values():
@@ -191,10 +215,43 @@ def test_every_method_has_one_colour_across_every_figure(figures):
         assert label in seen, label
     for label, cols in seen.items():
         assert len(cols) == 1, (label, cols)
-    # the default an ablation is compared with: grey, in the figures that compare with one
-    assert seen["SAC+BC (default)"] == {plotting.DEFAULT_STYLE.colour}
-    assert seen[sharsa_ablations.DEFAULT] == {plotting.DEFAULT_STYLE.colour}
+    # the default an ablation is compared with: its method's colour, in every figure
+    assert seen["SAC+BC (default)"] == {plotting.METHOD_STYLES["SAC+BC"].colour}
+    assert seen[sharsa_ablations.DEFAULT] == {plotting.METHOD_STYLES["SHARSA"].colour}
+    assert seen["SARSA (SHARSA default)"] == {plotting.METHOD_STYLES["SHARSA"].colour}
     assert seen["16-step DQN"] == {plotting.METHOD_STYLES["n-step DQN"].colour}
+    # any label naming a method (or its default) has that method's colour
+    method_colours = {st.colour: m for m, st in plotting.METHOD_STYLES.items()}
+    for label, cols in seen.items():
+        m = plotting.method_of(label) or ("n-step DQN" if label == "16-step DQN" else None)
+        if m is not None:
+            assert cols == {plotting.METHOD_STYLES[m].colour}, (label, cols)
+        else:  # a variant never wears a method's colour
+            assert not cols & set(method_colours), (label, cols)
+
+
+def test_one_style_per_label_and_one_line_width_in_every_figure(figures):
+    seen: dict[str, set] = {}
+    for name, fig in figures.items():
+        for label, st in _drawn_styles(fig).items():
+            seen.setdefault(label, set()).update(st)
+        widths = {ln.get_linewidth() for ax in fig.axes for ln in ax.get_lines() if ln.get_label()[:1] != "_"}
+        assert len(widths) <= 1, (name, widths)  # no line emphasised by its drawing order
+    for label, st in seen.items():
+        assert len(st) == 1, (label, st)  # colour, marker and line mean one thing everywhere
+        m = plotting.method_of(label)
+        if m is not None:
+            ms = plotting.METHOD_STYLES[m]
+            assert st == {(ms.colour, ms.marker, ms.linestyle)}, (label, st)
+    # within a notebook's figures a variant's colour and marker mean that variant alone (a
+    # method's mean that method in every notebook)
+    for notebook, names in NOTEBOOK_FIGURES.items():
+        styles = {}
+        for name in names:
+            for label, st in _drawn_styles(figures[name]).items():
+                for colour, marker, _ in st:
+                    styles.setdefault((colour, marker), set()).add(plotting.method_of(label) or label)
+        assert all(len(v) == 1 for v in styles.values()), (notebook, styles)
 
 
 def test_each_figure_fits_a_page_with_one_legend_and_no_colliding_ticks(figures):
@@ -225,7 +282,9 @@ def test_bars_are_labelled_so_a_zero_bar_is_seen(figures):
     panel = next(ax for ax in fig.axes if ax.get_title() == "10 critics")
     ticks = [t.get_text() for t in panel.get_xticklabels()]
     values = [t.get_text() for t in panel.texts]
-    assert ticks[1] == "10 critics" and values[1] == "0"
+    assert ticks[1] == "10 critics" and values[1] == "0.0"
+    # no dark stub at a bar's base: the bars are the only patches, and no line sits at y = 0
+    assert not [ln for ln in panel.get_lines() if list(ln.get_ydata()) == [0, 0]]
     assert len(values) == len(ticks) == 4
 
 
@@ -236,36 +295,53 @@ def test_singletask_bars_keep_the_two_families_in_their_own_panels(figures):
     assert panels["horizon reduction"] == ["n-SAC+BC", "SHARSA (κ 0.5)", "SHARSA (κ 0.7)"]
 
 
-def test_transformer_labels_are_explained(figures):
-    for name in ("size_scaling", "sacbc_size", "flat_abl_size", "model_size_bars"):
+def test_transformer_labels_are_explained_where_one_is_drawn(figures):
+    for name in ("size_scaling", "flat_abl_size", "model_size_bars"):
         texts = [t.get_text() for t in figures[name].texts]
         assert any("T_l tokens of width T_k" in t for t in texts), name
+    # sacbc_size draws the MLP ladder only: no footer about a Transformer it does not have
+    assert not any("T_l tokens" in t.get_text() for t in figures["sacbc_size"].texts)
+
+
+def test_teaser_names_its_task_and_toy_bars_are_linear(figures):
+    ax = figures["teaser"].axes[0]
+    assert "mean over" in ax.get_ylabel() or ax.get_title()
+    for ax in figures["toy_abl"].axes:
+        assert ax.get_yscale() == "linear"
+    # panels fill their rows: at most one empty cell
+    for name, fig in figures.items():
+        hidden = sum(not ax.get_visible() for ax in fig.axes)
+        assert hidden <= 1 or name == "toy_env", (name, hidden)
 
 
 def _bands(fig) -> int:
     return sum(isinstance(c, matplotlib.collections.PolyCollection) for ax in fig.axes for c in ax.collections)
 
 
-def test_spreads_only_from_three_seeds(figures):
+def _band_range(fig):
+    ys = [p.vertices[:, 1] for ax in fig.axes for c in ax.collections
+          if isinstance(c, matplotlib.collections.PolyCollection) for p in c.get_paths()]
+    return (min(y.min() for y in ys), max(y.max() for y in ys)) if ys else None
+
+
+def test_the_interval_of_hr_stats_from_two_seeds_within_the_range(figures):
     two = figures["hrl_main"]
-    assert _bands(two) == 0 and any("2 seeds" in t.get_text() for t in two.texts)
-    assert not [c for ax in figures["flat_abl_bars"].axes for c in ax.containers
-                if isinstance(c, matplotlib.container.ErrorbarContainer)]
-    three = every_figure(seeds=3)
+    assert _bands(two) > 0 and any("2 seeds: wide" in t.get_text() for t in two.texts)
+    assert any("Student-t" in t.get_text() for t in two.texts)
+    for name in ("hrl_main", "flat_data", "flat_abl", "sacbc_size", "singletask_curves"):
+        lo, hi = _band_range(figures[name])
+        assert 0 <= lo and hi <= 100, (name, lo, hi)
+    errbars = [c for ax in figures["flat_abl_bars"].axes for c in ax.containers
+               if isinstance(c, matplotlib.container.ErrorbarContainer)]
+    assert errbars
+    for c in errbars:
+        seg = c.lines[2][0].get_segments()[0]
+        assert 0 <= seg[:, 1].min() and seg[:, 1].max() <= 100
+    one = every_figure(seeds=1)
     try:
-        assert _bands(three["hrl_main"]) > 0
-        assert any("95% interval of the mean over 3 seeds" in t.get_text() for t in three["hrl_main"].texts)
-        errbars = [c for ax in three["flat_abl_bars"].axes for c in ax.containers
-                   if isinstance(c, matplotlib.container.ErrorbarContainer)]
-        assert errbars
+        assert _bands(one["hrl_main"]) == 0 and any("1 seed" in t.get_text() for t in one["hrl_main"].texts)
     finally:
         plt.close("all")
-
-
-def test_seed_interval_is_the_normal_95_interval_of_the_mean():
-    # values 0, 0.3, 0.6: std 0.3, sem 0.3 / sqrt(3); one value has no interval
-    assert plotting.seed_interval([0.0, 0.3, 0.6]) == pytest.approx(1.96 * 0.3 / 3 ** 0.5)
-    assert plotting.seed_interval([0.5]) == 0.0 and plotting.seed_interval([0.5, float("nan")]) == 0.0
 
 
 def test_short_numbers():

@@ -1,5 +1,5 @@
-"""Table helpers on hand-made data: the last-three average, the 1M-step pick, the bolding rule,
-the writers (LaTeX compiled with pdflatex)."""
+"""Table helpers on hand-made data: the last-three average, the 1M-step pick, the interval cells,
+the bolding rule (ties included), the caption line, the writers (LaTeX compiled with pdflatex)."""
 
 import latex_check
 import numpy as np
@@ -61,53 +61,61 @@ def test_seed_stats_mean_and_std_over_seeds():
     assert one["n"].iloc[0] == 1 and np.isnan(one["std"].iloc[0])
 
 
-def frame(rows, columns=("a", "b", "c")):
-    return pd.DataFrame(rows, columns=list(columns), dtype=float)
+def seeds_table(rows: dict, seeds: int = 4):
+    """``(means, errs)`` from per-seed values: ``{row: {column: [values]}}`` (a value as a
+    float: that many seeds of it with a small alternating spread)."""
+    recs = []
+    for r, cols in rows.items():
+        for c, v in cols.items():
+            vals = v if isinstance(v, list) else [max(0.0, v + (0.01 if k % 2 else -0.01)) if v else 0.0
+                                                  for k in range(seeds)]
+            recs += [{"task": r, "method": c, "seed": k, "success": x} for k, x in enumerate(vals)]
+    st = tables.seed_stats(pd.DataFrame(recs), by=("task", "method"))
+    return tables.results_table(st, rows=("task",), col_order=list(next(iter(rows.values()))))
 
 
-def test_bold_needs_a_best_above_zero_that_beats_the_others_beyond_their_spread():
-    means = frame([
-        [0.50, 0.30, 0.10],    # 0: 0.50-0.05=0.45 > max(0.30+0.05, 0.10+0.05)=0.35: a bold
-        [0.50, 0.42, 0.10],    # 1: 0.45 > 0.42+0.05=0.47? no: nothing bold
-        [0.50, 0.48, 0.10],    # 2: top {a, b} (0.48 >= 0.475); both minus 0.05 > 0.15: both bold
-        [0.50, 0.474, 0.10],   # 3: 0.474 < 0.475 is not top: a alone; 0.45 > 0.524? no: none
-        [0.0, 0.0, 0.0],       # 4: best 0: none (the paper's rule bolds all three)
-        [0.20, 0.20, 0.20],    # 5: all top, nothing beaten: none
-        [0.30, np.nan, 0.0],   # 6: NaN ignored: 0.25 > 0.05: a bold
-    ])
-    errs = means * 0 + 0.05
+def test_bold_is_the_best_shown_above_every_other_value_of_its_row():
+    means, errs = seeds_table({
+        "clear": {"a": 0.50, "b": 0.30, "c": 0.10},   # a above b and c: bold
+        "close": {"a": 0.50, "b": 0.49, "c": 0.10},   # a not shown above b (the 95% rule bolded both)
+        "far": {"a": 0.50, "b": 0.10, "c": 0.45},     # every other value, not only those below 95%
+        "tie": {"a": 0.40, "b": 0.40, "c": 0.0},      # two share the best: none
+        "zero": {"a": 0.0, "b": 0.0, "c": 0.0},       # best 0: none (the paper's rule bolds all three)
+    })
     bold = tables.bold_mask(means, errs)
-    assert bold.to_numpy().tolist() == [
-        [True, False, False], [False, False, False], [True, True, False], [False, False, False],
-        [False, False, False], [False, False, False], [True, False, False]]
-    # Unknown spreads (one seed) decide nothing: no bold in a row that compares against one.
-    errs1 = errs.copy()
-    errs1.iloc[0, 1] = np.nan  # an "other" of row 0
-    errs1.iloc[2, 0] = np.nan  # a top cell of row 2: b still beats c
-    bold1 = tables.bold_mask(means, errs1)
-    assert bold1.iloc[0].tolist() == [False, False, False]
-    assert bold1.iloc[2].tolist() == [False, True, False]
-    # Without spreads the values are taken as exact: the best is bold when strictly above.
-    assert tables.bold_mask(frame([[0.2, 0.0, 0.1], [0.2, 0.2, 0.1]])).to_numpy().tolist() == [
-        [True, False, False], [True, True, False]]
-    # The intervals must not touch: 0.4 - 0.1 = 0.3 + 0 is no win.
-    assert not tables.bold_mask(frame([[0.4, 0.3]], "ab"), frame([[0.1, 0.0]], "ab")).any().any()
+    assert bold.to_dict("index") == {
+        "clear": {"a": True, "b": False, "c": False}, "close": {"a": False, "b": False, "c": False},
+        "far": {"a": True, "b": False, "c": False}, "tie": {"a": False, "b": False, "c": False},
+        "zero": {"a": False, "b": False, "c": False}}
+    assert bold.to_numpy().sum(axis=1).max() <= 1  # at most one a row
+    # 3 seeds: no claim, so no bold, however clear the gap
+    few = tables.bold_mask(*seeds_table({"clear": {"a": 0.5, "b": 0.1}}, seeds=3))
+    assert not few.any().any()
+    # a tie with exact values too: nothing bold
+    exact = tables.bold_mask(*seeds_table({"t": {"a": [0.3] * 4, "b": [0.3] * 4, "c": [0.1] * 4}}))
+    assert not exact.any().any()
+    # numbers without intervals (exact or quoted) are never bolded by the rule
+    assert not tables.bold_mask(means, None).any().any()
     with pytest.raises(ValueError, match="non-negative"):
-        tables.bold_mask(frame([[-0.1, 0.0, 0.0]]))
+        tables.bold_mask(means * -1, errs)
 
 
-def test_cells_bold_the_mean_only_and_print_n_a_for_one_seed():
-    means, errs = frame([[0.5, 0.1, 0.2]]), frame([[0.05, 0.01, 0.02]])
-    md = tables.format_cells(means, errs, style="markdown").iloc[0].tolist()
-    assert md == ["**50.0** ± 5.0", "10.0 ± 1.0", "20.0 ± 2.0"]
-    tex = tables.format_cells(means, errs, style="latex").iloc[0].tolist()
-    assert tex[0] == r"\textbf{50.0} {\tiny $\pm$ 5.0}" and tex[1] == r"10.0 {\tiny $\pm$ 1.0}"
-    assert tables.format_cells(means, errs).iloc[0, 0] == "50.0* ± 5.0"
-    # c from one seed: its spread is unknown, printed n/a, and a is not shown to beat it.
-    errs.iloc[0, 2] = np.nan
-    md = tables.format_cells(means, errs, style="markdown").iloc[0].tolist()
-    assert md == ["50.0 ± 5.0", "10.0 ± 1.0", "20.0 ± n/a"]
-    assert tables.format_cells(means, errs, style="latex").iloc[0, 2] == r"20.0 {\tiny $\pm$ n/a}"
+def test_cells_print_the_interval_and_n_a_for_one_seed():
+    means, errs = seeds_table({"r": {"a": [0.5, 0.6, 0.7, 0.6], "b": [0.1, 0.0, 0.1, 0.0], "c": [0.2]}})
+    iv = errs.loc["r", "a"]
+    md = tables.format_cells(means, errs, style="markdown").loc["r"].tolist()
+    assert md == [f"60.0 {iv.text()}", "5.0 [0.0, 14.2]", "20.0 [n/a]"]
+    assert tables.format_cells(means, errs, style="latex").loc["r", "c"] == r"20.0 {\tiny [n/a]}"
+    # with c at one seed a is not shown above it: no bold; without c, a is
+    assert "**" not in "".join(md)
+    means2, errs2 = means[["a", "b"]], errs[["a", "b"]]
+    assert tables.format_cells(means2, errs2, style="markdown").loc["r", "a"] == f"**60.0** {iv.text()}"
+    assert tables.format_cells(means2, errs2, style="latex").loc["r", "a"] == rf"\textbf{{60.0}} {{\tiny {iv.text()}}}"
+    # a quoted table: numbers are std, bold is given
+    q, qe = pd.DataFrame({"x": [0.6], "y": [0.5]}), pd.DataFrame({"x": [0.08], "y": [0.09]})
+    given = pd.DataFrame({"x": [True], "y": [True]})
+    assert tables.format_cells(q, qe, style="markdown", digits=0, bold=given).iloc[0].tolist() == [
+        "**60** ± 8", "**50** ± 9"]
 
 
 def test_latex_escapes_labels_and_non_ascii():
@@ -131,21 +139,25 @@ def test_horizon_reduction_type():
 def table():
     idx = pd.MultiIndex.from_tuples([("cube", 1_000_000), ("cube", 10_000_000), ("puzzle", 100_000)],
                                     names=["task", "size"])
-    means = pd.DataFrame({"fbc": [0.50, 0.10, 0.0], "sacbc": [0.48, 0.30, 0.0],
-                          "sharsa": [0.474, np.nan, 0.0]}, index=idx)
-    errs = means * 0 + 0.01
-    return means, errs
+    recs = []
+    for (task, size), cells in zip(idx, ({"fbc": 0.5, "sacbc": 0.2, "sharsa": 0.1},
+                                         {"fbc": 0.1, "sacbc": 0.3}, {"fbc": 0.0, "sacbc": 0.0, "sharsa": 0.0})):
+        for m, v in cells.items():
+            recs += [{"task": task, "size": size, "method": m, "seed": k, "success": v + (0.01 * (k % 2) if v else 0)}
+                     for k in range(4)]
+    return tables.results_table(tables.seed_stats(pd.DataFrame(recs)), col_order=["fbc", "sacbc", "sharsa"])
 
 
 def test_results_table_pivots_and_refuses_unreduced_seeds():
     pts = pd.DataFrame(dict(task=["t"] * 4, size=[1, 1, 2, 2], method=["a", "b", "a", "b"],
-                            mean=[0.1, 0.2, 0.3, 0.4], std=[0.0] * 4))
-    means, errs = tables.results_table(pts, col_order=["b", "a"])
+                            seed=[0] * 4, success=[0.1, 0.2, 0.3, 0.4]))
+    st = tables.seed_stats(pts)
+    means, errs = tables.results_table(st, col_order=["b", "a"])
     assert list(means.columns) == ["b", "a"]
     assert means.loc[("t", 2), "a"] == pytest.approx(0.3)
-    assert errs is not None and errs.shape == means.shape
+    assert errs is not None and errs.shape == means.shape and errs.loc[("t", 2), "a"].n == 1
     with pytest.raises(ValueError, match="more than one value"):
-        tables.results_table(pd.concat([pts, pts]))
+        tables.results_table(pd.concat([st, st]))
 
 
 def test_size_labels():
@@ -153,33 +165,45 @@ def test_size_labels():
         "0.1M", "0.3M", "1M", "10M", "1B"]
 
 
-def test_writers_mark_the_same_cells_bold(tmp_path):
+def test_writers_mark_the_same_cells_bold_and_carry_the_caption(tmp_path):
     means, errs = table()
-    md = tables.to_markdown(means, errs)
+    cap = tables.caption("Table results_1", "step 10,000", errs, "15 episodes per goal per evaluation")
+    assert cap.startswith("Table results_1: success (%) at step 10,000, mean [95% Student-t interval")
+    assert "over 4 seeds; 15 episodes per goal per evaluation; bold: " in cap
+    md = tables.to_markdown(means, errs, caption=cap)
+    assert md.splitlines()[0] == f"*{cap}*"
     assert "| task | size | fbc | sacbc | sharsa |" in md
-    # Row 1: top {50, 48} (>= 47.5); 50 - 1 = 49 > 47.4 + 1 = 48.4 is bold, 48 - 1 = 47 is not.
-    # Row 2: 30 - 1 > 10 + 1. Row 3: all 0, none (the paper's 95% rule bolds all three).
-    assert "| cube | 1M | **50.0** ± 1.0 | 48.0 ± 1.0 | 47.4 ± 1.0 |" in md
-    assert "| cube | 10M | 10.0 ± 1.0 | **30.0** ± 1.0 | - |" in md
-    assert "| puzzle | 0.1M | 0.0 ± 1.0 | 0.0 ± 1.0 | 0.0 ± 1.0 |" in md
-    tex = tables.to_latex(means, errs, caption="Full results", label="table:results_1")
-    assert r"\textbf{30.0} {\tiny $\pm$ 1.0}" in tex and r"\label{table:results_1}" in tex
+    assert "| cube | 1M | **50.5** [" in md and "| cube | 10M | 10.5 [" in md and " - |" in md
+    assert "| puzzle | 0.1M | 0.0 [0.0, 0.0] | 0.0 [0.0, 0.0] | 0.0 [0.0, 0.0] |" in md
+    tex = tables.to_latex(means, errs, caption=cap, label="table:results_1")
+    assert r"\label{table:results_1}" in tex and r"success (\%) at step 10,000" in tex
     assert tex.count(r"\textbf") == int(tables.bold_mask(means, errs).to_numpy().sum()) == 2
-    paths = tables.write_table(means, errs, tmp_path / "results_1", caption="c")
+    paths = tables.write_table(means, errs, tmp_path / "results_1", caption=cap)
     assert [p.suffix for p in paths] == [".csv", ".md", ".tex"] and all(p.stat().st_size for p in paths)
+    assert paths[1].read_text().startswith(f"*{cap}*")
     long = pd.read_csv(paths[0])
-    assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+    assert list(long.columns) == ["task", "size", "method", "mean", "std", "n", "low", "high", "bold"]
     assert len(long) == 9 and long.bold.sum() == 2
     row = long[(long.task == "cube") & (long["size"] == 10_000_000) & (long.method == "sacbc")].iloc[0]
-    assert row["mean"] == pytest.approx(0.30) and row["bold"]
+    assert row["mean"] == pytest.approx(0.305) and row["bold"] and row["n"] == 4
+
+
+def test_seed_note_names_columns_with_other_seed_counts():
+    recs = [{"task": "t", "method": m, "seed": k, "success": 0.1} for m, n in (("a", 3), ("b", 2), ("c", 2))
+            for k in range(n)]
+    _, errs = tables.results_table(tables.seed_stats(pd.DataFrame(recs), by=("task", "method")), rows=("task",))
+    assert tables.seed_note(errs) == "2-3 seeds (3: a; 2: the others)"
 
 
 def singletask_like():
-    """A table like the singletask one: a Greek label, one seed (NaN spread), a header row."""
-    means = pd.DataFrame({"SARSA": [0.2, 0.0], "SAC+BC": [0.0, 0.1], "SHARSA (κ 0.7)": [0.2, 0.9]},
-                         index=pd.Index(["puzzle-3x3-singletask-task1", "cube_50%"], name="task"))
-    errs = means * np.nan
-    errs.loc["cube_50%"] = [0.01, 0.02, 0.05]
+    """A table like the singletask one: a Greek label, one seed (no interval), a header row."""
+    recs = [{"task": "puzzle-3x3-singletask-task1", "method": m, "seed": 0, "success": v}
+            for m, v in (("SARSA", 0.2), ("SAC+BC", 0.0), ("SHARSA (κ 0.7)", 0.2))]
+    recs += [{"task": "cube_50%", "method": m, "seed": k, "success": v + 0.01 * (k % 2)}
+             for m, v in (("SARSA", 0.0), ("SAC+BC", 0.1), ("SHARSA (κ 0.7)", 0.9)) for k in range(4)]
+    means, errs = tables.results_table(tables.seed_stats(pd.DataFrame(recs), by=("task", "method")),
+                                       rows=("task",), col_order=["SARSA", "SAC+BC", "SHARSA (κ 0.7)"],
+                                       row_order=["puzzle-3x3-singletask-task1", "cube_50%"])
     rows = {"horizon reduction type": {"SARSA": "-", "SAC+BC": "-", "SHARSA (κ 0.7)": "value & policy"}}
     return means, errs, rows
 
@@ -188,8 +212,8 @@ def test_header_row_in_every_writer(tmp_path):
     means, errs, rows = singletask_like()
     md = tables.to_markdown(means, errs, header_rows=rows)
     assert md.splitlines()[2] == "| *horizon reduction type* | - | - | value & policy |"
-    assert "| puzzle-3x3-singletask-task1 | 20.0 ± n/a | 0.0 ± n/a | 20.0 ± n/a |" in md
-    assert "| cube_50% | 0.0 ± 1.0 | 10.0 ± 2.0 | **90.0** ± 5.0 |" in md
+    assert "| puzzle-3x3-singletask-task1 | 20.0 [n/a] | 0.0 [n/a] | 20.0 [n/a] |" in md
+    assert "| cube_50% | 0.5 [0.0, 1.4] | 10.5 [9.6, 11.4] | **90.5** [89.6, 91.4] |" in md
     tex = tables.to_latex(means, errs, header_rows=rows, caption="κ ≥ 0")
     assert r"horizon reduction type & - & - & value \& policy \\" in tex
     assert r"SHARSA ($\kappa$ 0.7)" in tex and r"\caption{$\kappa$ $\geq$ 0}" in tex
@@ -201,10 +225,10 @@ def test_header_row_in_every_writer(tmp_path):
 def test_latex_tables_compile_with_pdflatex(tmp_path):
     means, errs, rows = singletask_like()
     a = tables.write_table(means, errs, tmp_path / "singletask", header_rows=rows, label="table:singletask",
-                           caption="Reward-based tasks; success (\\%), mean $\\pm$ std over 1 seed(s), κ 0.7.")[2]
+                           caption="Reward-based tasks; success (%), mean [interval] over 1 seed, κ 0.7.")[2]
     b = tables.write_table(*table(), tmp_path / "results_1")[2]  # a bare tabular, MultiIndex rows
     weird = pd.DataFrame({"α_β & {x} ~ é 漢 <|>": [0.5]}, index=pd.Index(["t#1 $ \\ ^"], name="task_name"))
-    c = tables.write_table(weird, weird * 0.1, tmp_path / "weird", caption="all of it: ±×→…")[2]
+    c = tables.write_table(weird, weird * 0.1, tmp_path / "weird", caption="all of it: ±×→… 50% $x_1 & {y}")[2]
     rc, log = latex_check.compile_tables([a, b, c], tmp_path)
     assert rc == 0, log
     assert (tmp_path / "doc.pdf").stat().st_size > 1000

@@ -19,7 +19,9 @@ from hr import plotting, readings, tables
 from hr.sweep import Run, expand
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
-           "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote"]
+           "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
+           "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
+           "hyp_table"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,9 +41,11 @@ class DataScalingConfig:
     trained policy, not an average over training).
 
     ``variants`` (the ablation notebooks) maps a label to ``{"methods": [...], "agent": {...},
-    "train": {...}}`` (each key optional): that variant runs ``methods`` (default: the grid's)
-    with the agent-config and training overrides given, on every task, size and seed; empty
-    (the default) is the plain grid. Variants that resolve to the same settings are one run.
+    "train": {...}, "seeds": n}`` (each key optional): that variant runs ``methods`` (default:
+    the grid's) with the agent-config and training overrides given, on every task and size, with
+    ``seeds`` seeds (default: ``seeds``; a variant whose runs another notebook shares takes all
+    of that run set's seeds, so that one run set gives one number everywhere); empty (the
+    default) is the plain grid. Variants that resolve to the same settings are one run.
     """
 
     preset: str = "cpu"
@@ -134,8 +138,11 @@ class DataScalingConfig:
             require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
         require(isinstance(self.variants, Mapping), "variants", f"must be a mapping, got {self.variants!r}")
         for label, v in self.variants.items():
-            require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train"},
-                    f"variants.{label}", f"must be a mapping with keys among methods, agent, train; got {v!r}")
+            require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train", "seeds"},
+                    f"variants.{label}", f"must be a mapping with keys among methods, agent, train, seeds; "
+                    f"got {v!r}")
+            require(isinstance(v.get("seeds", 1), int) and v.get("seeds", 1) >= 1, f"variants.{label}.seeds",
+                    f"must be a number of seeds >= 1, got {v.get('seeds')!r}")
             unknown = [m for m in v.get("methods", ()) if m not in AGENTS]
             require(not unknown, f"variants.{label}.methods",
                     f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
@@ -170,7 +177,7 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
                     "seed": cfg.data_seed, **cfg.task_data.get(task, {})}
             for label, v in variants.items():
                 for r in expand(list(v.get("methods", methods)), [task],
-                                list(cfg.task_sizes.get(task, cfg.sizes)), list(range(cfg.seeds)),
+                                list(cfg.task_sizes.get(task, cfg.sizes)), list(range(v.get("seeds", cfg.seeds))),
                                 variants={label: dict(v.get("agent", {}))}, common_overrides=common,
                                 agent_overrides=cfg.agent_overrides,
                                 train={**train, **v.get("train", {})}, data=data,
@@ -186,13 +193,122 @@ def points_label(cfg: DataScalingConfig) -> str:
     return "the last evaluation" if cfg.last_k == 1 else f"the mean of the last {cfg.last_k} evaluations"
 
 
+def points_what(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
+    """What a table of run points reads, with its steps from the points themselves: ``'the last
+    evaluation (step 30,000)'``, ``'the mean of the last 3 evaluations (steps 4,500,000 to
+    5,000,000)'``."""
+    first = sorted({int(s) for s in points["first_step"]})
+    last = sorted({int(s) for s in points["last_step"]})
+    if cfg.last_k == 1 or first == last:
+        return f"{points_label(cfg)} (step {', '.join(f'{s:,}' for s in last)})"
+    return f"{points_label(cfg)} (steps {', '.join(f'{s:,}' for s in first)} to {', '.join(f'{s:,}' for s in last)})"
+
+
+def episodes_text(cfg: DataScalingConfig) -> str:
+    """``'15 episodes per goal per evaluation'``: the episodes behind a success rate."""
+    return f"{cfg.eval_episodes} episodes per goal per evaluation"
+
+
 def footnote(cfg: DataScalingConfig, detail: str = "") -> str:
     """The last line of every sweep notebook's reading: the preset, seeds, episodes, what a
     run's point is, ``detail`` (e.g. the steps or sizes), and how comparisons are judged."""
     return (f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per evaluation, "
             f"success = {points_label(cfg)}" + (f"; {detail}" if detail else "")
-            + "; each comparison is judged from a bootstrap 95% interval over seeds, hr.readings: "
-            "'cannot tell' means this budget cannot separate the two, and one seed never can.)")
+            + f"; {readings.rule()}, hr.stats.)")
+
+
+def _listed(xs) -> str:
+    xs = [str(x) for x in xs]
+    return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1]
+
+
+def seeds_text(cfg: DataScalingConfig) -> str:
+    """``'3 seeds'``, or ``'2 seeds (3: SAC+BC (default), SHARSA)'`` when variants differ."""
+    per = {v: s.get("seeds", cfg.seeds) for v, s in cfg.variants.items()}
+    other = {v: n for v, n in per.items() if n != cfg.seeds}
+    base = f"{cfg.seeds} seed{'s' * (cfg.seeds != 1)}"
+    if not other:
+        return base
+    by_n = {}
+    for v, n in other.items():
+        by_n.setdefault(n, []).append(v)
+    return base + " (" + "; ".join(f"{n}: {', '.join(vs)}" for n, vs in by_n.items()) + ")"
+
+
+def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
+    """One Markdown bullet saying what a preset runs, every number from its parameters (and
+    ``runs``, when given, for the count): tasks and dataset sizes, methods or variants,
+    networks, batch, steps, evaluations, seeds, and what a run's point and table results_1 read."""
+    from hr.agents import task_settings
+
+    short = plotting.short_number
+    tasks = list(cfg.tasks) + [t for t in cfg.easy_tasks if t not in cfg.tasks]
+    sizes = sorted({n * cfg.task_data.get(t, {}).get("episodes_per_shard", cfg.episodes_per_shard)
+                    * cfg.task_data.get(t, {}).get("episode_length", cfg.episode_length)
+                    for t in tasks for n in cfg.task_sizes.get(t, cfg.sizes)})
+    what = (f"{len(cfg.variants)} variants ({_listed(cfg.variants)})" if cfg.variants
+            else f"methods {_listed(tables.method_label(m) for m in cfg.methods)}")
+    if cfg.steps is not None:
+        steps = f"{short(cfg.steps)} steps"
+        evals = [s for s in range(cfg.eval_interval, cfg.steps + 1, cfg.eval_interval)
+                 if s >= cfg.train_overrides.get("eval_from", 0)]
+        ev = f"evaluated at {_listed(short(s) for s in evals)}" if len(evals) <= 6 else \
+            f"evaluated every {short(cfg.eval_interval)}"
+    else:
+        per = {t: task_settings(t)["train_steps"] for t in tasks}
+        steps = "each task's paper steps (" + ", ".join(f"{t} {short(v)}" for t, v in per.items()) + ")"
+        ev = f"evaluated every {short(cfg.eval_interval)}"
+    net = "[1024]x4 (the paper's)" if cfg.hidden is None else f"[{cfg.hidden[0]}]x{len(cfg.hidden)}" \
+        if len(set(cfg.hidden)) == 1 else str(list(cfg.hidden))
+    count = f"; {len(runs)} runs" if runs is not None else ""
+    size_text = _listed(dict.fromkeys(tables.size_label(s) for s in sizes))
+    return (f"- **`{cfg.preset}`**: {_listed(tasks)} at {size_text} transitions; "
+            f"{what}; {net} networks, batch {cfg.batch_size}, {steps}, {ev} with {cfg.eval_episodes} episodes per "
+            f"goal; {seeds_text(cfg)}{count}. A run's point is {points_label(cfg)}; a table at one step reads "
+            f"step {short(cfg.early_step)}.")
+
+
+def scope(notebook: str, cfg: DataScalingConfig, runs=None) -> str:
+    """The notebook's presets in Markdown, every number from their parameters: this run's
+    preset (:func:`preset_scope`, with ``runs`` for the count), then the ``paper`` preset's (the
+    notebook's defaults under ``papermill_params/<notebook>/paper.yaml``) when this is not it."""
+    from hr.config import build
+    from hr.workbook import load_preset, notebook_defaults
+
+    lines = [preset_scope(cfg, runs)]
+    if cfg.preset != "paper":
+        paper = build(type(cfg), {**notebook_defaults(notebook), **load_preset(notebook, "paper")})
+        lines.append(preset_scope(paper))
+    return "\n".join(lines)
+
+
+def hyp_table(common: pd.DataFrame, per: pd.DataFrame) -> tuple[str, str]:
+    """Table ``hyp`` as ``(markdown, latex)`` from :func:`hr.sweep.hyperparameter_table`'s frames,
+    without the rows that apply to no run: a setting that is unset (``-``) for every method, and
+    a network family's own settings (``agent.transformer_dims``) when no run uses that family."""
+    nets = set(common.loc["agent.network"]) if "agent.network" in common.index else set()
+    if "agent.network" in per.index:
+        nets |= set(per.loc["agent.network"])
+    drop = {"agent.transformer_dims"} if "transformer" not in nets else set()
+    rows = [(k, str(v)) for k, v in common["value"].items() if k not in drop and str(v) not in ("None", "nan")]
+    per = per[[k not in drop and not (per.loc[k].astype(str) == "-").all() for k in per.index]]
+    head = ["setting", *per.columns] if len(per.columns) else ["setting", "value"]
+    md = ["*Table hyp: the settings of every run, read from the resolved configs (one value: all runs).*", "",
+          "| setting | value |", "| --- | --- |"] + [f"| {k} | {v} |" for k, v in rows]
+    if len(per):
+        md += ["", "| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
+        md += ["| " + " | ".join([k, *(str(x) for x in r)]) + " |" for k, r in per.iterrows()]
+    esc = tables.tex_escape
+    tex = [r"\begin{table}[t]", r"\centering", r"\caption{Hyperparameters of every run, read from the resolved "
+           r"configs.}", r"\label{table:hyp}", r"\begin{tabular}{ll}", r"\toprule", r"setting & value \\", r"\midrule"]
+    tex += [f"{esc(k)} & {esc(v)} \\\\" for k, v in rows] + [r"\bottomrule", r"\end{tabular}"]
+    if len(per):
+        tex += [r"\\[1ex]", r"\begin{tabular}{l" + "l" * len(per.columns) + "}", r"\toprule",
+                " & ".join(esc(h) for h in head) + r" \\", r"\midrule"]
+        tex += [" & ".join(esc(x) for x in [k, *(str(v) for v in r)]) + r" \\" for k, r in per.iterrows()]
+        tex += [r"\bottomrule", r"\end{tabular}"]
+    tex.append(r"\end{table}")
+    return "\n".join(md) + "\n", "\n".join(tex) + "\n"
 
 
 def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
@@ -216,8 +332,8 @@ PAPER_COMPARISONS = (("nsacbc", "sacbc"), ("sharsa", "sacbc"), ("sharsa", "fbc")
 def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
     """The notebook's reading (Markdown), computed from ``points`` (one row per run: task,
     method, size, seed, success): per task and dataset size, the leader and each of
-    :data:`PAPER_COMPARISONS` whose two methods ran (holds / reversed / tie / cannot tell, from
-    a bootstrap 95% interval over seeds), SHARSA's mean as a multiple of SAC+BC's and in points
+    :data:`PAPER_COMPARISONS` whose two methods ran (holds / reversed / tie / cannot tell, by
+    the claim rule of :mod:`hr.stats`), SHARSA's mean as a multiple of SAC+BC's and in points
     above flow BC's; then, per method, whether it is shown to improve from the smallest to the
     largest dataset."""
     label = tables.method_label
@@ -232,8 +348,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
         for size in sizes:
             g = at[size]
             lines.append(f"- **{task}, {tables.size_label(size)} transitions**: "
-                         + ", ".join(f"{label(m)} {100 * v.mean():.1f}% ({len(v)} seed{'s' * (len(v) > 1)})"
-                                     for m, v in g.items())
+                         + ", ".join(readings.describe(label(m), v) for m, v in g.items())
                          + f"; {readings.best({label(m): v for m, v in g.items()})}.")
             for a, b in PAPER_COMPARISONS:
                 if a in g and b in g:
@@ -247,7 +362,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                     parts.append(f"{sh / sa:.1f}x SAC+BC's" if sa > 0 else "SAC+BC's is 0")
                 if "fbc" in g:
                     parts.append(f"{sh - 100 * g['fbc'].mean():+.1f} points over flow BC's")
-                lines.append("  - SHARSA's mean success is " + " and ".join(parts) + ".")
+                lines.append("  - SHARSA's mean success is " + " and ".join(parts) + " (means only, not a claim).")
         if len(sizes) > 1:
             small, big = sizes[0], sizes[-1]
             more = {m: readings.compare(at[big][m], at[small][m]) for m in at[big] if m in at[small]}
@@ -331,6 +446,8 @@ def teaser(points: pd.DataFrame, methods=None, value: str = "success"):
     fig, (ax,) = plotting.panel_grid(1)
     n = plotting.lines(ax, agg, "size", value, "label", order, styles)
     plotting.log_count_axis(ax, agg["size"], "dataset size (transitions)")
-    plotting.percent_axis(ax, f"success (%), mean over {n_tasks} task{'s' if n_tasks > 1 else ''}")
+    plotting.percent_axis(ax, f"success (%), mean over {n_tasks} tasks" if n_tasks > 1 else "success (%)")
+    if n_tasks == 1:
+        ax.set_title(str(df["task"].iloc[0]))
     return plotting.finish(fig, styles, ncol=2, note="standard offline RL dashed, horizon reduction solid; "
                            + plotting.spread_note(n))

@@ -26,9 +26,19 @@ from typing import Any
 import pandas as pd
 
 from hr import plotting, readings
-from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs, variant_order
+from hr.studies.data_scaling import (
+    StudyConfig,
+    episodes_text,
+    footnote,
+    points_label,
+    points_what,
+    scope,
+    study_runs,
+    variant_order,
+)
 
-__all__ = ["StudyConfig", "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
+__all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
+           "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
            "paper_ladder", "ladder_variants", "task_dims", "example_batch", "param_counts", "count_label",
            "family_of", "architecture", "count_frame", "count_tables", "FAMILIES", "families",
            "TRANSFORMER_NOTE", "note", "by_family", "reading", "sacbc_size", "flat_abl_size", "bars", "size_scaling"]
@@ -253,9 +263,28 @@ TRANSFORMER_NOTE = ("Transformer (T_r, T_l, T_k, T_n, T_m): the input is project
                     "and an MLP of width T_m")
 
 
-def note(counts) -> str | None:
-    """The figures' caption line for the networks in ``counts``: what a Transformer's numbers are."""
-    return TRANSFORMER_NOTE if "Transformer" in set(counts["family"]) else None
+def note(counts, shown=None) -> str | None:
+    """The figures' caption line for the networks in ``counts`` (those of ``shown`` when given,
+    the variants a figure draws): what a Transformer's numbers are, when it draws one."""
+    fam = counts if shown is None else counts[counts.variant.isin(list(shown))]
+    return TRANSFORMER_NOTE if "Transformer" in set(fam["family"]) else None
+
+
+def default_variant(cfg: StudyConfig, counts) -> str | None:
+    """The label of the SAC+BC network that is the data-scaling default (an MLP of
+    ``cfg.hidden``): its runs are those of every other notebook's SAC+BC, drawn in SAC+BC's
+    style."""
+    if cfg.hidden is None:
+        return None
+    arch = architecture({"network": "mlp", "value_hidden": list(cfg.hidden)})
+    hit = counts[(counts.family == "MLP") & (counts.architecture == arch)]
+    return str(hit.variant.iloc[0]) if len(hit) else None
+
+
+def _default_kw(default: str | None) -> dict:
+    if default is None:
+        return {}
+    return {"default_labels": [default], "default": f"SAC+BC default ({default})", "default_method": "SAC+BC"}
 
 
 def by_family(counts, order) -> dict[str, list[str]]:
@@ -269,7 +298,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, famili
     success) and ``counts`` (:func:`count_frame`): per task, the SAC+BC networks from the
     smallest to the largest, within each family the largest against the smallest, and how many
     reach the best horizon-reduction reference (above it, or equal within the tie margin); each
-    judged from a bootstrap 95% interval over seeds (hr.readings). The paper's claim: no size of
+    judged by the claim rule of :mod:`hr.stats`. The paper's claim: no size of
     SAC+BC closes the gap to horizon reduction."""
     pts = points.merge(counts[["task", "variant", "family", "params"]], on=["task", "variant"])
     lines = []
@@ -282,7 +311,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, famili
         params = nets.groupby("variant").params.first().sort_values()
         g = readings.by(nets, "variant", order=list(params.index))
         lines.append(f"- **{task}**: SAC+BC networks {readings.best(g)}; "
-                     + ", ".join(f"{v} ({count_label(params[v])}) {100 * x.mean():.1f}%" for v, x in g.items())
+                     + ", ".join(readings.describe(f"{v} ({count_label(params[v])})", x) for v, x in g.items())
                      + ".")
         for fam in families:
             members = [v for v in g if nets[nets.variant == v].family.iloc[0] == fam]
@@ -298,7 +327,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, famili
             reach = [v for v, c in verdicts.items() if c in ("holds", "tie")]
             below = [v for v, c in verdicts.items() if c == "reversed"]
             rp = sub[sub.variant == rv].params.iloc[0]
-            lines.append(f"  - Horizon reduction ({rv}, {count_label(rp)}): {100 * ref[rv].mean():.1f}%; "
+            lines.append(f"  - Horizon reduction: {readings.describe(f'{rv} ({count_label(rp)})', ref[rv])}; "
                          f"SAC+BC networks shown to reach it (above it, or equal to within "
                          f"{100 * readings.TIE_MARGIN:.0f} points): {len(reach)} of {len(g)}"
                          + (f" ({', '.join(reach)})" if reach else "")
@@ -307,28 +336,29 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, counts: pd.DataFrame, famili
     return "\n".join(lines)
 
 
-def sacbc_size(evals, counts, order, tasks=None, reference=()):
+def sacbc_size(evals, counts, order, tasks=None, reference=(), default=None):
     """Figure ``sacbc_size``: training curves of SAC+BC with the MLP ladder (every network if
-    there is no MLP), horizon reduction as the reference."""
+    there is no MLP), horizon reduction as the reference; ``default`` (:func:`default_variant`)
+    in SAC+BC's style."""
     fams = by_family(counts, order)
     mlps = fams.get("MLP") or [v for labs in fams.values() for v in labs]
     return plotting.variant_curves(evals, {"SAC+BC, MLP": mlps}, tasks=tasks, reference=reference,
-                                   note=note(counts))
+                                   note=note(counts, mlps), **_default_kw(default if default in mlps else None))
 
 
-def flat_abl_size(evals, counts, order, tasks=None, reference=()):
+def flat_abl_size(evals, counts, order, tasks=None, reference=(), default=None):
     """Rows 1-2 of figure ``flat_abl``: MLPs and ResMLPs, then Transformers."""
     fams = by_family(counts, order)
     panels = {"MLP / ResMLP": fams.get("MLP", []) + fams.get("ResMLP", []),
               "Transformer": fams.get("Transformer", [])}
     return plotting.variant_curves(evals, {k: v for k, v in panels.items() if v}, tasks=tasks,
-                                   reference=reference, note=note(counts))
+                                   reference=reference, note=note(counts), **_default_kw(default))
 
 
-def bars(points, counts, order, tasks=None, reference=()):
+def bars(points, counts, order, tasks=None, reference=(), default=None):
     """Success per network, one panel per family, horizon reduction beside each."""
     return plotting.variant_bars(points, by_family(counts, order), reference=reference, tasks=tasks,
-                                 note=note(counts))
+                                 note=note(counts), **_default_kw(default))
 
 
 def size_scaling(points, counts, families=None, tasks=None, reference=(), value: str = "success"):
@@ -351,18 +381,14 @@ def size_scaling(points, counts, families=None, tasks=None, reference=(), value:
     for ax, task in zip(axes, tasks):
         sub = df[(df["task"] == task) & df["family"].isin(fams)]
         n.append(plotting.lines(ax, sub, "params", value, "family", fams, styles))
-        for k, ref in enumerate(reference):  # thickest first: coinciding references stay visible
+        for ref in reference:
             r = 100 * points[(points["task"] == task) & (points["variant"] == ref)][value]
             if len(r):
                 st = ref_styles[ref]
-                ax.axhline(float(r.mean()), color=st.colour, ls=st.linestyle, zorder=1,
-                           lw=3.2 - 1.8 * k / max(len(reference) - 1, 1))
-                if len(r) < plotting.MIN_SEEDS_FOR_SPREAD:
-                    for v in r:
-                        ax.axhline(float(v), color=st.colour, ls=":", lw=0.7, alpha=0.5, zorder=1)
-                else:
-                    half = plotting.seed_interval(r)
-                    ax.axhspan(r.mean() - half, r.mean() + half, color=st.colour, alpha=0.1, lw=0)
+                mean, low, high = plotting.band(r)
+                ax.axhline(mean, color=st.colour, ls=st.linestyle, zorder=1, lw=plotting.LINE_WIDTH)
+                if len(r) >= plotting.MIN_SEEDS_FOR_SPREAD:
+                    ax.axhspan(low, high, color=st.colour, alpha=0.1, lw=0)
         plotting.log_count_axis(ax, sub["params"], "parameters (with target networks)")
         plotting.percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col()
                               else "")

@@ -14,10 +14,11 @@ import dataclasses
 
 import pandas as pd
 
-from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs
+from hr import plotting, readings, stats, tables
+from hr.studies.data_scaling import StudyConfig, episodes_text, footnote, points_label, points_what, scope, study_runs
 
-__all__ = ["StudyConfig", "study_runs", "points_label", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
+__all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
+           "study_runs", "points_label", "GROUPS", "DEFAULT", "label_runs", "panels", "label_evals",
            "CLAIMS", "reading", "bars", "curves"]
 
 # The three ablations, each a panel; the first label of a panel is the default it is compared with.
@@ -67,7 +68,10 @@ def _claim_verdict(comparisons: dict) -> str:
     if all(x in ("holds", "tie") for x in v):
         return ("holds (the default is above or equal to within the margin to every alternative)"
                 if "holds" in v else "a tie (every alternative equal to the default within the margin)")
-    return "cannot tell at this budget (an interval straddles 0)"
+    few = [c for c in comparisons.values() if c.few]
+    if few:
+        return f"cannot tell at {min(min(c.n_a, c.n_b) for c in few)} seeds (a claim needs {stats.MIN_SEEDS} per side)"
+    return "cannot tell (Welch's test does not separate them)"
 
 
 def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]) -> str:
@@ -83,15 +87,15 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]
             lines.append(f"- **{task}**: the default SHARSA has no finished runs.")
             continue
         d = g[default]
-        lines.append(f"- **{task}**: the default SHARSA {100 * d.mean():.1f}% "
+        lines.append(f"- **{task}**: {readings.describe('the default SHARSA', d)} "
                      f"(seeds {', '.join(f'{100 * x:.1f}' for x in d)}; "
                      f"{'above 0 in every seed' if (d > 0).all() else 'not above 0 in every seed'}).")
         for title, labels in groups.items():
             base = labels[0]
             comps = {v: readings.compare(g[base], g[v]) for v in labels[1:] if v in g}
-            parts = [f"{v} {100 * g[v].mean():.1f}% ({c.says(base, v)})" for v, c in comps.items()]
+            parts = [f"{readings.describe(v, g[v])}: {c.says(base, v)}" for v, c in comps.items()]
             claim = CLAIMS.get(title, f"{base} is at least as good as the alternatives")
-            lines.append(f"  - {title}: {base} (default) {100 * g[base].mean():.1f}%; " + "; ".join(parts)
+            lines.append(f"  - {title}: {readings.describe(base + ' (default)', g[base])}; " + "; ".join(parts)
                          + f". The paper's claim, {claim}: {_claim_verdict(comps)}.")
     sizes = sorted({int(s) for s in points["size"]}) if len(points) else []
     lines.append(footnote(cfg, f"{', '.join(tables.size_label(s) for s in sizes)} transitions"))
@@ -104,12 +108,12 @@ def reading(cfg: StudyConfig, points: pd.DataFrame, groups: dict[str, list[str]]
 
 
 def bars(points, groups, tasks=None):
-    """Figure ``sharsa_abl``: one panel per ablation, the default SHARSA (grey) first."""
+    """Figure ``sharsa_abl``: one panel per ablation, the default SHARSA (SHARSA's red) first."""
     return plotting.variant_bars(points, groups, tasks=tasks, default_labels=[g[0] for g in groups.values()],
-                                 default=DEFAULT, family=plotting.REDUCED)
+                                 default=DEFAULT, family=plotting.REDUCED, default_method="SHARSA")
 
 
 def curves(evals, groups, tasks=None):
     """The training curves of figure ``sharsa_abl``: one panel per ablation."""
     return plotting.variant_curves(evals, groups, tasks=tasks, default_labels=[g[0] for g in groups.values()],
-                                   default=DEFAULT, family=plotting.REDUCED)
+                                   default=DEFAULT, family=plotting.REDUCED, default_method="SHARSA")

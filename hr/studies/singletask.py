@@ -12,11 +12,13 @@ import dataclasses
 import pandas as pd
 
 from hr import plotting, readings, tables
-from hr.studies.data_scaling import StudyConfig, footnote, points_label, study_runs
+from hr.studies.data_scaling import StudyConfig, episodes_text, footnote, points_label, points_what, scope, study_runs
 from hr.sweep import Run
 
-__all__ = ["StudyConfig", "points_label", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
-           "method_groups", "bars", "curves", "PAPER_TABLE", "paper_table", "PAPER_COMPARISONS", "reading"]
+__all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
+           "points_label", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
+           "method_groups", "METHOD_ROLES", "methods_table", "bars", "curves", "PAPER_TABLE", "paper_table",
+           "PAPER_COMPARISONS", "reading"]
 
 # Table "singletask": the BC strength of SAC+BC and n-SAC+BC on reward-based tasks (paper,
 # appendix "Additional results"): 0.01 on humanoidmaze, 0.1 elsewhere.
@@ -44,32 +46,65 @@ def singletask_runs(cfg: StudyConfig) -> list[Run]:
 
 # The paper's table "singletask" (appendix "Additional results"), quoted for reference: success
 # (%) at 1M gradient steps, mean and standard deviation over seeds, on 100M (cube) / 1B (others)
-# transitions with the paper's networks. These are the paper's numbers, not runs of this workbook.
+# transitions with the paper's networks, and the paper's own bold (True: ``\mathbf`` in its
+# LaTeX). These are the paper's numbers, not runs of this workbook.
 PAPER_TABLE = {
     "cube-quadruple-play-singletask-task1-v0":
-        {"SARSA": (0, 0), "IQL": (7, 6), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
-         "SHARSA (κ 0.5)": (50, 9), "SHARSA (κ 0.7)": (60, 8)},
+        {"SARSA": (0, 0, False), "IQL": (7, 6, False), "SAC+BC": (0, 0, False), "n-SAC+BC": (0, 0, False),
+         "SHARSA (κ 0.5)": (50, 9, False), "SHARSA (κ 0.7)": (60, 8, True)},
     "puzzle-4x5-play-singletask-task1-v0":
-        {"SARSA": (4, 3), "IQL": (24, 7), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
-         "SHARSA (κ 0.5)": (94, 3), "SHARSA (κ 0.7)": (94, 2)},
+        {"SARSA": (4, 3, False), "IQL": (24, 7, False), "SAC+BC": (0, 0, False), "n-SAC+BC": (0, 0, False),
+         "SHARSA (κ 0.5)": (94, 3, True), "SHARSA (κ 0.7)": (94, 2, True)},
     "puzzle-4x6-play-singletask-task1-v0":
-        {"SARSA": (2, 2), "IQL": (5, 2), "SAC+BC": (0, 0), "n-SAC+BC": (0, 0),
-         "SHARSA (κ 0.5)": (14, 6), "SHARSA (κ 0.7)": (14, 7)},
+        {"SARSA": (2, 2, False), "IQL": (5, 2, False), "SAC+BC": (0, 0, False), "n-SAC+BC": (0, 0, False),
+         "SHARSA (κ 0.5)": (14, 6, True), "SHARSA (κ 0.7)": (14, 7, True)},
     "humanoidmaze-giant-navigate-singletask-task1-v0":
-        {"SARSA": (0, 0), "IQL": (2, 2), "SAC+BC": (44, 35), "n-SAC+BC": (88, 3),
-         "SHARSA (κ 0.5)": (26, 4), "SHARSA (κ 0.7)": (87, 3)},
+        {"SARSA": (0, 0, False), "IQL": (2, 2, False), "SAC+BC": (44, 35, False), "n-SAC+BC": (88, 3, True),
+         "SHARSA (κ 0.5)": (26, 4, False), "SHARSA (κ 0.7)": (87, 3, True)},
 }
 
 
 def paper_table():
-    """``(means, stds)``: the paper's table :data:`PAPER_TABLE` as two frames (tasks x methods,
-    success as a fraction, so they print with this workbook's table writers)."""
+    """``(means, stds, bold)``: the paper's table :data:`PAPER_TABLE` as three frames (tasks x
+    methods, success as a fraction, so they print with this workbook's table writers; ``bold``
+    the paper's own, passed to them instead of this workbook's rule)."""
     import pandas as pd
 
-    means = pd.DataFrame({t: {m: v[0] / 100 for m, v in row.items()} for t, row in PAPER_TABLE.items()}).T
-    stds = pd.DataFrame({t: {m: v[1] / 100 for m, v in row.items()} for t, row in PAPER_TABLE.items()}).T
-    means.index.name = stds.index.name = "task"
-    return means, stds
+    frame = lambda k, f: pd.DataFrame({t: {m: f(v[k]) for m, v in row.items()}  # noqa: E731
+                                       for t, row in PAPER_TABLE.items()}).T
+    means, stds, bold = frame(0, lambda x: x / 100), frame(1, lambda x: x / 100), frame(2, bool)
+    means.index.name = stds.index.name = bold.index.name = "task"
+    return means, stds, bold.astype(bool)
+
+
+# What each column of table singletask is (the paper's appendix), in words; its settings are
+# the notebook's `variants` (:func:`methods_table`).
+METHOD_ROLES = {
+    "SARSA": ("IQL value learning at expectile 0.5 (`V` = the data's mean `Q`)", "AWR", "-"),
+    "IQL": ("IQL value learning", "AWR", "-"),
+    "SAC+BC": ("1-step, BCE", "SAC+BC", "-"),
+    "n-SAC+BC": ("n-step, BCE", "SAC+BC", "value"),
+    "SHARSA (κ 0.5)": ("high-level n-step SARSA, BCE", "rejection sampling + flow BC", "value & policy"),
+    "SHARSA (κ 0.7)": ("high-level n-step IQL, BCE", "rejection sampling + flow BC", "value & policy"),
+}
+
+
+def methods_table(cfg: StudyConfig) -> str:
+    """The columns of table singletask as a Markdown table: what each is (:data:`METHOD_ROLES`)
+    and its settings, read from ``cfg.variants`` (and the single-task BC alpha of SAC+BC and
+    n-SAC+BC per task, :data:`SINGLETASK_BC_ALPHA`)."""
+    rows = ["| column | agent | value learning | policy extraction | horizon reduction | settings |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for label, v in cfg.variants.items():
+        methods = v.get("methods", cfg.methods)
+        settings = dict(v.get("agent", {}))
+        if set(methods) & {"sacbc", "nsacbc"} and "alpha" not in settings:
+            alphas = {t: SINGLETASK_BC_ALPHA.get(t.split("-")[0], SINGLETASK_BC_ALPHA_DEFAULT) for t in cfg.tasks}
+            settings["alpha"] = ", ".join(f"{a:g} ({t})" for t, a in alphas.items())
+        value, policy, horizon = METHOD_ROLES.get(label, ("-", "-", tables.horizon_reduction_type(methods)))
+        text = ", ".join(f"`{k} = {x}`" for k, x in settings.items()) or "the agent's defaults"
+        rows.append(f"| {label} | {', '.join(methods)} | {value} | {policy} | {horizon} | {text} |")
+    return "\n".join(rows) + "\n"
 
 
 def method_groups(cfg: StudyConfig) -> tuple[list[str], list[str]]:
@@ -97,7 +132,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame) -> str:
     variant, seed, success): per task the leader, every method's mean and seeds, whether the
     horizon-reduction methods are above 0 in every seed, each of :data:`PAPER_COMPARISONS` whose
     two methods ran, and the best horizon-reduction method against the best standard one
-    (holds / reversed / tie / cannot tell, from a bootstrap 95% interval over seeds)."""
+    (holds / reversed / tie / cannot tell, by the claim rule of :mod:`hr.stats`)."""
     flat, reduced = method_groups(cfg)
     labels = list(cfg.variants)
     lines = []
@@ -107,7 +142,7 @@ def reading(cfg: StudyConfig, points: pd.DataFrame) -> str:
             lines.append(f"- **{task}**: no finished runs.")
             continue
         lines.append(f"- **{task}**: {readings.best(g)}; " + ", ".join(
-            f"{v} {100 * x.mean():.1f}% (seeds {', '.join(f'{100 * y:.1f}' for y in x)})" for v, x in g.items()) + ".")
+            f"{readings.describe(v, x)}: seeds {', '.join(f'{100 * y:.1f}' for y in x)}" for v, x in g.items()) + ".")
         hr_runs = {v: x for v, x in g.items() if v in reduced}
         if hr_runs:
             above = [v for v, x in hr_runs.items() if (x > 0).all()]

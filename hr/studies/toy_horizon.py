@@ -523,6 +523,32 @@ def lr_label(cfg: ToyStudyConfig) -> str:
             + (" and held there" if d["lr_decay_steps"] < cfg.steps else ""))
 
 
+def preset_scope(cfg: ToyStudyConfig) -> str:
+    """One Markdown bullet saying what a preset trains, every number from its parameters."""
+    short = plotting.short_number
+    hs = ", ".join(str(h) for h in cfg.horizons)
+    abl = (f"ablations at H = {', '.join(str(h) for h in cfg.ablation_horizons)} (widths "
+           f"{', '.join(str(w) for w in cfg.ablation_widths)}, lr {', '.join(f'{v:g}' for v in cfg.ablation_lrs)}, "
+           f"tau {', '.join(f'{v:g}' for v in cfg.ablation_taus)}), the {cfg.n_step}-step dataset at H = "
+           f"{', '.join(str(h) for h in cfg.dataset_horizons)}")
+    return (f"- **`{cfg.preset}`**: H = {hs}; n = {cfg.n_step}; [{cfg.width}] x {cfg.depth} networks, batch "
+            f"{cfg.batch_size}, {short(cfg.steps)} steps, evaluated every {short(cfg.eval_interval)}; {lr_label(cfg)}, "
+            f"tau {cfg.tau:g}; {cfg.seeds} seeds; {abl}.")
+
+
+def scope(cfg: ToyStudyConfig) -> str:
+    """This run's preset and, when it is not the ``paper`` preset, the paper's (the notebook's
+    defaults under ``papermill_params/toy_horizon/paper.yaml``), from their parameters."""
+    from hr.config import build
+    from hr.workbook import load_preset, notebook_defaults
+
+    lines = [preset_scope(cfg)]
+    if cfg.preset != "paper":
+        lines.append(preset_scope(build(ToyStudyConfig, {**notebook_defaults("toy_horizon"),
+                                                          **load_preset("toy_horizon", "paper")})))
+    return "\n".join(lines)
+
+
 def _pct(v: float) -> str:
     return "n/a (too few evaluations)" if v != v else f"{v:.0%}"
 
@@ -539,6 +565,41 @@ def falloff(table: pd.DataFrame, method: str, level: float = 0.5):
     return int(below.min()) if len(below) else None
 
 
+# A run that did not fit its own targets: its final TD error is this large (a trained run's is
+# about 1e-4 or less on the lock) and says nothing about the change it was made to test.
+UNTRAINED_TD_ERROR = 0.01
+
+
+def untrained(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per study, variant and horizon of the ablation and dataset studies: the mean success,
+    TD error and Q error over seeds and ``trained``: every seed's TD error below
+    :data:`UNTRAINED_TD_ERROR`."""
+    df = summary[summary.study.isin(["ablation", "dataset"])]
+    g = df.groupby(["study", "variant", "horizon"], sort=False)
+    out = g[["success", "final_success", "td_error", "q_error"]].mean()
+    out["trained"] = g.td_error.max() < UNTRAINED_TD_ERROR
+    return out.reset_index()
+
+
+def ablation_reading(summary: pd.DataFrame) -> list[str]:
+    """The ablations' lines of the reading: per variant its success, TD and Q error, and, for
+    a variant whose runs did not train (:func:`untrained`), that caveat instead of a result."""
+    t = untrained(summary)
+    if t.empty:
+        return []
+    lines = ["\nAblations (figures `toy_abl`, `toy_data_abl`):"]
+    for r in t.itertuples(index=False):
+        head = (f"- {r.study}, {r.variant}, H = {r.horizon}: success {r.success:.2f}, TD error {r.td_error:.3g}, "
+                f"Q error {r.q_error:.3g}")
+        if r.trained:
+            lines.append(head + ".")
+        else:
+            lines.append(head + f": **did not train** (a seed's final TD error is at least {UNTRAINED_TD_ERROR:g}: "
+                         "the network never fit its own targets), so this says nothing about the setting; "
+                         "not a result that it leaves the lock unsolved.")
+    return lines
+
+
 def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) -> str:
     """What this run shows, in Markdown, computed from its numbers: per horizon both TD errors,
     the ratio of the Q errors and whether both learners converged; the paper's three claims
@@ -547,8 +608,8 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     t = horizon_table(summary, curves, cfg.steps, cfg.q_windows)
     qw = windows_label(cfg.q_windows)
     n = cfg.n_step
-    lines = [f"Converged (every run of both learners: TD loss moved by less than "
-             f"{CONVERGED_TD_CHANGE:.0%} over the last 20% of training, and the lock solved at the end):"]
+    lines = [f"Per horizon (converged: every run of both learners has a TD loss that moved by less than "
+             f"{CONVERGED_TD_CHANGE:.0%} over the last 20% of training, and solves the lock at the end):"]
     for h, r in t.iterrows():
         lines.append(
             f"- H = {h}: TD error {r.td_error_1step:.3g} (1-step) vs {r.td_error_nstep:.3g} ({n}-step), "
@@ -593,6 +654,7 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     say = lambda f: f"H = {f}" if f is not None else f"no horizon up to {int(t.index.max())}"  # noqa: E731
     lines.append(f"Success (averaged over training) first falls below 0.5 at {say(f1)} for 1-step DQN and at "
                  f"{say(fn)} for {n}-step DQN.")
+    lines += ablation_reading(summary)
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.steps:,} steps, [{cfg.width}] x {cfg.depth}, batch "
                  f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds, {lr_label(cfg)}.)")
     return "\n".join(lines)
@@ -657,7 +719,7 @@ def toy_horizon(summary: pd.DataFrame):
     n = []
     for ax, (col, label) in zip(axes, [("success", "success rate"), ("td_error", "TD error"),
                                        ("q_error", "Q error |Q - Q*|")]):
-        n.append(plotting.lines(ax, df, "horizon", col, "variant", order, styles))
+        n.append(plotting.lines(ax, df, "horizon", col, "variant", order, styles, bounds=_bounds(col)))
         ax.set_xscale("log", base=2)
         ax.set_xticks(sorted(set(df.horizon)))
         ax.xaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
@@ -668,7 +730,12 @@ def toy_horizon(summary: pd.DataFrame):
             ax.set_yscale("log")
         else:
             ax.set_ylim(-0.05, 1.05)
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n), bounded=False))
+
+
+def _bounds(col: str) -> tuple[float, float]:
+    """The range of a toy metric, for its intervals: a success rate in [0, 1], errors >= 0."""
+    return (0.0, 1.0) if col in ("success", "final_success") else (0.0, float("inf"))
 
 
 def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
@@ -685,11 +752,11 @@ def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
     n = []
     for ax, h in zip(axes, hs):
         n.append(plotting.lines(ax, df[df.horizon == h], "steps_to_goal", "q_error", "variant", order,
-                                styles, markevery=max(1, h // 8)))
+                                styles, markevery=max(1, h // 8), bounds=_bounds("q_error")))
         ax.set_title(f"H = {h}")
         ax.set_xlabel("steps to the goal")
         ax.set_ylabel("Q error at the correct action" if ax.get_subplotspec().is_first_col() else "")
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
+    return plotting.finish(fig, styles, note=plotting.spread_note(min(n), bounded=False))
 
 
 def _metric_bars(df, x, order, styles, title):
@@ -699,19 +766,14 @@ def _metric_bars(df, x, order, styles, title):
     fig, axes = plotting.panel_grid(len(cells), sharey=False)
     n = []
     for ax, (h, col, label) in zip(axes, cells):
+        # a linear axis: bars are lengths (each labelled with its value, so a small one is read)
         n.append(plotting.bars(ax, df[df.horizon == h], x, col, order, styles,
-                               fmt="{:.2f}" if col == "success" else "{:.3g}"))
+                               fmt="{:.2f}" if col == "success" else "{:.3g}", bounds=_bounds(col)))
         ax.set_ylabel(label)
         ax.set_title(f"{title}, H = {h}")
         if col == "success":
             ax.set_ylim(0, 1.15)
-        else:
-            means = df[df.horizon == h].groupby(x)[col].mean()
-            if (means > 0).all() and means.max() > 100 * means.min():
-                ax.set_yscale("log")  # errors 0.01 .. 50 side by side: a linear axis hides the small ones
-                ax.set_ylim(means.min() / 4, means.max() * 8)
-                ax.set_ylabel(f"{label} (log scale)")
-    return plotting.finish(fig, note=plotting.spread_note(min(n)))
+    return plotting.finish(fig, note=plotting.spread_note(min(n), bounded=False))
 
 
 def toy_abl(summary: pd.DataFrame):
@@ -725,8 +787,44 @@ def toy_abl(summary: pd.DataFrame):
 def toy_data_abl(summary: pd.DataFrame, n_step: int):
     """1-step DQN trained on the 1-step vs the n-step uniform dataset."""
     df = summary[summary.study == "dataset"].copy()
-    names = {"1step": "1-step uniform data", "nstep": f"{n_step}-step uniform data"}
+    # the 1-step dataset's runs are the default 1-step DQN: its name and style
+    names = {"1step": "1-step DQN", "nstep": f"1-step DQN ({n_step}-step data)"}
     df["data"] = df.dataset.map(names)
     order = [names["1step"], names["nstep"]]
-    styles = plotting.styles_for(order, methods={names["1step"]: "1-step DQN"})
+    styles = plotting.styles_for(order)
     return _metric_bars(df, "data", order, styles, "1-step DQN")
+
+
+def redraw(folder: str | Path) -> list[str]:
+    """Redraw a committed results folder's figures, its reading (``reading.md``) and its derived
+    tables (``horizons.csv``, ``convergence.csv``) from its own CSVs (``summary.csv``,
+    ``q_error_per_position.csv``, ``curves.csv``) and ``provenance.json``'s parameters, without
+    training: the figures' style changes reach the committed results in seconds, where the
+    notebook would retrain for lack of a cache. ``provenance.json`` gains a ``redrawn`` entry
+    (the commit that drew them). Returns the files written."""
+    from hr.config import build
+
+    folder = Path(folder)
+    prov = json.loads((folder / "provenance.json").read_text())
+    cfg = build(ToyStudyConfig, prov["parameters"])
+    summary = pd.read_csv(folder / "summary.csv")
+    positions = pd.read_csv(folder / "q_error_per_position.csv")
+    curves = pd.read_csv(folder / "curves.csv")
+    plotting.style()
+    figs = {"toy_env": toy_env(cl.make_lock(cfg.env_horizon, cfg.lock_seed)), "toy_horizon": toy_horizon(summary),
+            "toy_accumulation": toy_accumulation(positions, summary, cfg.horizons), "toy_abl": toy_abl(summary),
+            "toy_data_abl": toy_data_abl(summary, cfg.n_step)}
+    written = []
+    for name, fig in figs.items():
+        for ext in ("png", "pdf"):
+            fig.savefig(folder / f"{name}.{ext}", bbox_inches="tight", dpi=plotting.DPI)
+            written.append(f"{name}.{ext}")
+        plt.close(fig)
+    horizon_table(summary, curves, cfg.steps, cfg.q_windows).to_csv(folder / "horizons.csv")
+    convergence(curves, summary, cfg.steps).to_csv(folder / "convergence.csv", index=False)
+    (folder / "reading.md").write_text(scope(cfg) + "\n\n" + reading(cfg, summary, curves) + "\n")
+    written += ["horizons.csv", "convergence.csv", "reading.md"]
+    prov["redrawn"] = {**provenance.git_commit(), "files": written,
+                       "how": "hr.studies.toy_horizon.redraw: from this folder's CSVs, no training"}
+    (folder / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
+    return written
