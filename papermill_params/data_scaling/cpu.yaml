@@ -3,7 +3,7 @@
 # flow BC and SAC+BC (standard) vs n-step SAC+BC and SHARSA (horizon reduction), [256] * 4
 # networks, batch 256, 30K steps, 3 seeds, evaluations at 10K, 20K and 30K steps (no step-1
 # evaluation: `eval_from`) with 15 episodes per goal (75 episodes): table results_1 reads the
-# 10K evaluation, results_2 and the scaling figures the mean of all three. 24 runs, two at a
+# 10K evaluation, results_2 and the scaling figures the last one (last_k 1). 24 runs, two at a
 # time. Settings from the calibration in results/benchmarks/data_scaling_calibration.md (the
 # seed-0 runs at 0.1M are those runs: same settings, same run ids).
 # Cost on one idle core (measured, see that record): a run is ~10-20 min (training ~20 ms a

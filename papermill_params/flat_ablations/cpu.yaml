@@ -2,8 +2,9 @@
 # puzzle-3x3 at 0.1M transitions (1 shard of 100 play episodes of 1001 rows) with exactly the
 # data, network ([256]x4), batch (256), steps (30K), evaluation (10K, 20K, 30K; 15 episodes per
 # goal) settings of papermill_params/data_scaling/cpu.yaml, so "SAC+BC (default)", n-SAC+BC and
-# SHARSA are the very runs of data_scaling at 1 shard (seeds 0 and 1), shared through the run
-# cache and the archive.
+# SHARSA are the very runs of data_scaling at 1 shard, shared through the run cache and the
+# archive: those three variants take all 3 of data_scaling's seeds (`seeds: 3`), so one run set
+# gives one number in every notebook; the ablations have 2 seeds.
 # The ablations (appendix C, rows 3-9 of figure flat_abl), each changing one setting of SAC+BC:
 # FQL (flow policy, alpha 3), 10 critics, weight decay 0.01 (AdamW), lr 1e-4 (from 3e-4),
 # tau 0.001 (from 0.005), batch 1024 (4x), 3x longer training (90K steps, evaluated at 30K, 60K
@@ -29,7 +30,7 @@ batch_size: 256
 hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 10000}
 variants:
-  SAC+BC (default): {methods: [sacbc]}
+  SAC+BC (default): {methods: [sacbc], seeds: 3}
   FQL: {methods: [fql]}
   10 critics: {methods: [sacbc], agent: {num_qs: 10}}
   weight decay 0.01: {methods: [sacbc], agent: {weight_decay: 0.01}}
@@ -37,8 +38,8 @@ variants:
   tau 0.001: {methods: [sacbc], agent: {tau: 0.001}}
   batch 1024: {methods: [sacbc], train: {batch_size: 1024}}
   3x steps (90K): {methods: [sacbc], train: {steps: 90000, eval_interval: 30000, save_interval: 30000, eval_from: 30000}}
-  n-SAC+BC: {methods: [nsacbc]}
-  SHARSA: {methods: [sharsa]}
+  n-SAC+BC: {methods: [nsacbc], seeds: 3}
+  SHARSA: {methods: [sharsa], seeds: 3}
 episodes_per_shard: 100
 episode_length: 1001
 data_seed: 0

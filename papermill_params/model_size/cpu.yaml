@@ -2,8 +2,9 @@
 # puzzle-3x3 at 0.1M transitions (1 shard of 100 play episodes of 1001 rows) with exactly the
 # data, batch (256), steps (30K), evaluation (10K, 20K, 30K; 15 episodes per goal) settings of
 # papermill_params/data_scaling/cpu.yaml, so "MLP [256]x4" (SAC+BC's default network there),
-# n-SAC+BC and SHARSA are the very runs of data_scaling at 1 shard (seeds 0 and 1), shared
-# through the run cache and the archive.
+# n-SAC+BC and SHARSA are the very runs of data_scaling at 1 shard, shared through the run
+# cache and the archive: those three variants take all 3 of data_scaling's seeds (`seeds: 3`),
+# so one run set gives one number in every notebook; the other networks have 2 seeds.
 # The ladder, SAC+BC, 2 seeds: MLPs [128]x4, [256]x4 (the default), [512]x4 (the widest) and
 # [256]x8 (twice as deep); ResMLPs [128]x2, [256]x2 and [256]x4 ([W]xD: D residual blocks of two
 # dense layers; three rungs, as the MLPs: width then depth); the Transformer
@@ -35,15 +36,15 @@ hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 10000}
 variants:
   MLP [128]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [128, 128, 128, 128], value_hidden: [128, 128, 128, 128]}}
-  MLP [256]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [256, 256, 256, 256], value_hidden: [256, 256, 256, 256]}}
+  MLP [256]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [256, 256, 256, 256], value_hidden: [256, 256, 256, 256]}, seeds: 3}
   MLP [512]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [512, 512, 512, 512], value_hidden: [512, 512, 512, 512]}}
   MLP [256]x8: {methods: [sacbc], agent: {network: mlp, actor_hidden: [256, 256, 256, 256, 256, 256, 256, 256], value_hidden: [256, 256, 256, 256, 256, 256, 256, 256]}}
   ResMLP [128]x2: {methods: [sacbc], agent: {network: resmlp, actor_hidden: [128, 128], value_hidden: [128, 128]}}
   ResMLP [256]x2: {methods: [sacbc], agent: {network: resmlp, actor_hidden: [256, 256], value_hidden: [256, 256]}}
   ResMLP [256]x4: {methods: [sacbc], agent: {network: resmlp, actor_hidden: [256, 256, 256, 256], value_hidden: [256, 256, 256, 256]}}
   Transformer (256, 8, 32, 2, 64): {methods: [sacbc], agent: {network: transformer, transformer_dims: [256, 8, 32, 2, 64]}}
-  n-SAC+BC: {methods: [nsacbc]}
-  SHARSA: {methods: [sharsa]}
+  n-SAC+BC: {methods: [nsacbc], seeds: 3}
+  SHARSA: {methods: [sharsa], seeds: 3}
 episodes_per_shard: 100
 episode_length: 1001
 data_seed: 0

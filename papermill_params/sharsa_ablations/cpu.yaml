@@ -3,7 +3,8 @@
 # data, network, batch, step and evaluation settings of data_scaling's cpu preset ([256] * 4,
 # batch 256, 30K steps, evaluations at 10K / 20K / 30K with 15 episodes per goal), so the
 # default SHARSA variant (SARSA, rejection sampling, BCE) *is* data_scaling's SHARSA run at 1
-# shard (same run ids, shared through cache/runs and results/runs) and is trained once.
+# shard (same run ids, shared through cache/runs and results/runs) and is trained once; it takes
+# all 3 of data_scaling's seeds (`seeds: 3`), so one run set gives one number in every notebook.
 # 6 distinct settings x 2 seeds = 12 runs, 2 of them data_scaling's, two at a time.
 # Cost on one idle core: a SHARSA run ~15-20 min (the FQL variant more: ten Euler steps of the
 # high-level flow per training step), so the 10 new runs are ~3 core-hours. Spread it over
@@ -24,13 +25,13 @@ batch_size: 256
 hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 10000}
 variants:
-  SARSA: {methods: [sharsa]}
+  SARSA: {methods: [sharsa], seeds: 3}
   IQL κ=0.7: {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.7}}
   IQL κ=0.9: {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.9}}
-  rejection sampling: {methods: [sharsa]}
+  rejection sampling: {methods: [sharsa], seeds: 3}
   DDPG+BC (Gaussian): {methods: [sharsa], agent: {high_extraction: ddpgbc}}
   FQL (flow): {methods: [sharsa], agent: {high_extraction: fql}}
-  BCE: {methods: [sharsa]}
+  BCE: {methods: [sharsa], seeds: 3}
   regression: {methods: [sharsa], agent: {value_loss: squared}}
 episodes_per_shard: 100
 episode_length: 1001
