@@ -11,7 +11,7 @@ from pathlib import Path
 
 PACKAGES = (
     "hr", "jax", "jaxlib", "flax", "optax", "numpy", "mujoco", "ogbench", "papermill",
-    "pandas", "matplotlib", "seaborn",
+    "pandas", "matplotlib", "seaborn", "scipy",
 )
 
 

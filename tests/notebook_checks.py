@@ -113,10 +113,14 @@ def check_clean(path) -> None:
 
 def check_bold_follows_the_rule(long) -> None:
     """A table's long-form CSV marks bold exactly the cells :func:`hr.tables.bold_mask` picks
-    from its means and spreads (a ci run's numbers decide whether any is bold)."""
+    from its means and intervals (a ci run's numbers decide whether any is bold)."""
     from hr import tables
+    from hr.stats import Interval
 
-    rows = [c for c in long.columns if c not in ("method", "mean", "std", "bold")]
-    wide = {k: long.pivot(index=rows, columns="method", values=k) for k in ("mean", "std", "bold")}
-    expected = tables.bold_mask(wide["mean"], wide["std"])
-    assert (wide["bold"].astype(bool) == expected).all().all()
+    rows = [c for c in long.columns if c not in ("method", "mean", "std", "n", "low", "high", "bold")]
+    cells = long.assign(iv=[Interval(r["mean"], r["std"], int(r["n"]) if r["n"] == r["n"] else 0, r["low"], r["high"])
+                            for _, r in long.iterrows()])
+    means = long.pivot(index=rows, columns="method", values="mean")
+    ivs = cells.pivot(index=rows, columns="method", values="iv")
+    expected = tables.bold_mask(means, ivs)
+    assert (long.pivot(index=rows, columns="method", values="bold").astype(bool) == expected).all().all()

@@ -8,7 +8,7 @@ import papermill
 import pytest
 import yaml
 
-from hr import workbook
+from hr import readings, workbook
 from hr.config import ConfigError, build
 from hr.studies import data_scaling
 from hr.studies.data_scaling import DataScalingConfig
@@ -137,7 +137,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     n_runs = len(cfg.methods) * len(cfg.sizes) * cfg.seeds
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
-        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "n", "low", "high", "bold"]
         assert len(long) == len(cfg.sizes) * len(cfg.methods)
         assert long["mean"].between(0, 1).all()
         checks.check_bold_follows_the_rule(long)
@@ -173,11 +173,13 @@ def _points(values):
 
 def test_reading_judges_the_papers_comparisons_and_data_scaling():
     cfg = DataScalingConfig()
-    pts = _points({("fbc", 1): [0.0, 0.0, 0.0], ("sacbc", 1): [0.10, 0.12, 0.14],
-                   ("nsacbc", 1): [0.10, 0.13, 0.13], ("sharsa", 1): [0.30, 0.32, 0.34],
-                   ("fbc", 10): [0.0, 0.0, 0.0], ("sacbc", 10): [0.10, 0.12, 0.14],
-                   ("nsacbc", 10): [0.10, 0.12, 0.14], ("sharsa", 10): [0.50, 0.52, 0.54]})
+    four = {("fbc", 1): [0.0, 0.0, 0.0, 0.0], ("sacbc", 1): [0.10, 0.12, 0.14, 0.12],
+            ("nsacbc", 1): [0.10, 0.13, 0.13, 0.12], ("sharsa", 1): [0.30, 0.32, 0.34, 0.32],
+            ("fbc", 10): [0.0, 0.0, 0.0, 0.0], ("sacbc", 10): [0.10, 0.12, 0.14, 0.12],
+            ("nsacbc", 10): [0.10, 0.12, 0.14, 0.12], ("sharsa", 10): [0.50, 0.52, 0.54, 0.52]}
+    pts = _points(four)
     text = data_scaling.reading(cfg, pts)
+    assert readings.describe("SHARSA", four[("sharsa", 1)]) in text  # the one interval, as in the table
     small = text.split("- **puzzle-3x3, 1M")[0]
     assert "- **puzzle-3x3, 0.1M transitions**" in small
     assert "best SHARSA (32.0%, above every other one)" in small
@@ -189,15 +191,22 @@ def test_reading_judges_the_papers_comparisons_and_data_scaling():
     assert "SHARSA's mean success is 2.7x SAC+BC's and +32.0 points over flow BC's" in small
     scaling = text.split("from 0.1M to 1M")[1]
     assert "Shown to improve with more data: SHARSA (of 4 methods)" in scaling
-    assert "flow BC cannot tell (every value is 0)" in scaling
+    assert "flow BC cannot tell (+0.0 points; every value is 0)" in scaling
     # the update budget per size: 30K x 256 = 7.68M samples over 100,100 and 1,001,000 rows
     assert ("every size trains the same 30,000 steps of batch 256 (7.7M sampled transitions): "
             "76.7 passes over 0.1M, 7.7 passes over 1M") in scaling
 
 
+    # the same gaps from 3 seeds: no claim, whatever the test says
+    three = data_scaling.reading(cfg, _points({k: v[:3] for k, v in four.items()}))
+    assert "is above" not in three and "are equal" not in three and "Shown to improve with more data: none" in three
+    assert "cannot tell SHARSA from SAC+BC at 3 vs 3 seeds (+20.0 points; Welch p " in three
+    assert "cannot tell the best at 3 seeds: SHARSA has the highest mean (32.0%)" in three
+
+
 def test_reading_with_one_seed_cannot_tell():
     pts = _points({("sacbc", 1): [0.1], ("sharsa", 1): [0.4]})
     text = data_scaling.reading(DataScalingConfig(), pts)
-    assert "cannot tell SHARSA from SAC+BC (fewer than 2 seeds on a side)" in text
-    assert "SHARSA's mean success is 4.0x SAC+BC's." in text
+    assert "cannot tell SHARSA from SAC+BC at 1 vs 1 seeds (+30.0 points; a claim needs 4 seeds per side)" in text
+    assert "SHARSA's mean success is 4.0x SAC+BC's (means only, not a claim)." in text
     assert "improve with more data" not in text  # one size: no scaling reading

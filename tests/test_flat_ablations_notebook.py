@@ -95,7 +95,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     cfg = preset("ci")
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
-        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "n", "low", "high", "bold"]
         assert set(long.method) == set(cfg.variants) and long["mean"].between(0, 1).all()
         assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
         assert "| task | size |" in (out / f"{name}.md").read_text()
@@ -114,16 +114,21 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
 def test_reading_judges_each_ablation_against_the_default_and_horizon_reduction():
     cfg = preset("cpu")
     runs = flat_ablations.study_runs(cfg)
-    seeds = {v: [0.10, 0.12] for v in cfg.variants}
-    seeds.update({"FQL": [0.30, 0.32], "lr 1e-4": [0.0, 0.02], "n-SAC+BC": [0.20, 0.22], "SHARSA": [0.40, 0.42]})
+    seeds = {v: [0.10, 0.12] * 2 for v in cfg.variants}  # 4 seeds a side: claims can be made
+    seeds.update({"FQL": [0.30, 0.32] * 2, "lr 1e-4": [0.0, 0.02] * 2, "n-SAC+BC": [0.20, 0.22] * 2,
+                  "SHARSA": [0.40, 0.42] * 2})
     pts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "size": 100_100, "seed": s, "success": x}
                         for v, xs in seeds.items() for s, x in enumerate(xs)])
     text = flat_ablations.reading(cfg, pts, runs)
-    assert "- **puzzle-3x3**: SAC+BC (default) 11.0%." in text
-    assert "FQL: 31.0%; FQL is above the default (+20.0 points" in text
-    assert "lr 1e-4: 1.0%; lr 1e-4 is below the default (-10.0 points" in text
-    assert "10 critics: 11.0%; 10 critics and the default are equal to within 5 points" in text
+    assert "- **puzzle-3x3**: SAC+BC (default) 11.0% [" in text and "(4 seeds)." in text
+    assert "FQL is above the default (+20.0 points" in text and "  - FQL 31.0% [" in text
+    assert "lr 1e-4 is below the default (-10.0 points" in text
+    assert "10 critics and the default are equal to within 5 points" in text
     assert "Ablations shown to be above the default: FQL." in text
     # SHARSA (41%) is the best reference; every ablation is shown below it
-    assert "Horizon reduction (SHARSA): 41.0%; ablations shown to reach it" in text
+    assert "Horizon reduction: SHARSA 41.0% [" in text and "ablations shown to reach it" in text
     assert "): none; shown below it: FQL, 10 critics" in text
+    # the same numbers at 2 seeds: no claim
+    two = flat_ablations.reading(cfg, pts[pts.seed < 2], runs)
+    assert "Ablations shown to be above the default: none." in two
+    assert "cannot tell FQL from the default at 2 vs 2 seeds (+20.0 points; Welch p" in two

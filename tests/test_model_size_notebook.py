@@ -84,7 +84,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     cfg = preset("ci")
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
-        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "n", "low", "high", "bold"]
         assert set(long.method) == set(cfg.variants) and long["mean"].between(0, 1).all()
         assert r"\begin{tabular}" in (out / f"{name}.tex").read_text()
         assert "| task | size |" in (out / f"{name}.md").read_text()
@@ -107,9 +107,10 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
 
 def test_reading_compares_sizes_and_the_horizon_reduction_reference():
     cfg = preset("cpu")
-    rows = [("MLP [128]x4", "MLP", 0.3e6, [0.10, 0.12]), ("MLP [512]x4", "MLP", 4.0e6, [0.30, 0.34]),
-            ("ResMLP [256]x2", "ResMLP", 1.0e6, [0.10, 0.14]), ("ResMLP [256]x4", "ResMLP", 2.0e6, [0.12, 0.12]),
-            ("SHARSA", "horizon reduction", 1.5e6, [0.40, 0.42])]
+    rows = [("MLP [128]x4", "MLP", 0.3e6, [0.10, 0.12] * 2), ("MLP [512]x4", "MLP", 4.0e6, [0.30, 0.34] * 2),
+            ("ResMLP [256]x2", "ResMLP", 1.0e6, [0.10, 0.14] * 2),
+            ("ResMLP [256]x4", "ResMLP", 2.0e6, [0.12, 0.12] * 2),
+            ("SHARSA", "horizon reduction", 1.5e6, [0.40, 0.42] * 2)]
     counts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "family": f, "params": n} for v, f, n, _ in rows])
     pts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "size": 100_100, "seed": s, "success": x}
                         for v, _, _, xs in rows for s, x in enumerate(xs)])
@@ -117,5 +118,5 @@ def test_reading_compares_sizes_and_the_horizon_reduction_reference():
     assert "SAC+BC networks best MLP [512]x4 (32.0%, above every other one)" in text
     assert "MLP: from 300K to 4.0M parameters (13x): MLP [512]x4 is above MLP [128]x4 (+21.0 points" in text
     assert "ResMLP: from 1.0M to 2.0M parameters (2x): ResMLP [256]x4 and ResMLP [256]x2 are equal" in text
-    assert "Horizon reduction (SHARSA, 1.5M): 41.0%" in text
+    assert "Horizon reduction: SHARSA (1.5M) 41.0% [" in text
     assert "reach it (above it, or equal to within 5 points): 0 of 4; shown below it: 4 of 4." in text

@@ -116,7 +116,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     labels = list(cfg.variants)
     for name in TABLES:
         long = pd.read_csv(out / f"{name}.csv")
-        assert list(long.columns) == ["task", "size", "method", "mean", "std", "bold"]
+        assert list(long.columns) == ["task", "size", "method", "mean", "std", "n", "low", "high", "bold"]
         assert list(long["method"]) == labels  # one column per label, in order
         assert long["mean"].between(0, 1).all()
         checks.check_bold_follows_the_rule(long)
@@ -146,10 +146,11 @@ def test_reading_judges_each_panels_claim():
     seeds = {"SARSA": [0.40, 0.42], "IQL κ=0.7": [0.20, 0.22], "IQL κ=0.9": [0.10, 0.12],
              "rejection sampling": [0.40, 0.42], "DDPG+BC (Gaussian)": [0.40, 0.43], "FQL (flow)": [0.41, 0.42],
              "BCE": [0.40, 0.42], "regression": [0.60, 0.62]}
+    seeds = {v: xs * 2 for v, xs in seeds.items()}  # 4 seeds a side: claims can be made
     pts = pd.DataFrame([{"task": "puzzle-3x3", "variant": v, "size": 100_100, "seed": s, "success": x}
                         for v, xs in seeds.items() for s, x in enumerate(xs)])
     text = sharsa_ablations.reading(cfg, pts, sharsa_ablations.panels(cfg))
-    assert "the default SHARSA 41.0% (seeds 40.0, 42.0; above 0 in every seed)" in text
+    assert "the default SHARSA 41.0% [" in text and "(seeds 40.0, 42.0, 40.0, 42.0; above 0 in every seed)" in text
     lines = {ln.split(":")[0].strip(" -"): ln for ln in text.splitlines()}
     assert "SARSA is above IQL κ=0.7 (+20.0 points" in lines["value learning"]
     assert "holds (the default is shown above every alternative)" in lines["value learning"]

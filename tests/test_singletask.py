@@ -187,8 +187,33 @@ def test_paper_table_is_the_papers_and_names_the_notebooks_methods():
     from hr import workbook
     from hr.studies import singletask as study
 
-    means, stds = study.paper_table()
+    means, stds, bold = study.paper_table()
     assert list(means.columns) == list(workbook.notebook_defaults("singletask")["variants"])
     assert means.loc["puzzle-4x5-play-singletask-task1-v0", "SHARSA (κ 0.7)"] == pytest.approx(0.94)
     assert stds.loc["humanoidmaze-giant-navigate-singletask-task1-v0", "SAC+BC"] == pytest.approx(0.35)
     assert means.shape == (4, 6) and (means.to_numpy() <= 1).all()
+
+
+def test_paper_table_is_the_seed_texts_numbers_and_bold():
+    """Every cell of the quoted table, bold included, is the paper's LaTeX (the seed text)."""
+    import re
+    from pathlib import Path
+
+    from hr import tables
+    from hr.studies import singletask as study
+
+    tex = Path(__file__).resolve().parents[2] / "shared" / "paper" / "horizon_reduction.tex"
+    if not tex.exists():
+        pytest.skip("the paper's LaTeX is not here")
+    means, stds, bold = study.paper_table()
+    text = tex.read_text()
+    for task in means.index:
+        line = next(ln for ln in text.splitlines() if f"{{{task}}}" in ln and "tiny" in ln)
+        cells = re.findall(r"\$(\\mathbf\{)?(\d+)\}?\$ \{\\tiny \$\\pm (\d+)\$\}", line)
+        assert len(cells) == len(means.columns), line
+        for col, (b, m, s) in zip(means.columns, cells):
+            assert (round(100 * means.at[task, col]), round(100 * stds.at[task, col])) == (int(m), int(s)), (task, col)
+            assert bool(bold.at[task, col]) == bool(b), (task, col)
+    # the writers print the paper's bold, not this workbook's rule: 60 ± 8 bold, both 14s bold
+    md = tables.to_markdown(means, stds, digits=0, bold=bold)
+    assert "**60** ± 8" in md and "**14** ± 6" in md and "**14** ± 7" in md and "**88** ± 3" in md

@@ -116,12 +116,13 @@ def test_reading_judges_the_papers_comparisons():
     cfg = _cfg("cpu")
     seeds = {"SARSA": [0.0, 0.0], "IQL": [0.10, 0.12], "SAC+BC": [0.20, 0.40],
              "n-SAC+BC": [0.0, 0.30], "SHARSA (κ 0.5)": [0.50, 0.52], "SHARSA (κ 0.7)": [0.11, 0.12]}
+    seeds = {v: xs * 2 for v, xs in seeds.items()}  # 4 seeds a side: claims can be made
     task = cfg.tasks[0]
     pts = pd.DataFrame([{"task": task, "variant": v, "size": 100_100, "seed": s, "success": x}
                         for v, xs in seeds.items() for s, x in enumerate(xs)])
     text = singletask.reading(cfg, pts)
     assert f"- **{task}**: best SHARSA (κ 0.5) (51.0%, above every other one)" in text
-    assert "SAC+BC 30.0% (seeds 20.0, 40.0)" in text
+    assert "SAC+BC 30.0% [" in text and "(4 seeds): seeds 20.0, 40.0, 20.0, 40.0" in text
     lines = text.splitlines()
     assert any("above 0 in every seed: SHARSA (κ 0.5), SHARSA (κ 0.7) (of n-SAC+BC, SHARSA (κ 0.5), "
                "SHARSA (κ 0.7))" in ln for ln in lines)
@@ -131,5 +132,8 @@ def test_reading_judges_the_papers_comparisons():
     assert "cannot tell" in said["n-SAC+BC above SAC+BC"]
     assert "the best horizon-reduction method against the best standard one: SHARSA (κ 0.5) is above SAC+BC" in text
     assert "(preset `cpu`: 3 seed(s), 15 episodes per goal per evaluation" in text
+    assert "Welch's t test at 5%" in text
+    three = singletask.reading(cfg, pts[pts.seed < 3])
+    assert " is above " not in three and "cannot tell SHARSA (κ 0.5) from SARSA at 3 vs 3 seeds" in three
     empty = singletask.reading(cfg, pts.assign(success=0.0))
     assert "no method solved the task in any evaluated episode" in empty
