@@ -92,7 +92,7 @@ VARIANT_COLOURS = {STANDARD: ["#1b9e77", "#66a61e", "#88419d", "#02818a", "#8c96
 VARIANT_MARKERS = ["<", ">", "h", "p", "d", "H", "8"]
 # Groups drawn as one line (model_size's network families): their own colours and markers.
 GROUP_STYLES = {"MLP": Style("#525252", "*", "--", VARIANT), "ResMLP": Style("#8c6d31", "1", "--", VARIANT),
-                "Transformer": Style("#636363", "2", "--", VARIANT)}
+                "Transformer": Style("#bcbd22", "2", "--", VARIANT)}
 
 
 def style():
@@ -420,9 +420,11 @@ def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], valu
     for ax, order, sub in cells:
         n.append(bars(ax, sub, "variant", value, order, styles, names=names))
         ax.set_ylabel(ylabel if ax.get_subplotspec().is_first_col() else "")
-    top = max(float(df[value].max()), 10.0)  # percent: a scale of at least 0 to 10
+    # percent: a scale of at least 0 to 10, with room for every whisker and its value label
+    highs = [band(g, PERCENT)[2] for _, g in df.groupby(["task", "variant"])[value]]
+    top = max([float(df[value].max()), 10.0, *highs])
     for ax in axes:
-        ax.set_ylim(-0.02 * top, 1.18 * top)
+        ax.set_ylim(-0.02 * top, 1.12 * top)
     return finish(fig, note=_join(spread_note(min(n)), note))
 
 

@@ -565,8 +565,8 @@ def falloff(table: pd.DataFrame, method: str, level: float = 0.5):
     return int(below.min()) if len(below) else None
 
 
-# A run that did not fit its own targets: its final TD error is this large (a trained run's is
-# about 1e-4 or less on the lock) and says nothing about the change it was made to test.
+# A run that did not fit its own targets: its TD error at the end of training is this large (a
+# trained run's is about 1e-3 or less on the lock) and says nothing about the change it tests.
 UNTRAINED_TD_ERROR = 0.01
 
 
@@ -594,9 +594,9 @@ def ablation_reading(summary: pd.DataFrame) -> list[str]:
         if r.trained:
             lines.append(head + ".")
         else:
-            lines.append(head + f": **did not train** (a seed's final TD error is at least {UNTRAINED_TD_ERROR:g}: "
-                         "the network never fit its own targets), so this says nothing about the setting; "
-                         "not a result that it leaves the lock unsolved.")
+            lines.append(head + f": **did not train** (a seed's TD error at the end of training is at least "
+                         f"{UNTRAINED_TD_ERROR:g}: the network never fit its own targets), so this says "
+                         "nothing about the setting; not a result that it leaves the lock unsolved.")
     return lines
 
 
