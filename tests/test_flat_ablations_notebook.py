@@ -69,7 +69,8 @@ def test_cpu_preset_shares_data_scalings_runs():
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
     for v, agent in (("SAC+BC (default)", "sacbc"), ("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
         mine = [r for r in runs if r.variant == v]
-        assert len(mine) == 2 and all(r.id == ds_ids[agent, 1, r.seed] for r in mine), v
+        # one run set, one number: the shared variants take all of data_scaling's seeds
+        assert len(mine) == ds.seeds == 3 and all(r.id == ds_ids[agent, 1, r.seed] for r in mine), v
     ablation_checks([r for r in runs if r.seed == 0], 256, 30_000, longer_factor=3)
 
 

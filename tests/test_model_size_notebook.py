@@ -44,12 +44,12 @@ def test_cpu_preset_shares_data_scalings_runs():
     runs = model_size.study_runs(cpu)
     ds_ids = {(r.agent, r.num_shards, r.seed): r.id for r in data_scaling.study_runs(ds)}
     default = [r for r in runs if r.variant == "MLP [256]x4"]
-    assert len(default) == 2
+    assert len(default) == ds.seeds == 3  # one run set, one number: all of data_scaling's seeds
     for r in default:
         assert r.id == ds_ids["sacbc", 1, r.seed]
     for v, agent in (("n-SAC+BC", "nsacbc"), ("SHARSA", "sharsa")):
-        for r in (r for r in runs if r.variant == v):
-            assert r.id == ds_ids[agent, 1, r.seed]
+        mine = [r for r in runs if r.variant == v]
+        assert len(mine) == ds.seeds and all(r.id == ds_ids[agent, 1, r.seed] for r in mine), v
     # A ladder of small networks: MLPs, ResMLPs and Transformers, all SAC+BC.
     networks = {r.agent_config["network"] for r in runs if r.agent == "sacbc"}
     assert networks == {"mlp", "resmlp", "transformer"}

@@ -58,9 +58,11 @@ def test_presets_are_valid_and_resolve_to_the_ablation_runs(preset):
     runs = sharsa_ablations.study_runs(cfg)
     assert len({r.id for r in runs}) == len(runs) > 0
     assert {r.agent for r in runs} == {"sharsa"}
-    # six settings: the default (named three times) and the five options
-    per_setting = len(runs) // 6
-    assert len(runs) == 6 * per_setting == 6 * cfg.seeds * sum(len(cfg.task_sizes.get(t, cfg.sizes)) for t in cfg.tasks)
+    # six settings: the default (named three times, with its own seed count where it sets one)
+    # and the five options
+    cells = sum(len(cfg.task_sizes.get(t, cfg.sizes)) for t in cfg.tasks)
+    default_seeds = cfg.variants["SARSA"].get("seeds", cfg.seeds)
+    assert len(runs) == (5 * cfg.seeds + default_seeds) * cells
     assert set(cfg.variants) == {*DEFAULT_LABELS, *OPTIONS}
     by_label = {r.variant: r for r in runs if r.seed == 0 and r.task == cfg.tasks[0]}
     assert set(by_label) == {"SARSA", *OPTIONS}  # the default's aliases share SARSA's runs
@@ -77,8 +79,8 @@ def test_presets_are_valid_and_resolve_to_the_ablation_runs(preset):
 def test_cpu_default_variant_is_data_scalings_sharsa_run():
     ours = {(r.variant, r.seed): r for r in sharsa_ablations.study_runs(_cfg("cpu"))}
     scaling = data_scaling.study_runs(build(StudyConfig, workbook.load_preset("data_scaling", "cpu")))
-    theirs = {r.seed: r for r in scaling if r.agent == "sharsa" and r.num_shards == 1 and r.seed < 2}
-    assert set(theirs) == {0, 1}
+    theirs = {r.seed: r for r in scaling if r.agent == "sharsa" and r.num_shards == 1}
+    assert set(theirs) == {0, 1, 2}  # all of data_scaling's seeds: one run set, one number
     for seed, r in theirs.items():
         assert ours["SARSA", seed].id == r.id
     assert all(r.size == 100_100 and r.task == "puzzle-3x3" for r in ours.values())

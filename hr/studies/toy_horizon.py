@@ -575,6 +575,9 @@ def untrained(summary: pd.DataFrame) -> pd.DataFrame:
     TD error and Q error over seeds and ``trained``: every seed's TD error below
     :data:`UNTRAINED_TD_ERROR`."""
     df = summary[summary.study.isin(["ablation", "dataset"])]
+    if df.empty or "variant" not in df:
+        return pd.DataFrame(columns=["study", "variant", "horizon", "success", "final_success", "td_error",
+                                     "q_error", "trained"])
     g = df.groupby(["study", "variant", "horizon"], sort=False)
     out = g[["success", "final_success", "td_error", "q_error"]].mean()
     out["trained"] = g.td_error.max() < UNTRAINED_TD_ERROR
