@@ -131,7 +131,7 @@ def test_reading_judges_the_papers_comparisons():
     assert "equal to within 5 points" in said["SHARSA (κ 0.7) above IQL"]
     assert "cannot tell" in said["n-SAC+BC above SAC+BC"]
     assert "the best horizon-reduction method against the best standard one: SHARSA (κ 0.5) is above SAC+BC" in text
-    assert "(preset `cpu`: 3 seed(s), 15 episodes per goal per evaluation" in text
+    assert "(preset `cpu`: 3 seeds, 15 episodes per goal per evaluation" in text
     assert "Welch's t test at 5%" in text
     three = singletask.reading(cfg, pts[pts.seed < 3])
     assert " is above " not in three and "cannot tell SHARSA (κ 0.5) from SARSA at 3 vs 3 seeds" in three

@@ -212,7 +212,7 @@ def episodes_text(cfg: DataScalingConfig) -> str:
 def footnote(cfg: DataScalingConfig, detail: str = "") -> str:
     """The last line of every sweep notebook's reading: the preset, seeds, episodes, what a
     run's point is, ``detail`` (e.g. the steps or sizes), and how comparisons are judged."""
-    return (f"\n(preset `{cfg.preset}`: {cfg.seeds} seed(s), {cfg.eval_episodes} episodes per goal per evaluation, "
+    return (f"\n(preset `{cfg.preset}`: {seeds_text(cfg)}, {cfg.eval_episodes} episodes per goal per evaluation, "
             f"success = {points_label(cfg)}" + (f"; {detail}" if detail else "")
             + f"; {readings.rule()}, hr.stats.)")
 
