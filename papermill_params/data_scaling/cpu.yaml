@@ -6,10 +6,10 @@
 # 10K evaluation, results_2 and the scaling figures the last one (last_k 1). 24 runs, two at a
 # time. Settings from the calibration in results/benchmarks/data_scaling_calibration.md (the
 # seed-0 runs at 0.1M are those runs: same settings, same run ids).
-# Cost on one idle core (measured, see that record): a run is ~10-20 min (training ~20 ms a
-# SHARSA step at this size; an evaluation of 75 episodes ~2-3 min, MuJoCo-bound); generating
-# the 1M transitions is ~70 core-minutes (~244 transitions per core-second). About 5-6
-# core-hours in all: spread it over sessions with `python -m hr.sweep --preset cpu --max-runs N`
+# Cost, as run (the runs' done.json wall times, two at a time on the 2 cores; `python -m hr.costs`):
+# ~9.2 core-hours for the 24 runs, 7-66 min a run (some beside other jobs); an evaluation of 75
+# episodes ~2-3 min (MuJoCo-bound); generating the 1M transitions ~16 min on 2 cores. Spread the
+# runs over sessions with `python -m hr.sweep --preset cpu --max-runs N`
 # (finished runs are archived in results/runs/ and reused on any machine; an interrupted run
 # resumes from its last checkpoint on the same machine); `python -m hr.workbook data_scaling`
 # then draws from the finished runs.
