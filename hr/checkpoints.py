@@ -12,12 +12,65 @@ while saving leaves the previous checkpoint intact.
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import os
+import shutil
+import sys
+import tempfile
 from pathlib import Path
 
 import jax
 import numpy as np
 import orbax.checkpoint as ocp
+
+# How orbax (through tensorstore) reports the OS errors of a failed write.
+_WRITE_ERRORS = ((errno.ENOSPC, ("No space left on device", "os_error_code='28'")),
+                 (errno.EACCES, ("Permission denied", "os_error_code='13'")),
+                 (errno.EROFS, ("Read-only file system", "os_error_code='30'")))
+
+
+def write_failure(e: BaseException, path: Path) -> OSError | None:
+    """The OS error behind a failed checkpoint write (``e`` itself when it is one), as an
+    :class:`OSError` with its errno and ``path``; None when ``e`` is not an OS error."""
+    if isinstance(e, OSError):
+        return e
+    text = str(e)
+    for code, marks in _WRITE_ERRORS:
+        if any(m in text for m in marks):
+            return OSError(code, os.strerror(code), str(path))
+    return None
+
+
+class _Held:
+    discard = False
+
+
+@contextlib.contextmanager
+def _held_stderr():
+    """Hold what is written to file descriptor 2 (by Python, absl or C++ threads) for the
+    block, and write it out afterwards unless the block set ``discard``."""
+    held = _Held()
+    try:
+        buf = tempfile.TemporaryFile()
+        saved = os.dup(2)
+    except OSError:  # nowhere to hold it (a full /tmp): let it through
+        yield held
+        return
+    sys.stderr.flush()
+    os.dup2(buf.fileno(), 2)
+    try:
+        yield held
+    finally:
+        sys.stderr.flush()
+        os.dup2(saved, 2)
+        os.close(saved)
+        if not held.discard:
+            buf.seek(0)
+            text = buf.read()
+            if text:
+                os.write(2, text)
+        buf.close()
 
 
 def _abstract(tree):
@@ -61,11 +114,25 @@ class Manager:
         return self._mgr.latest_step()
 
     def save(self, step: int, agent, loop_state: dict) -> None:
-        self._mgr.save(step, args=ocp.args.Composite(
-            agent=ocp.args.StandardSave(agent.state()),
-            loop=ocp.args.JsonSave(loop_state),
-        ))
-        self._mgr.wait_until_finished()
+        """Save ``step``. A write that fails (a full disk, a read-only folder) leaves no partial
+        checkpoint folder behind and raises an :class:`OSError` naming the folder (orbax's own
+        report is hundreds of lines of ``RESOURCE_EXHAUSTED`` traces from its writer threads,
+        which are held back here and shown only when the failure is not an OS error)."""
+        with _held_stderr() as held:
+            try:
+                self._mgr.save(step, args=ocp.args.Composite(
+                    agent=ocp.args.StandardSave(agent.state()),
+                    loop=ocp.args.JsonSave(loop_state),
+                ))
+                self._mgr.wait_until_finished()
+            except Exception as e:
+                for tmp in self.directory.glob(f"{step}.orbax-checkpoint-tmp*"):
+                    shutil.rmtree(tmp, ignore_errors=True)
+                failure = write_failure(e, self.directory / str(step))
+                if failure is None:
+                    raise
+                held.discard = True
+                raise failure from None
 
     def restore(self, step: int, template):
         out = self._mgr.restore(step, args=ocp.args.Composite(

@@ -8,6 +8,7 @@ type stops the run at once with a message naming the key.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -16,7 +17,36 @@ from typing import Any
 
 
 class ConfigError(ValueError):
-    """A setting is unknown, of the wrong type, or out of range. The message names it."""
+    """A setting is unknown, of the wrong type, or out of range, or a file or folder the user
+    named cannot be used. The message names it. Every entry point reports it as one line
+    ``error: <message>`` with exit status 2."""
+
+
+def os_error(e: OSError, doing: str) -> ConfigError:
+    """An OS error met while ``doing`` something with the user's files (a read-only folder, a
+    full disk, a missing file) as a :class:`ConfigError` that says what failed and where:
+    ``cannot write results/toy_horizon: permission denied (/abs/path)``."""
+    why = (e.strerror or str(e) or type(e).__name__).lower()
+    where = e.filename if e.filename is not None else None
+    if getattr(e, "filename2", None):
+        where = f"{where} -> {e.filename2}"
+    return ConfigError(f"cannot {doing}: {why}" + (f" ({where})" if where else ""))
+
+
+_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_+-.")
+
+
+def require_name(value: Any, name: str) -> str:
+    """A folder name taken from user input (a preset, a notebook): a non-empty string of
+    letters, digits and ``_ + - .`` that does not start with ``.`` or ``-``, so it can never be
+    a path (no separator, not ``.`` or ``..``) nor one of the hidden temporary folders the
+    writers make beside it."""
+    text = value if isinstance(value, str) else None
+    ok = bool(text) and set(text) <= _NAME_CHARS and text[0] not in ".-" and len(text) <= 100
+    got = "nothing" if value in (None, "") else repr(value)
+    require(ok, name, "must be a folder name (letters, digits, '_', '+', '-', '.'; not starting "
+            f"with '.' or '-'; no '/'), got {got}")
+    return text
 
 
 def _coerce(name: str, value: Any, tp: Any) -> Any:
@@ -108,6 +138,60 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
     return obj
 
 
+@functools.lru_cache(maxsize=1)
+def _unique_key_loader():
+    import yaml
+
+    class UniqueKeyLoader(yaml.SafeLoader):
+        """``yaml.safe_load`` that refuses a mapping with the same key twice (plain YAML keeps
+        the last one without a word)."""
+
+        def construct_mapping(self, node, deep=False):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True)
+                try:
+                    first = seen.setdefault(key, key_node.start_mark.line + 1)
+                except TypeError:  # an unhashable key: the base class says so
+                    continue
+                if first != key_node.start_mark.line + 1:
+                    raise ConfigError(f"duplicate key {key!r} at line {key_node.start_mark.line + 1}"
+                                      f" (first at line {first})")
+            return super().construct_mapping(node, deep)
+
+    return UniqueKeyLoader
+
+
+def read_yaml(path, what: str = "setting") -> dict:
+    """A YAML file holding a mapping of ``what: value``, strictly: a missing file or a folder,
+    malformed YAML (with its line and column) and a duplicated key (with both lines) raise
+    :class:`ConfigError` naming the file."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path} is a folder, not a YAML file")
+    if not path.is_file():
+        raise ConfigError(f"{path} does not exist")
+    try:
+        values = yaml.load(path.read_text(), Loader=_unique_key_loader())  # noqa: S506 (a SafeLoader)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot be read ({e})") from None
+    values = values or {}
+    if not isinstance(values, dict):
+        raise ConfigError(f"{path} must hold a mapping of {what}: value")
+    return values
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``'key=value'`` -> ``(key, value)``, the value read as YAML (numbers, lists, bools)."""
     import yaml
@@ -115,7 +199,10 @@ def parse_override(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise ConfigError(f"override {text!r} must look like key=value")
     key, raw = text.split("=", 1)
-    return key.strip(), yaml.safe_load(raw)
+    try:
+        return key.strip(), yaml.load(raw, Loader=_unique_key_loader())  # noqa: S506 (a SafeLoader)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"override {text!r}: malformed value ({getattr(e, 'problem', None) or e})") from None
 
 
 def require(cond: bool, name: str, message: str) -> None:

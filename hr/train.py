@@ -39,7 +39,7 @@ import numpy as np
 from hr import locks
 from hr.agents import AGENTS, agent_config, task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.config import ConfigError, build, parse_override, require, require_seed, to_dict
+from hr.config import ConfigError, build, os_error, parse_override, read_yaml, require, require_seed, to_dict
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -126,7 +126,11 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
     ``agent_config:`` in the mapping, or as ``agent.key=value`` / bare ``key=value``
     overrides. Anything unknown or mistyped raises :class:`ConfigError` naming it."""
     values = dict(values or {})
-    agent_values = dict(values.pop("agent_config", None) or {})
+    agent_values = values.pop("agent_config", None) or {}
+    if not isinstance(agent_values, Mapping):
+        raise ConfigError(f"parameter 'agent_config' must be a mapping of agent setting: value, "
+                          f"got {agent_values!r}")
+    agent_values = dict(agent_values)
     train_fields = {f.name for f in dataclasses.fields(TrainConfig)}
     train_values = dict(values)
     pending = []
@@ -684,36 +688,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _read_yaml_config(path: Path) -> dict:
-    import yaml
-
-    if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{path}: cannot be read ({e})") from None
-    values = values or {}
-    if not isinstance(values, dict):
-        raise ConfigError(f"{path} must hold a mapping of setting: value")
-    return values
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, data, a held run folder)
     ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""
     from hr.data import DatasetError
 
-    args = _parser().parse_args(argv)
+    args = _parser().parse_intermixed_args(argv)
     values: dict = {}
     try:
         if args.config:
-            values = _read_yaml_config(Path(args.config))
+            values = read_yaml(args.config)
         for name in ("env", "data", "shards", "agent", "out"):
             if getattr(args, name) is not None:
                 values[name] = getattr(args, name)
@@ -731,8 +715,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     except OSError as e:
-        print(f"error: {e.filename or ''}: {e.strerror or e}".lstrip(": "), file=sys.stderr)
+        print(f"error: {os_error(e, f'train in {cfg.out}')}", file=sys.stderr)
+        # A failed checkpoint write leaves orbax futures whose error (the one above) asyncio
+        # would log again at exit.
+        import logging
+
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
         return 2
+    except KeyboardInterrupt:
+        print(f"error: interrupted; {cfg.out} resumes from its last checkpoint when the same "
+              "command is run again", file=sys.stderr)
+        return 130
     last = result.eval_rows[-1] if result.eval_rows else {}
     print(f"{cfg.agent} on {cfg.env}: {result.steps} steps in {result.seconds:.0f} s; "
           f"logs in {result.out}"

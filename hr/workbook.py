@@ -26,6 +26,7 @@ run that did not finish every part of its study (``require_complete=False``) is 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -37,11 +38,9 @@ import threading
 import time
 from pathlib import Path
 
-import yaml
-
+from hr import locks, provenance
 from hr import progress as hr_progress
-from hr import provenance
-from hr.config import ConfigError, build
+from hr.config import ConfigError, build, os_error, read_yaml, require_name
 
 ROOT = provenance.repo_root()
 
@@ -52,8 +51,16 @@ EXECUTION_KEYS = frozenset({
     "backend", "workers", "threads_per_run", "generate_workers", "ray_address", "ray_resources",
     "eval_workers", "max_runs", "progress",
 })
-# Set by hr.workbook.run for the notebook's kernel: where ResultsWriter.commit says it wrote.
+# Set by hr.workbook.run for the notebook's kernel: where ResultsWriter says it writes (its
+# temporary folder, from the start) and where its commit put the results.
 RECEIPT_ENV = "HR_WORKBOOK_RECEIPT"
+# The errors a notebook raises for something the user did (a setting, a folder, the data, a
+# held run): the runner reports them as one line, not as papermill's traceback.
+USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "GenerationError",
+                         "LockedError", "OSError", "PermissionError"})
+# A temporary results folder whose lock file is missing is stale after this many seconds
+# (folders made before the lock was written there).
+STALE_UNLOCKED_S = 60.0
 
 
 def preset_path(notebook: str, preset: str) -> Path:
@@ -61,13 +68,13 @@ def preset_path(notebook: str, preset: str) -> Path:
 
 
 def load_preset(notebook: str, preset: str) -> dict:
+    require_name(notebook, "notebook")
+    require_name(preset, "preset")
     path = preset_path(notebook, preset)
     if not path.exists():
         known = sorted(p.stem for p in path.parent.glob("*.yaml"))
         raise ConfigError(f"no preset '{preset}' for {notebook} (known: {', '.join(known)})")
-    values = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(values, dict):
-        raise ConfigError(f"{path} must hold a mapping of parameter: value")
+    values = read_yaml(path, what="parameter")
     values.setdefault("preset", preset)
     return values
 
@@ -162,47 +169,70 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     """Execute a notebook with a preset; returns its results folder (the preset's own, or the
     folder named for the overrides: see the module's docstring).
 
-    ``progress``: papermill's cell bar and the library's progress lines on stderr.
+    ``progress``: papermill's cell bar and the library's progress lines on stderr. A run that
+    fails or is interrupted removes the temporary folder its notebook was writing.
     """
     import papermill as pm
 
+    require_name(notebook, "notebook")
     nb_path = ROOT / "notebooks" / f"{notebook}.ipynb"
     if not nb_path.exists():
         raise ConfigError(f"no notebook {nb_path}")
     params = load_preset(notebook, preset)
     params.update(overrides or {})
     check_keys(nb_path, params)
+    require_name(params.get("preset"), "preset")  # a folder name: checked before any work
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         channel = Path(tmp) / "progress.jsonl"
         receipt = Path(tmp) / "receipt.json"
         # The kernel inherits the environment: the library's loops write their progress to the
         # side channel instead of the notebook (with progress off, they write nowhere), and the
-        # notebook's ResultsWriter says in the receipt where it committed.
+        # notebook's ResultsWriter says in the receipt where it writes and where it committed.
         saved = {k: os.environ.get(k) for k in (hr_progress.ENV, RECEIPT_ENV)}
         os.environ[hr_progress.ENV] = str(channel) if progress else os.devnull
         os.environ[RECEIPT_ENV] = str(receipt)
         try:
-            if progress:
-                with ProgressTail(channel, f"{notebook} {params['preset']}"):
-                    pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                        progress_bar=True, cwd=str(ROOT / "notebooks"))
-            else:
+            tail = (ProgressTail(channel, f"{notebook} {params['preset']}") if progress
+                    else contextlib.nullcontext())
+            with tail:
                 pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                    progress_bar=False, cwd=str(ROOT / "notebooks"))
+                                    progress_bar=progress, cwd=str(ROOT / "notebooks"))
+        except BaseException:
+            _remove_unfinished(_read_receipt(receipt))
+            raise
         finally:
             for k, v in saved.items():
                 if v is None:
                     os.environ.pop(k, None)
                 else:
                     os.environ[k] = v
-        if not receipt.is_file():
+        final = _read_receipt(receipt).get("final")
+        if final is None:
             raise ConfigError(f"{nb_path.name} finished without committing its results")
         # The notebook moved its results into place as its last step; add the executed copy.
-        out_dir = Path(json.loads(receipt.read_text())["final"])
-        shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
-        os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
+        out_dir = Path(final)
+        try:
+            shutil.copyfile(executed, out_dir / f"{notebook}.ipynb.tmp")
+            os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
+        except OSError as e:
+            raise os_error(e, f"write the executed notebook into {out_dir}") from None
     return out_dir
+
+
+def _read_receipt(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _remove_unfinished(receipt: dict) -> None:
+    """After a failed or interrupted notebook: remove the temporary folder its ResultsWriter
+    announced, unless it committed (the kernel is gone or going: nothing writes there)."""
+    tmp = receipt.get("tmp")
+    if tmp and not receipt.get("final") and Path(tmp).name.startswith(".tmp-"):
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:
@@ -284,20 +314,40 @@ class ResultsWriter:
     """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``.
 
     ``parameters`` are the notebook's resolved settings: compared with the preset's own
-    (:func:`run_overrides`), they decide the folder, ``<preset>`` or ``<preset>+<hash>``."""
+    (:func:`run_overrides`), they decide the folder, ``<preset>`` or ``<preset>+<hash>``.
+
+    ``notebook`` and ``preset`` must be folder names (:func:`hr.config.require_name`): the
+    writer only ever creates, replaces or removes ``<root>/<notebook>/<folder>`` and its own
+    hidden ``.tmp-*`` / ``.old-*`` folders beside it. The temporary folder holds a lock
+    (:mod:`hr.locks`) naming its process; a later writer removes the ones of dead processes
+    (an interrupted run's), and puts back a previous result a dead process had moved aside."""
 
     def __init__(self, notebook: str, preset: str, parameters: dict | None = None,
                  root: str | Path = "results"):
-        self.notebook, self.preset = notebook, preset
+        self.notebook = require_name(notebook, "notebook")
+        self.preset = require_name(preset, "preset")
         self.root = root
         self.parameters = parameters or {}
         self.overrides = run_overrides(notebook, preset, self.parameters, self._complete(None))
         self.final = results_dir(notebook, results_folder_name(preset, self.overrides), root)
-        self.final.parent.mkdir(parents=True, exist_ok=True)
-        self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
+        self._lock = contextlib.ExitStack()
+        try:
+            self.final.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale(self.final.parent)
+            self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
+            self._lock.enter_context(locks.hold(self.dir, f"writing the results of {notebook}"))
+        except OSError as e:
+            raise os_error(e, f"write results in {self.final.parent}") from None
+        self._announce({"tmp": str(self.dir)})
         self.t0 = time.time()
         # The code that runs is the code at the start: later commits must not be credited.
         self.commit_at_start = provenance.git_commit()
+
+    @staticmethod
+    def _announce(record: dict) -> None:
+        receipt = os.environ.get(RECEIPT_ENV)
+        if receipt:
+            Path(receipt).write_text(json.dumps(record))
 
     def path(self, name: str) -> Path:
         return self.dir / name
@@ -320,32 +370,83 @@ class ResultsWriter:
                                        self._complete(complete))
         self.final = results_dir(self.notebook, results_folder_name(self.preset, self.overrides),
                                  self.root)
-        prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
-        prov.update(self.commit_at_start)
-        prov["overrides"] = _plain(self.overrides)
-        (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
-        old = None
-        if self.final.exists():
-            old = self.final.with_name(f".old-{self.preset}-{os.getpid()}")
-            os.replace(self.final, old)
-        os.replace(self.dir, self.final)
+        # Only ever the one folder this run owns, beside its temporary folder.
+        if self.final.parent != self.dir.parent:
+            raise ConfigError(f"results folder {self.final} is not beside {self.dir}")
+        try:
+            prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
+            prov.update(self.commit_at_start)
+            prov["overrides"] = _plain(self.overrides)
+            (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
+            self._lock.close()  # the lock file is not part of the results
+            old = None
+            if self.final.exists():
+                old = self.final.with_name(f".old-{self.final.name}-{os.getpid()}")
+                os.replace(self.final, old)
+            os.replace(self.dir, self.final)
+        except OSError as e:
+            raise os_error(e, f"write results in {self.final.parent}") from None
         if old is not None:
             # Keep the executed notebook of the previous run only until the runner writes the new one.
             shutil.rmtree(old, ignore_errors=True)
-        receipt = os.environ.get(RECEIPT_ENV)
-        if receipt:
-            Path(receipt).write_text(json.dumps({"final": str(self.final)}))
+        self._announce({"tmp": str(self.dir), "final": str(self.final)})
         return self.final
 
     def abort(self) -> None:
+        self._lock.close()
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def remove_stale(folder: Path) -> list[Path]:
+    """Remove what dead writers left in a notebook's results folder ``folder``: ``.tmp-*``
+    folders whose lock names a process that is gone (or that have no lock and are older than
+    :data:`STALE_UNLOCKED_S`), and ``.old-<name>-<pid>`` copies of a dead process, which are
+    put back as ``<name>`` when that folder is missing (the process died between its two
+    renames). Returns the folders removed or put back."""
+    done = []
+    for d in sorted(folder.glob(".tmp-*")):
+        info = locks.holder(d)
+        try:
+            unlocked_old = info is None and time.time() - d.stat().st_mtime > STALE_UNLOCKED_S
+        except OSError:
+            continue
+        if (info is not None and locks.is_stale(info)) or unlocked_old:
+            shutil.rmtree(d, ignore_errors=True)
+            done.append(d)
+    for d in sorted(folder.glob(".old-*-*")):
+        name, _, pid = d.name[len(".old-"):].rpartition("-")
+        if not pid.isdigit() or locks.pid_alive(int(pid)) or not name:
+            continue
+        if not (folder / name).exists():
+            os.replace(d, folder / name)
+        else:
+            shutil.rmtree(d, ignore_errors=True)
+        done.append(d)
+    return done
 
 
 def asdict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
+def notebook_error(e) -> tuple[str, int] | None:
+    """``(message, exit status)`` for a papermill execution error that the user caused (a
+    :data:`USER_ERRORS` exception raised in the notebook: status 2) or an interrupt (130);
+    None for anything else (a bug: papermill's traceback says where)."""
+    ename, evalue = getattr(e, "ename", None), getattr(e, "evalue", "")
+    if ename == "KeyboardInterrupt":
+        return "interrupted", 130
+    if ename in USER_ERRORS:
+        return evalue, 2
+    return None
+
+
 def main(argv=None) -> int:
+    """The command line. Every error a user can cause (a setting, a preset, a folder, the
+    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C as
+    one line and exit status 130, with the temporary results folder removed."""
+    from papermill.exceptions import PapermillExecutionError
+
     from hr.config import parse_override
 
     ap = argparse.ArgumentParser(prog="python -m hr.workbook", description=__doc__.split("\n")[0])
@@ -355,11 +456,27 @@ def main(argv=None) -> int:
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
     args = ap.parse_intermixed_args(argv)
     t0 = time.time()
+    where = f"{args.notebook} ({args.preset})"
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
+        return 2
+    except PapermillExecutionError as e:
+        known = notebook_error(e)
+        if known is None:
+            raise
+        message, code = known
+        if code == 130:
+            message = f"{where} interrupted; its results folder is left as it was"
+        print(f"error: {message}", file=sys.stderr)
+        return code
+    except KeyboardInterrupt:
+        print(f"error: {where} interrupted; its results folder is left as it was", file=sys.stderr)
+        return 130
+    except OSError as e:
+        print(f"error: {os_error(e, f'run {where}')}", file=sys.stderr)
         return 2
     print(summary_line(args.notebook, out, time.time() - t0))
     return 0
