@@ -13,7 +13,12 @@ nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
     ``eval.csv`` has one row per evaluation with ``step`` and the overall success); the
     training function resumes from ``checkpoints/`` when called again;
 ``done.json``, ``provenance.json``
-    written when the run has finished; a run folder with ``done.json`` is never run again;
+    written when the run has finished; ``done.json`` records the rows, last step and SHA-256
+    of ``train.csv`` and ``eval.csv`` (:func:`verify_run`). A run is finished only when its
+    files match that record (older ``done.json`` files, without it, are checked against the
+    steps the run's settings log): a finished run is never run again, a cached one that fails
+    the check is moved aside (``<id>.damaged-<time>``, named in the sweep's output) and run
+    again, an archived one that fails it is refused (:class:`DamagedRunError`);
 ``error.txt``
     the traceback of the latest failure (removed when the run finishes).
 
@@ -72,6 +77,9 @@ __all__ = [
     "run_status",
     "finished_dir",
     "archive_run",
+    "DamagedRunError",
+    "verify_run",
+    "damage",
     "NEUTRAL_SETTINGS",
     "execute_run",
     "train_run",
@@ -430,22 +438,151 @@ def run_dir(root: str | os.PathLike, run: Run) -> Path:
     return Path(root) / run.id
 
 
+class DamagedRunError(ConfigError):
+    """An archived run is marked finished but its files do not match its ``done.json``."""
+
+
+# The files of a finished run that done.json vouches for.
+VERIFIED_FILES = ("train.csv", "eval.csv")
+
+
+def _csv_record(path: Path) -> dict:
+    """Rows (without the header), last step and SHA-256 of a run's CSV log."""
+    import csv
+
+    data = path.read_bytes()
+    header, *rows = list(csv.reader(data.decode("utf-8", errors="replace").splitlines())) or [[]]
+    rows = [r for r in rows if r]
+    col = header.index("step") if "step" in header else 0
+    last = rows[-1][col] if rows and len(rows[-1]) > col else None
+    return {"rows": len(rows), "last_step": int(last) if last and last.isdigit() else None,
+            "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def files_record(d: Path) -> dict:
+    """What ``done.json`` records of a finished run's logs: ``{name: {rows, last_step,
+    sha256}}`` for each of :data:`VERIFIED_FILES` that exists."""
+    return {name: _csv_record(d / name) for name in VERIFIED_FILES if (d / name).is_file()}
+
+
+def _steps_of(path: Path) -> list[int] | None:
+    import csv
+
+    try:
+        with path.open(newline="") as f:
+            return [int(r["step"]) for r in csv.DictReader(f)]
+    except (OSError, KeyError, TypeError, ValueError):
+        return None
+
+
+def _verify_old_format(d: Path, train: Mapping[str, Any]) -> str | None:
+    """A done.json written before it recorded the logs: the logs must hold exactly the steps
+    the run's settings write (:func:`hr.train.logged_steps`). Settings without ``steps``,
+    ``log_interval`` and ``eval_interval`` (a custom training function's) cannot be checked."""
+    if not all(isinstance(train.get(k), int) for k in ("steps", "log_interval", "eval_interval")):
+        return None
+    from hr.train import logged_steps
+
+    want = dict(zip(("train.csv", "eval.csv"), logged_steps(
+        train["steps"], train["log_interval"], train["eval_interval"], int(train.get("eval_from", 1)))))
+    for name, steps in want.items():
+        got = _steps_of(d / name)
+        if got is None:
+            return f"{name} is missing or unreadable"
+        if got != steps:
+            return (f"{name} has {len(got)} rows up to step {got[-1] if got else '-'}, the run's "
+                    f"settings write {len(steps)} up to step {steps[-1] if steps else '-'}")
+    return None
+
+
+def verify_run(d: str | os.PathLike, run: Run | None = None) -> str | None:
+    """Why the run folder ``d`` that has a ``done.json`` is not a finished run (None: it is):
+    its logs must match what ``done.json`` records of them (rows, last step, SHA-256), or, for
+    a ``done.json`` from before that record, hold the steps the run's settings (``run``, else
+    its ``run.json``) write."""
+    d = Path(d)
+    try:
+        done = json.loads((d / DONE).read_text())
+        if not isinstance(done, dict):
+            raise ValueError("not a mapping")
+    except (OSError, ValueError) as e:
+        return f"{DONE} is unreadable ({e})"
+    record = done.get("files")
+    if record is None:
+        if run is not None:
+            train = dict(run.train)
+        else:
+            try:
+                train = json.loads((d / SPEC).read_text())["train"]
+            except (OSError, ValueError, KeyError, TypeError):
+                return None
+        return _verify_old_format(d, train)
+    for name, want in record.items():
+        path = d / name
+        if not path.is_file():
+            return f"{name} is missing ({DONE} records {want.get('rows')} rows)"
+        got = _csv_record(path)
+        for key, what in (("rows", "rows"), ("last_step", "as its last step")):
+            if got[key] != want.get(key):
+                return f"{name} has {got[key]} {what}, {DONE} records {want.get(key)}"
+        if got["sha256"] != want.get("sha256"):
+            return f"{name} differs from the file {DONE} records (SHA-256)"
+    return None
+
+
+def damage(root: str | os.PathLike, run: Run) -> str | None:
+    """Why the cached run under ``root`` is marked finished but is not (None: it is finished,
+    or not marked so)."""
+    d = run_dir(root, run)
+    return verify_run(d, run) if (d / DONE).is_file() else None
+
+
 def finished_dir(root: str | os.PathLike, run: Run, archive: str | os.PathLike | None = None):
     """The folder holding the finished run: ``<root>/<id>`` or else ``<archive>/<id>`` (the
     copy of its small files kept in git, see :func:`archive_run`); None if it is not
-    finished."""
-    for base in (root, archive):
-        if base is not None and (run_dir(base, run) / DONE).is_file():
-            return run_dir(base, run)
+    finished. A folder counts only when its files pass :func:`verify_run`; an archived run
+    that fails it raises :class:`DamagedRunError` (a cached one is not finished: the sweep
+    runs it again)."""
+    d = run_dir(root, run)
+    if (d / DONE).is_file() and verify_run(d, run) is None:
+        return d
+    if archive is not None and (run_dir(archive, run) / DONE).is_file():
+        d = run_dir(archive, run)
+        why = verify_run(d, run)
+        if why is not None:
+            raise DamagedRunError(
+                f"archived run {run.id} ({run.label}) in {d} is damaged: {why}; restore it "
+                f"(git checkout -- {d}) or delete that folder to train the run again")
+        return d
     return None
 
 
 def run_status(root: str | os.PathLike, run: Run, archive: str | os.PathLike | None = None) -> str:
-    """``'finished'`` (has ``done.json`` under ``root`` or ``archive``), ``'partial'`` (started:
-    its folder exists) or ``'new'``."""
+    """``'finished'`` (a verified ``done.json`` under ``root`` or ``archive``), ``'damaged'``
+    (marked finished under ``root``, failing :func:`verify_run`: it is run again),
+    ``'partial'`` (started: its folder exists) or ``'new'``. A damaged archived run raises
+    :class:`DamagedRunError`."""
     if finished_dir(root, run, archive) is not None:
         return "finished"
+    if damage(root, run) is not None:
+        return "damaged"
     return "partial" if run_dir(root, run).exists() else "new"
+
+
+def set_aside(root: str | os.PathLike, run: Run) -> Path | None:
+    """Move a damaged cached run's folder to ``<root>/<id>.damaged-<UTC time>`` (nothing is
+    deleted), so that it is trained again from the start; returns where it went (None: it
+    was not damaged, or another process moved it first)."""
+    d = run_dir(root, run)
+    if damage(root, run) is None:
+        return None
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%S")
+    dst = d.with_name(f"{d.name}.damaged-{stamp}-{os.getpid()}")
+    try:
+        os.rename(d, dst)
+    except FileNotFoundError:
+        return None
+    return dst
 
 
 def archive_run(root: str | os.PathLike, run: Run, archive: str | os.PathLike) -> Path | None:
@@ -456,7 +593,7 @@ def archive_run(root: str | os.PathLike, run: Run, archive: str | os.PathLike) -
     import shutil
 
     src = run_dir(root, run)
-    if not (src / DONE).is_file():
+    if not (src / DONE).is_file() or verify_run(src, run) is not None:
         return None
     dst = run_dir(archive, run)
     dst.mkdir(parents=True, exist_ok=True)
@@ -518,6 +655,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
     for k, v in (env or {}).items():
         os.environ.setdefault(k, v)
     d = run_dir(root, run)
+    set_aside(root, run)  # a damaged finished run is trained again from the start
     if (d / DONE).is_file():
         return RunResult(run.id, run.label, "skipped")
     t0 = time.time()
@@ -544,8 +682,12 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "changed_during_run": ended != started,
                 **({"at_finish": ended} if ended != started else {})})
+            files = files_record(d)
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
-                                   "wall_time_s": round(seconds, 2)})
+                                   "wall_time_s": round(seconds, 2),
+                                   "last_step": max((f["last_step"] or 0 for f in files.values()),
+                                                    default=None),
+                                   "files": files})
             with contextlib.suppress(FileNotFoundError):
                 (d / ERROR).unlink()
             return RunResult(run.id, run.label, "finished", seconds, summary=_jsonable(summary))
@@ -650,8 +792,42 @@ def _run_local(runs, root, run_fn, workers, env, on_result):
             try:
                 on_result(f.result())
             except Exception as e:  # noqa: BLE001 - a worker died (killed, out of memory)
-                on_result(RunResult(r.id, r.label, "failed", error=f"worker died: {type(e).__name__}: {e}",
+                on_result(RunResult(r.id, r.label, "failed", error=_worker_death(pool, root, r, e),
                                     traceback=traceback.format_exc()))
+
+
+def _signal_name(code: int | None) -> str:
+    import signal
+
+    if code is None or code >= 0:
+        return f"exit status {code}"
+    try:
+        return f"signal {signal.Signals(-code).name}"
+    except ValueError:
+        return f"signal {-code}"
+
+
+def _worker_death(pool, root, run: Run, error: BaseException) -> str:
+    """What a run that a worker process did not return says: which worker died, of which
+    signal (or exit status), and which run it was running (its run folder's lock names the
+    worker's process id). The other runs of a pool that broke are named as stopped by it."""
+    dead = {pid: p.exitcode for pid, p in (getattr(pool, "_processes", None) or {}).items()
+            if p.exitcode not in (None, 0)}
+    if not dead:
+        return f"worker died: {type(error).__name__}: {error}"
+    holder = locks.holder(run_dir(root, run), LOCK) or {}
+    if holder.get("pid") in dead:
+        pid = holder["pid"]
+        return (f"worker process {pid} running run {run.id} was killed by "
+                f"{_signal_name(dead[pid])}; run the sweep again to resume it")
+    killed = []
+    for pid, code in sorted(dead.items()):
+        ran = [d.name for d in Path(root).iterdir()
+               if d.is_dir() and (locks.holder(d, LOCK) or {}).get("pid") == pid]
+        killed.append(f"process {pid}" + (f" (run {ran[0]})" if ran else "")
+                      + f" by {_signal_name(code)}")
+    return (f"stopped: the sweep's worker pool broke when a worker was killed ({'; '.join(killed)}); "
+            "run the sweep again to resume it")
 
 
 def _import_ray():
@@ -776,17 +952,24 @@ def run_sweep(
     results: dict[str, RunResult] = {}
     todo = []
     by_id = {r.id: r for r in runs}
+    from hr import progress as hr_progress
+
     for r in runs:
-        if run_status(root, r, archive) == "finished":
+        status = run_status(root, r, archive)
+        if status == "finished":
             if archive is not None and finished_dir(root, r) is not None:
                 archive_run(root, r, archive)  # finished before archiving was asked for
             results[r.id] = RunResult(r.id, r.label, "skipped")
-        else:
-            todo.append(r)
+            continue
+        if status == "damaged":
+            why = damage(root, r)
+            moved = set_aside(root, r)
+            if moved is not None:
+                hr_progress.note(f"run {r.id} ({r.label}) failed its check ({why}): moved to "
+                                 f"{moved} and run again", desc="sweep")
+        todo.append(r)
     if max_runs is not None:
         todo = todo[: max(0, int(max_runs))]
-    from hr import progress as hr_progress
-
     if results and progress:  # finished work is one line, not a bar
         hr_progress.note(f"{len(results)} of {len(runs)} runs already finished (skipped)", desc="sweep")
     bar = hr_progress.bar(total=len(todo), desc=f"sweep: {len(todo)} runs to do", unit="runs",

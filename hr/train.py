@@ -402,6 +402,22 @@ def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     return step >= cfg.eval_from and step % cfg.eval_interval == 0
 
 
+def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1
+                 ) -> tuple[list[int], list[int]]:
+    """The steps of the rows a finished run's ``train.csv`` and ``eval.csv`` hold, from its
+    settings (what :func:`train` writes: every ``log_interval`` and the last step; the
+    evaluations of :func:`_is_eval_step`), so a finished run's logs can be checked."""
+    train_steps = list(range(log_interval, steps + 1, log_interval))
+    if not train_steps or train_steps[-1] != steps:
+        train_steps.append(steps)
+    if eval_interval <= 0:
+        return train_steps, []
+    first = max(eval_from, 2)
+    start = -(-first // eval_interval) * eval_interval
+    evals = ([1] if eval_from <= 1 else []) + list(range(start, steps + 1, eval_interval))
+    return train_steps, evals
+
+
 def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
     def is_event(step: int) -> bool:
         return (step == 1 or step == cfg.steps or step % cfg.log_interval == 0

@@ -58,6 +58,9 @@ RECEIPT_ENV = "HR_WORKBOOK_RECEIPT"
 # held run): the runner reports them as one line, not as papermill's traceback.
 USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "GenerationError",
                          "LockedError", "OSError", "PermissionError"})
+# A run whose projected training time on this machine is longer than this needs --allow-slow
+# when no accelerator is visible.
+SLOW_S = 24 * 3600
 # A temporary results folder whose lock file is missing is stale after this many seconds
 # (folders made before the lock was written there).
 STALE_UNLOCKED_S = 60.0
@@ -165,12 +168,14 @@ class ProgressTail:
 
 
 def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
-        kernel: str | None = None, progress: bool = True) -> Path:
+        kernel: str | None = None, progress: bool = True, allow_slow: bool = False) -> Path:
     """Execute a notebook with a preset; returns its results folder (the preset's own, or the
     folder named for the overrides: see the module's docstring).
 
     ``progress``: papermill's cell bar and the library's progress lines on stderr. A run that
-    fails or is interrupted removes the temporary folder its notebook was writing.
+    fails or is interrupted removes the temporary folder its notebook was writing. A run that
+    would train for days on a machine without a GPU is refused (:func:`check_time`) unless
+    ``allow_slow``.
     """
     import papermill as pm
 
@@ -182,6 +187,9 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     params.update(overrides or {})
     check_keys(nb_path, params)
     require_name(params.get("preset"), "preset")  # a folder name: checked before any work
+    if not allow_slow:
+        check_time(f"{notebook} --preset {preset}",
+                   *projected_training(notebook, preset, dict(overrides or {})))
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         channel = Path(tmp) / "progress.jsonl"
@@ -218,6 +226,81 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
         except OSError as e:
             raise os_error(e, f"write the executed notebook into {out_dir}") from None
     return out_dir
+
+
+def archived_cpu_rate() -> tuple[float, str]:
+    """Training steps per second of the sweep runs archived in ``results/runs`` (all trained
+    on CPU: their settings' steps over their wall times, evaluations included)."""
+    steps = seconds = 0.0
+    for done in (ROOT / "results" / "runs").glob("*/done.json"):
+        try:
+            run = json.loads((done.parent / "run.json").read_text())
+            record = json.loads(done.read_text())
+        except (OSError, ValueError):
+            continue
+        if run.get("device", {}).get("platform", "cpu") == "cpu" and record.get("wall_time_s"):
+            steps += float(run["train"]["steps"])
+            seconds += float(record["wall_time_s"])
+    return (steps / seconds if seconds else float("nan")), "the CPU runs archived in results/runs"
+
+
+def _toy_groups(values: dict) -> int:
+    from hr.studies import toy_horizon
+
+    cfg = build(toy_horizon.ToyStudyConfig, {**notebook_defaults("toy_horizon"), **values})
+    return len({r.group_key for r in toy_horizon.expand_runs(cfg)})
+
+
+def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int, float, str]:
+    """``(steps, steps per second, source)``: the gradient steps a run of ``notebook`` with
+    ``preset`` and ``overrides`` still has to train (toy_horizon: every group's; a sweep: its
+    unfinished runs'), and the rate this repository measured for that notebook on CPU (the
+    committed ``cpu`` results). Their ratio is a lower bound of the time on a CPU: the rate
+    is that of the cpu preset's networks, the paper's are larger."""
+    if notebook == "toy_horizon":
+        params = {**load_preset(notebook, preset), **overrides}
+        groups = _toy_groups(params)
+        source = ROOT / "results" / "toy_horizon" / "cpu" / "provenance.json"
+        prov = json.loads(source.read_text())
+        cpu_steps = _toy_groups(prov["parameters"]) * int(prov["parameters"]["steps"])
+        rate = cpu_steps / float(prov["training_wall_time_s"])
+        return groups * int(params["steps"]), rate, provenance.shown_path(source)
+    from hr.studies.cli import SWEEP_NOTEBOOKS, notebook_runs
+    from hr.sweep import run_status
+
+    if notebook not in SWEEP_NOTEBOOKS:
+        return 0, float("nan"), ""
+    cfg, runs = notebook_runs(notebook, preset, overrides)
+    root = resolve(cfg.runs_root)
+    archive = resolve(cfg.runs_archive) if cfg.runs_archive else None
+    steps = sum(int(r.train["steps"]) for r in runs if run_status(root, r, archive) != "finished")
+    return steps, *archived_cpu_rate()
+
+
+def accelerator() -> str | None:
+    """The JAX backend the notebook's kernel will get when it is not the CPU (``'gpu'``,
+    ``'tpu'``), else None; asked in a child process so that this one never claims the GPU."""
+    import subprocess
+
+    env = {**os.environ, "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
+    res = subprocess.run([sys.executable, "-c", "import jax; print(jax.default_backend())"],
+                         capture_output=True, text=True, env=env, check=False)
+    backend = (res.stdout.strip().splitlines() or ["cpu"])[-1]
+    return None if backend == "cpu" else backend
+
+
+def check_time(what: str, steps: int, rate: float, source: str) -> None:
+    """Refuse, before any work, ``what`` (e.g. ``toy_horizon --preset paper``) when its
+    ``steps`` at ``rate`` steps/s (measured on CPU, :func:`projected_training`) take more than
+    :data:`SLOW_S` and this machine has no accelerator; the message gives the projection and
+    the flag that starts it anyway."""
+    if not steps or not rate > 0 or steps / rate <= SLOW_S or accelerator() is not None:
+        return
+    raise ConfigError(
+        f"{what} trains {steps:,} steps; at the {rate:,.0f} steps/s measured on CPU ({source}) "
+        f"that is at least {hr_progress.format_seconds(steps / rate)} ({steps / rate / 86400:,.1f} "
+        "days), and this machine has no GPU (JAX backend cpu): run it on a GPU machine, or pass "
+        "--allow-slow to start it here anyway")
 
 
 def _read_receipt(path: Path) -> dict:
@@ -453,13 +536,16 @@ def main(argv=None) -> int:
     ap.add_argument("notebook", help="notebook name in notebooks/ (e.g. toy_horizon)")
     ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
     ap.add_argument("--kernel", default=None, help="Jupyter kernel (default: the notebook's)")
+    ap.add_argument("--allow-slow", action="store_true",
+                    help="start a run projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
     args = ap.parse_intermixed_args(argv)
     t0 = time.time()
     where = f"{args.notebook} ({args.preset})"
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
-        out = run(args.notebook, args.preset, overrides, kernel=args.kernel)
+        out = run(args.notebook, args.preset, overrides, kernel=args.kernel,
+                  allow_slow=args.allow_slow)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

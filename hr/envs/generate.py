@@ -812,7 +812,13 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line. Every error a user can cause (settings, a folder of other settings, a
+    read-only or full disk) ends as one line ``error: ...`` and exit status 2; Ctrl-C as one
+    line and 130."""
+    from hr.config import os_error
+
     args = _parser().parse_args(argv)
+    out = args.out
     try:
         out = args.out or str(Path("cache") / "datasets" / dataset_name_for(args.task))
         report = generate(
@@ -822,16 +828,29 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=args.workers, backend=args.backend, ray_address=args.ray_address,
             progress=not args.no_progress,
         )
-    except (GenerationError, OSError) as e:
+    except GenerationError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    rate = report.transitions_per_second_per_worker
-    print(
-        f"{report.dataset_name}: made {len(report.made)} shard(s), skipped {len(report.skipped)} "
-        f"complete one(s) in {report.out_dir}; {report.transitions_made} transitions in "
-        f"{report.wall_seconds:.1f} s ({rate:.0f} transitions/s per worker)"
-    )
+    except OSError as e:
+        print(f"error: {os_error(e, f'generate {args.task} in {args.out or out}')}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"error: interrupted; the complete shards in {out} are kept and the same command "
+              "makes the rest", file=sys.stderr)
+        return 130
+    print(summary_line(report))
     return 0
+
+
+def summary_line(report: GenerationReport) -> str:
+    """What a generation did, in one line; the speed only when a shard was made."""
+    line = (f"{report.dataset_name}: made {len(report.made)} shard(s), skipped "
+            f"{len(report.skipped)} complete one(s) in {report.out_dir}")
+    if not report.made:
+        return line + "; nothing to make"
+    rate = report.transitions_per_second_per_worker
+    return (line + f"; {report.transitions_made} transitions in {report.wall_seconds:.1f} s "
+            f"({rate:.0f} transitions/s per worker)")
 
 
 if __name__ == "__main__":

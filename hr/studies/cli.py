@@ -14,7 +14,7 @@ from typing import Any
 from hr.config import ConfigError
 from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask
 from hr.studies.data_scaling import StudyConfig
-from hr.sweep import run_status, run_sweep
+from hr.sweep import damage, run_status, run_sweep
 
 __all__ = ["SWEEP_NOTEBOOKS", "notebook_runs", "main"]
 
@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import sys
 
     from hr import workbook
-    from hr.config import parse_override
+    from hr.config import os_error, parse_override
 
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
     ap.add_argument("--notebook", action="append", default=None,
@@ -58,6 +58,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
     ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
     ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("--allow-slow", action="store_true",
+                    help="start runs projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
     args = ap.parse_intermixed_args(argv)
     try:
@@ -71,20 +73,39 @@ def main(argv: Sequence[str] | None = None) -> int:
             for r in nb_runs:
                 runs_by_id.setdefault(r.id, r)
         runs = list(runs_by_id.values())
+        root = workbook.resolve(cfg.runs_root)
+        archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
+        status = {r.id: run_status(root, r, archive) for r in runs}
+    except ConfigError as e:  # a damaged archived run too
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    counts = {s: sum(v == s for v in status.values()) for s in ("finished", "damaged", "partial", "new")}
+    print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()
+                                                      if n or s != "damaged"))
+    if args.status:
+        for r in runs:
+            why = damage(root, r) if status[r.id] == "damaged" else None
+            print(f"  {status[r.id]:8s} {r.id} {r.label}" + (f": {why} (run again by a sweep)" if why else ""))
+        return 0
+    try:
+        if not args.allow_slow:
+            todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+            workbook.check_time(f"the sweep of {', '.join(args.notebook or ['data_scaling'])} "
+                                f"--preset {args.preset}", sum(int(r.train["steps"]) for r in todo),
+                                *workbook.archived_cpu_rate())
+        report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers,
+                           ray_address=cfg.ray_address, resources=cfg.resources(),
+                           threads_per_run=cfg.threads_per_run, generate_workers=cfg.generate_workers,
+                           max_runs=cfg.max_runs, archive=archive)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    root = workbook.resolve(cfg.runs_root)
-    archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
-    status = {r.id: run_status(root, r, archive) for r in runs}
-    counts = {s: sum(v == s for v in status.values()) for s in ("finished", "partial", "new")}
-    print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
-    if args.status:
-        for r in runs:
-            print(f"  {status[r.id]:8s} {r.id} {r.label}")
-        return 0
-    report = run_sweep(runs, root, backend=cfg.backend, workers=cfg.workers, ray_address=cfg.ray_address,
-                       resources=cfg.resources(), threads_per_run=cfg.threads_per_run,
-                       generate_workers=cfg.generate_workers, max_runs=cfg.max_runs, archive=archive)
+    except OSError as e:
+        print(f"error: {os_error(e, f'run the sweep in {root}')}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"error: sweep interrupted; its unfinished runs resume from their last checkpoints "
+              f"in {root} next time", file=sys.stderr)
+        return 130
     print(report)
     return 1 if report.failed else 0

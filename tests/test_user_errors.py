@@ -1,0 +1,261 @@
+"""Nothing a user types deletes results or passes a wrong number (issue #29).
+
+Folder names from user input, the integrity of finished runs (cached and archived), strict
+YAML, and one ``error: ...`` line with exit status 2 (130 for Ctrl-C) from every entry point:
+each case with the real thing where that is what is tested (a second process, a signal, a
+read-only folder, a full file system).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hr import sweep, workbook
+from hr.config import ConfigError, read_yaml, require_name
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from test_sweep import toy_runs, toy_train  # noqa: E402
+
+
+def tree(folder: Path) -> dict:
+    """Every file under ``folder`` with its bytes (what must stay untouched)."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes()
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def one_error_line(err: str) -> str:
+    """The stderr of a command that failed for the user: its last line is ``error: ...``
+    and no traceback precedes it."""
+    assert "Traceback" not in err, err[-3000:]
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("error: "), err[-3000:]
+    return last
+
+
+# --------------------------------------------------------------------------------------------
+# Folder names
+
+
+@pytest.mark.parametrize("name", [".", "..", "", None, "../../escape", "a/b", ".tmp-ci-x",
+                                  "-rf", "a\\b", "x" * 101])
+def test_a_folder_name_is_a_name(name):
+    with pytest.raises(ConfigError, match="must be a folder name"):
+        require_name(name, "preset")
+
+
+@pytest.mark.parametrize("name", ["ci", "cpu+0a1b2c3d", "my_run-2.1"])
+def test_good_folder_names_pass(name):
+    assert require_name(name, "preset") == name
+
+
+@pytest.fixture()
+def committed_results(tmp_path):
+    """A results folder with a committed study (small files) and another run's folder."""
+    root = tmp_path / "results"
+    for sub in ("cpu", "ci+0a1b2c3d"):
+        d = root / "toy_horizon" / sub
+        d.mkdir(parents=True)
+        (d / "summary.csv").write_text(f"the {sub} study\n")
+    (root / "runs" / "0123456789abcdef").mkdir(parents=True)
+    (root / "runs" / "0123456789abcdef" / "done.json").write_text("{}\n")
+    return root
+
+
+@pytest.mark.parametrize("preset", [".", "..", "../../escape", "", "cpu/..", "/tmp"])
+def test_results_writer_refuses_a_path_as_preset_and_touches_nothing(committed_results, preset):
+    before = tree(committed_results)
+    with pytest.raises(ConfigError, match="'preset' must be a folder name"):
+        workbook.ResultsWriter("toy_horizon", preset, {}, root=committed_results)
+    assert tree(committed_results) == before
+    assert sorted(p.name for p in (committed_results / "toy_horizon").iterdir()) == ["ci+0a1b2c3d", "cpu"]
+
+
+def run_cli(module, *args, timeout=300, cwd=None):
+    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
+                          timeout=timeout, cwd=cwd)
+
+
+@pytest.mark.parametrize("override", ["preset=.", "preset=../../escape", "preset="])
+def test_workbook_refuses_a_path_as_preset_before_any_work(committed_results, override):
+    before = tree(committed_results)
+    res = run_cli("hr.workbook", "toy_horizon", "--preset", "ci", override,
+                  f"results_root={committed_results}")
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert "'preset' must be a folder name" in one_error_line(res.stderr)
+    assert tree(committed_results) == before
+
+
+def _dead_lock(folder: Path) -> None:
+    """``folder/.lock`` held by a real second process that then exits (a killed writer)."""
+    code = ("import sys, os\nfrom hr import locks\n"
+            "ctx = locks.hold(sys.argv[1], 'writing results'); ctx.__enter__(); os._exit(0)")
+    subprocess.run([sys.executable, "-c", code, str(folder)], check=True)
+    assert (folder / ".lock").is_file()
+
+
+def test_a_later_writer_removes_what_dead_writers_left(committed_results):
+    parent = committed_results / "toy_horizon"
+    dead = parent / ".tmp-cpu-dead"
+    dead.mkdir()
+    (dead / "half.csv").write_text("partial\n")
+    _dead_lock(dead)
+    alive = parent / ".tmp-cpu-alive"
+    alive.mkdir()
+    (alive / ".lock").write_text(json.dumps({**__import__("hr.locks").locks._me(), "purpose": "x"}))
+    # A dead process moved the committed folder aside and never put the new one in its place.
+    lost = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    os.replace(parent / "cpu", parent / f".old-cpu-{lost}")
+    writer = workbook.ResultsWriter("toy_horizon", "mine", {}, root=committed_results)
+    try:
+        assert not dead.exists() and alive.exists()
+        assert (parent / "cpu" / "summary.csv").read_text() == "the cpu study\n"
+        assert not list(parent.glob(".old-*"))
+        assert locks_of(writer.dir)
+    finally:
+        writer.abort()
+    assert not writer.dir.exists()
+
+
+def locks_of(folder: Path) -> dict | None:
+    from hr import locks
+
+    return locks.holder(folder)
+
+
+# --------------------------------------------------------------------------------------------
+# Finished runs verify
+
+
+def _truncate(path: Path) -> None:
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:-1]))
+
+
+@pytest.mark.parametrize("name", ["train.csv", "eval.csv"])
+def test_a_cached_run_whose_log_was_cut_is_reported_and_run_again(tmp_path, name, capsys):
+    runs = toy_runs(tmp_path)
+    root = tmp_path / "runs"
+    assert sweep.run_sweep(runs, root, run_fn=toy_train, progress=False).ok
+    done = json.loads((sweep.run_dir(root, runs[0]) / "done.json").read_text())
+    assert done["last_step"] == 40 and done["files"][name]["rows"] == (40 if name == "train.csv" else 4)
+    full = (sweep.run_dir(root, runs[0]) / name).read_text()
+    _truncate(sweep.run_dir(root, runs[0]) / name)
+    assert sweep.run_status(root, runs[0]) == "damaged"
+    rows = 40 if name == "train.csv" else 4
+    assert sweep.damage(root, runs[0]) == f"{name} has {rows - 1} rows, done.json records {rows}"
+    assert sweep.load_evals(runs, root).run.unique().tolist() == [runs[1].id]
+    capsys.readouterr()
+    report = sweep.run_sweep(runs, root, run_fn=toy_train, progress=False)
+    err = capsys.readouterr().err
+    assert f"run {runs[0].id}" in err and "failed its check" in err and "run again" in err
+    assert [r.status for r in report.results] == ["finished", "skipped"]
+    assert (sweep.run_dir(root, runs[0]) / name).read_text() == full
+    aside = list(root.glob(f"{runs[0].id}.damaged-*"))
+    assert len(aside) == 1 and (aside[0] / "done.json").is_file()  # kept, not deleted
+    assert sweep.run_status(root, runs[0]) == "finished"
+
+
+@pytest.mark.parametrize("name", ["train.csv", "eval.csv"])
+def test_a_damaged_archived_run_is_refused_by_id(tmp_path, name):
+    runs = toy_runs(tmp_path)
+    root, archive = tmp_path / "runs", tmp_path / "results" / "runs"
+    assert sweep.run_sweep(runs, root, run_fn=toy_train, progress=False, archive=archive).ok
+    shutil.rmtree(root)  # a fresh machine: only the archive
+    path = sweep.run_dir(archive, runs[1]) / name
+    path.write_text(path.read_text().replace("\n1", "\n9", 1))  # same rows, another number
+    before = tree(archive)
+    for call in (lambda: sweep.run_status(root, runs[1], archive),
+                 lambda: sweep.load_evals(runs, root, archive=archive),
+                 lambda: sweep.run_sweep(runs, root, run_fn=toy_train, progress=False,
+                                         archive=archive)):
+        with pytest.raises(sweep.DamagedRunError, match=f"archived run {runs[1].id} .*{name}"):
+            call()
+    assert tree(archive) == before
+    assert sweep.run_status(root, runs[0], archive) == "finished"
+
+
+@pytest.mark.parametrize("name", ["train.csv", "eval.csv"])
+def test_committed_runs_of_the_old_format_are_checked_against_their_settings(tmp_path, name):
+    """The archived runs in results/runs have a done.json without the record: their logs
+    must hold the steps their settings write."""
+    archived = sorted((workbook.ROOT / "results" / "runs").glob("*/done.json"))
+    assert archived, "no archived runs"
+    for done in archived:
+        assert sweep.verify_run(done.parent) is None, done.parent
+    src = archived[0].parent
+    assert "files" not in json.loads((src / "done.json").read_text())
+    copy = tmp_path / src.name
+    shutil.copytree(src, copy)
+    _truncate(copy / name)
+    why = sweep.verify_run(copy)
+    assert why is not None and why.startswith(f"{name} has ")
+
+
+def test_logged_steps_are_what_the_training_loop_writes():
+    from types import SimpleNamespace
+
+    from hr.train import _is_eval_step, logged_steps
+
+    for steps, log, every, start in ((60, 10, 30, 1), (30000, 2500, 10000, 10000), (7, 3, 0, 1),
+                                     (50, 7, 5, 12), (1, 5, 5, 1)):
+        cfg = SimpleNamespace(eval_interval=every, eval_from=start)
+        want_train = [s for s in range(1, steps + 1) if s % log == 0 or s == steps]
+        want_eval = [s for s in range(1, steps + 1) if _is_eval_step(s, cfg)]
+        assert logged_steps(steps, log, every, start) == (want_train, want_eval)
+
+
+def test_sweep_status_names_a_damaged_run(tmp_path):
+    """``python -m hr.sweep --status`` on a cache whose finished run lost rows."""
+    runs_root = tmp_path / "runs"
+    archive = workbook.ROOT / "results" / "runs"
+    # One committed run of data_scaling's cpu preset, copied into an empty cache.
+    from hr.studies.cli import notebook_runs
+
+    _, runs = notebook_runs("data_scaling", "cpu")
+    run = next(r for r in runs if (archive / r.id / "done.json").is_file())
+    shutil.copytree(archive / run.id, runs_root / run.id)
+    _truncate(runs_root / run.id / "eval.csv")
+    res = run_cli("hr.sweep", "--notebook", "data_scaling", "--status", f"runs_root={runs_root}",
+                  "runs_archive=")
+    assert res.returncode == 0, res.stderr[-2000:]
+    line = next(x for x in res.stdout.splitlines() if run.id in x)
+    assert line.split()[0] == "damaged" and "eval.csv has 2 rows" in line, line
+
+
+# --------------------------------------------------------------------------------------------
+# A killed worker
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_named_with_its_signal_and_run(tmp_path):
+    import threading
+
+    runs = toy_runs(tmp_path, agents=("fbc", "sacbc"), sleep=0.05, steps=4000)
+    root = tmp_path / "runs"
+    out = {}
+    thread = threading.Thread(target=lambda: out.setdefault("report", sweep.run_sweep(
+        runs, root, workers=2, run_fn=toy_train, progress=False)))
+    thread.start()
+    pid_file = sweep.run_dir(root, runs[0]) / "pid.txt"
+    deadline = time.time() + 120
+    while time.time() < deadline and not pid_file.exists():
+        time.sleep(0.05)
+    os.kill(int(pid_file.read_text()), signal.SIGKILL)
+    thread.join(timeout=120)
+    errors = {r.run_id: r.error for r in out["report"].results}
+    assert errors[runs[0].id] == (f"worker process {pid_file.read_text()} running run {runs[0].id} "
+                                  "was killed by signal SIGKILL; run the sweep again to resume it")
+    assert "SIGKILL" in errors[runs[1].id] and runs[0].id in errors[runs[1].id]
+    assert "BrokenProcessPool" not in str(out["report"])
