@@ -259,3 +259,204 @@ def test_a_killed_worker_is_named_with_its_signal_and_run(tmp_path):
                                   "was killed by signal SIGKILL; run the sweep again to resume it")
     assert "SIGKILL" in errors[runs[1].id] and runs[0].id in errors[runs[1].id]
     assert "BrokenProcessPool" not in str(out["report"])
+
+
+# --------------------------------------------------------------------------------------------
+# YAML and hr.train's command line
+
+
+def test_yaml_with_a_duplicated_key_is_refused_with_both_lines(tmp_path):
+    path = tmp_path / "run.yaml"
+    path.write_text("agent: fbc\nsteps: 100\nagent_config:\n  alpha: 1\nsteps: 200\n")
+    with pytest.raises(ConfigError, match=r"duplicate key 'steps' at line 5 \(first at line 2\)"):
+        read_yaml(path)
+    path.write_text("agent_config:\n  alpha: 1\n  alpha: 2\n")
+    with pytest.raises(ConfigError, match=r"duplicate key 'alpha' at line 3 \(first at line 2\)"):
+        read_yaml(path)
+    path.write_text("steps: 100\nseed: 1\n")
+    assert read_yaml(path) == {"steps": 100, "seed": 1}
+
+
+ENV = "pointmaze-medium-navigate-oraclerep-v0"
+
+
+def train_main(capsys, *argv) -> str:
+    from hr.train import main
+
+    assert main(list(argv)) == 2
+    return one_error_line(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("steps: 100\nsteps: 200\n", "duplicate key 'steps' at line 2 (first at line 1)"),
+    ("agent_config: 5\n", "parameter 'agent_config' must be a mapping"),
+])
+def test_train_config_files_are_read_strictly(tmp_path, capsys, text, message):
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text(text)
+    line = train_main(capsys, "--config", str(cfg), "--env", ENV, "--data", str(tmp_path))
+    assert message in line
+
+
+def test_train_says_a_folder_given_as_config_is_a_folder(tmp_path, capsys):
+    assert train_main(capsys, "--config", str(tmp_path)) == f"error: {tmp_path} is a folder, not a YAML file"
+
+
+def test_train_accepts_overrides_after_options(tmp_path, capsys):
+    """``steps=100 --out t5 seed=...``: both overrides are read (the bad seed is the error)."""
+    line = train_main(capsys, "--env", ENV, "--data", str(tmp_path), "steps=100", "--out",
+                      str(tmp_path / "t5"), "seed=-1")
+    assert "parameter 'seed' must be in [0, 2^32)" in line
+    assert not (tmp_path / "t5").exists()
+
+
+# --------------------------------------------------------------------------------------------
+# Real read-only and full file systems
+
+
+@pytest.fixture()
+def mount_tmpfs(tmp_path):
+    """``mount(name, size, files, readonly)``: a real tmpfs of ``size`` (made read-only after
+    ``files`` are written) at ``tmp_path/name``; unmounted afterwards."""
+    mounted = []
+
+    def mount(name, size="256k", files=None, readonly=False):
+        point = tmp_path / name
+        point.mkdir()
+        res = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(point)],
+                             capture_output=True, text=True)
+        if res.returncode:
+            pytest.skip(f"cannot mount a tmpfs here (root and CAP_SYS_ADMIN needed): {res.stderr.strip()}")
+        mounted.append(point)
+        for rel, text in (files or {}).items():
+            (point / rel).parent.mkdir(parents=True, exist_ok=True)
+            (point / rel).write_text(text)
+        if readonly:
+            subprocess.run(["mount", "-o", "remount,ro", str(point)], check=True)
+        return point
+
+    yield mount
+    for point in mounted:
+        subprocess.run(["umount", "-l", str(point)], check=False)
+
+
+def test_generation_into_a_read_only_folder_is_one_line(mount_tmpfs, capsys):
+    from hr.envs import generate as gen
+
+    ro = mount_tmpfs("ro", readonly=True)
+    assert gen.main(["pointmaze-medium", "--out", str(ro / "ds"), "--shards", "1", "--episodes",
+                     "1", "--length", "10", "--no-progress"]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line.startswith("error: cannot generate pointmaze-medium in ") and "read-only file system" in line
+
+
+def test_generation_with_nothing_to_make_says_so(tmp_path, capsys):
+    from hr.envs import generate as gen
+
+    argv = ["pointmaze-medium", "--out", str(tmp_path), "--shards", "1", "--episodes", "1",
+            "--val-episodes", "1", "--length", "10", "--no-progress"]
+    assert gen.main(argv) == 0 and "transitions/s" in capsys.readouterr().out
+    assert gen.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "nothing to make" in out and "nan" not in out and "skipped 1 complete" in out
+
+
+def test_workbook_with_a_read_only_results_folder_is_one_line(mount_tmpfs):
+    ro = mount_tmpfs("results", files={"toy_horizon/cpu/summary.csv": "committed\n"}, readonly=True)
+    before = tree(ro)
+    res = run_cli("hr.workbook", "toy_horizon", "--preset", "ci", f"results_root={ro}")
+    assert res.returncode == 2, res.stderr[-3000:]
+    line = one_error_line(res.stderr)
+    assert line.startswith(f"error: cannot write results in {ro / 'toy_horizon'}: read-only file "
+                           f"system ({ro / 'toy_horizon'}/.tmp-ci-"), line
+    assert tree(ro) == before
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    from hr.envs.generate import generate
+
+    out = tmp_path_factory.mktemp("pointmaze")
+    generate("pointmaze-medium", out, num_shards=1, episodes_per_shard=6, episode_length=101,
+             seed=0, progress=False)
+    return out
+
+
+@pytest.mark.slow
+def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mount_tmpfs, tiny_data):
+    full = mount_tmpfs("full", size="64k")
+    res = run_cli("hr.train", "--env", ENV, "--data", str(tiny_data), "--agent", "nsacbc",
+                  "--out", str(full / "t"), "steps=40", "batch_size=16", "log_interval=10",
+                  "save_interval=20", "eval_interval=0", "progress=false")
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert res.stderr.strip().splitlines() == [
+        f"error: cannot train in {full / 't'}: no space left on device ({full / 't' / 'checkpoints' / '20'})"]
+    assert not list((full / "t" / "checkpoints").iterdir())  # no orbax temporary folder
+    assert (full / "t" / "train.csv").is_file()  # the run resumes once there is room
+
+
+# --------------------------------------------------------------------------------------------
+# Errors raised inside the notebook, Ctrl-C, a GPU-less paper preset
+
+
+@pytest.mark.parametrize("override, message", [
+    ("steps=-1", "parameter 'steps' must be"),
+    pytest.param("seeds=1.5", "parameter 'seeds' must be an integer, got 1.5", marks=pytest.mark.slow),
+    pytest.param("lr=.nan", "parameter 'lr' must be a finite number, got nan", marks=pytest.mark.slow),
+])
+def test_a_config_error_inside_the_notebook_is_one_line(tmp_path, override, message):
+    res = run_cli("hr.workbook", "toy_horizon", "--preset", "ci", override,
+                  f"results_root={tmp_path / 'results'}")
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert message in one_error_line(res.stderr)
+    assert not list((tmp_path / "results").rglob(".tmp-*"))
+
+
+@pytest.mark.slow
+def test_backend_ray_without_ray_is_one_line(tmp_path):
+    """Ray made unimportable for the notebook's kernel: a ``ray`` package that fails to import
+    is first on its path."""
+    fake = tmp_path / "noray" / "ray"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('No module named ray (test)')\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(fake.parent), os.environ.get("PYTHONPATH", "")])}
+    res = subprocess.run([sys.executable, "-m", "hr.workbook", "sharsa_ablations", "--preset", "ci",
+                          "backend=ray", f"results_root={tmp_path / 'results'}",
+                          f"runs_root={tmp_path / 'runs'}", "runs_archive="],
+                         capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert "backend 'ray' needs Ray" in one_error_line(res.stderr)
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_workbook_cleanly_and_removes_its_temporary_folder(tmp_path):
+    results = tmp_path / "results"
+    proc = subprocess.Popen([sys.executable, "-m", "hr.workbook", "toy_horizon", "--preset", "ci",
+                             f"results_root={results}", f"cache_dir={tmp_path / 'cache'}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(results.glob("toy_horizon/.tmp-*")):
+        time.sleep(0.1)
+    assert list(results.glob("toy_horizon/.tmp-*")), "the notebook never started writing"
+    time.sleep(2)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-3000:]
+    assert one_error_line(err) == "error: toy_horizon (ci) interrupted; its results folder is left as it was"
+    assert list((results / "toy_horizon").iterdir()) == []
+
+
+def test_the_paper_preset_without_a_gpu_says_how_long_and_asks_for_a_flag(tmp_path):
+    if workbook.accelerator() is not None:
+        pytest.skip("this machine has an accelerator: the paper preset is not refused")
+    res = run_cli("hr.workbook", "toy_horizon", "--preset", "paper", f"results_root={tmp_path}")
+    assert res.returncode == 2, res.stderr[-3000:]
+    line = one_error_line(res.stderr)
+    steps, rate, source = workbook.projected_training("toy_horizon", "paper", {})
+    assert steps == 17 * 5_000_000 and source == "results/toy_horizon/cpu/provenance.json"
+    assert f"trains {steps:,} steps" in line and f"{steps / rate / 86400:,.1f} days" in line
+    assert "no GPU" in line and "--allow-slow" in line
+    assert not any(tmp_path.iterdir())
+    # the ci preset is not slow: no projection stops it
+    assert workbook.projected_training("toy_horizon", "ci", {})[0] == 6 * 400
