@@ -61,9 +61,6 @@ USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "Gene
 # A run whose projected training time on this machine is longer than this needs --allow-slow
 # when no accelerator is visible.
 SLOW_S = 24 * 3600
-# A temporary results folder whose lock file is missing is stale after this many seconds
-# (folders made before the lock was written there).
-STALE_UNLOCKED_S = 60.0
 
 
 def preset_path(notebook: str, preset: str) -> Path:
@@ -482,18 +479,16 @@ class ResultsWriter:
 
 def remove_stale(folder: Path) -> list[Path]:
     """Remove what dead writers left in a notebook's results folder ``folder``: ``.tmp-*``
-    folders whose lock names a process that is gone (or that have no lock and are older than
-    :data:`STALE_UNLOCKED_S`), and ``.old-<name>-<pid>`` copies of a dead process, which are
+    folders whose lock names a process that is gone, and ``.old-<name>-<pid>`` copies of a
+    dead process, which are
     put back as ``<name>`` when that folder is missing (the process died between its two
     renames). Returns the folders removed or put back."""
     done = []
     for d in sorted(folder.glob(".tmp-*")):
         info = locks.holder(d)
-        try:
-            unlocked_old = info is None and time.time() - d.stat().st_mtime > STALE_UNLOCKED_S
-        except OSError:
-            continue
-        if (info is not None and locks.is_stale(info)) or unlocked_old:
+        # Without a lock (a writer of an earlier version, or one between making the folder and
+        # locking it) nothing tells whether its process lives: it is left alone.
+        if info is not None and locks.is_stale(info):
             shutil.rmtree(d, ignore_errors=True)
             done.append(d)
     for d in sorted(folder.glob(".old-*-*")):

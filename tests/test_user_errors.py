@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from hr import sweep, workbook
+from hr import locks, sweep, workbook
 from hr.config import ConfigError, read_yaml, require_name
 
 HERE = Path(__file__).resolve().parent
@@ -112,26 +112,23 @@ def test_a_later_writer_removes_what_dead_writers_left(committed_results):
     _dead_lock(dead)
     alive = parent / ".tmp-cpu-alive"
     alive.mkdir()
-    (alive / ".lock").write_text(json.dumps({**__import__("hr.locks").locks._me(), "purpose": "x"}))
+    (alive / ".lock").write_text(json.dumps({**locks._me(), "purpose": "x"}))
+    unlocked = parent / ".tmp-cpu-unlocked"  # an earlier version's: nothing says it is dead
+    unlocked.mkdir()
+    os.utime(unlocked, (0, 0))
     # A dead process moved the committed folder aside and never put the new one in its place.
     lost = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
     os.replace(parent / "cpu", parent / f".old-cpu-{lost}")
     writer = workbook.ResultsWriter("toy_horizon", "mine", {}, root=committed_results)
     try:
-        assert not dead.exists() and alive.exists()
+        assert not dead.exists() and alive.exists() and unlocked.exists()
         assert (parent / "cpu" / "summary.csv").read_text() == "the cpu study\n"
         assert not list(parent.glob(".old-*"))
-        assert locks_of(writer.dir)
+        assert locks.holder(writer.dir)["pid"] == os.getpid()
     finally:
         writer.abort()
     assert not writer.dir.exists()
-
-
-def locks_of(folder: Path) -> dict | None:
-    from hr import locks
-
-    return locks.holder(folder)
 
 
 # --------------------------------------------------------------------------------------------
