@@ -33,6 +33,25 @@ def os_error(e: OSError, doing: str) -> ConfigError:
     return ConfigError(f"cannot {doing}: {why}" + (f" ({where})" if where else ""))
 
 
+def exit_status(e: BaseException, doing: str, interrupted: str, known: tuple = ()) -> int:
+    """What an entry point does with an error that stopped it: print one line ``error: ...``
+    to stderr and return the exit status, 2 for a :class:`ConfigError`, one of ``known`` or
+    an :class:`OSError` (met while ``doing``), 130 for Ctrl-C (the line is ``interrupted``);
+    anything else (a bug) is raised again, with its traceback."""
+    import sys
+
+    if isinstance(e, KeyboardInterrupt):
+        line, code = interrupted, 130
+    elif isinstance(e, (ConfigError, *known)):
+        line, code = str(e), 2
+    elif isinstance(e, OSError):
+        line, code = str(os_error(e, doing)), 2
+    else:
+        raise e
+    print(f"error: {line}", file=sys.stderr)
+    return code
+
+
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_+-.")
 
 

@@ -39,7 +39,7 @@ import numpy as np
 from hr import locks
 from hr.agents import AGENTS, agent_config, task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.config import ConfigError, build, os_error, parse_override, read_yaml, require, require_seed, to_dict
+from hr.config import ConfigError, build, exit_status, parse_override, read_yaml, require, require_seed, to_dict
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -727,21 +727,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except NonFiniteLossError as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
-    except (ConfigError, DatasetError, locks.LockedError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"error: {os_error(e, f'train in {cfg.out}')}", file=sys.stderr)
-        # A failed checkpoint write leaves orbax futures whose error (the one above) asyncio
-        # would log again at exit.
-        import logging
+    except (ConfigError, DatasetError, locks.LockedError, OSError, KeyboardInterrupt) as e:
+        if isinstance(e, OSError):
+            # A failed checkpoint write leaves orbax futures whose error (reported here) asyncio
+            # would log again at exit.
+            import logging
 
-        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
-        return 2
-    except KeyboardInterrupt:
-        print(f"error: interrupted; {cfg.out} resumes from its last checkpoint when the same "
-              "command is run again", file=sys.stderr)
-        return 130
+            logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        return exit_status(e, f"train in {cfg.out}", f"interrupted; {cfg.out} resumes from its "
+                           "last checkpoint when the same command is run again",
+                           known=(DatasetError, locks.LockedError))
     last = result.eval_rows[-1] if result.eval_rows else {}
     print(f"{cfg.agent} on {cfg.env}: {result.steps} steps in {result.seconds:.0f} s; "
           f"logs in {result.out}"

@@ -40,7 +40,7 @@ from pathlib import Path
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, build, os_error, read_yaml, require_name
+from hr.config import ConfigError, build, exit_status, os_error, read_yaml, require_name
 
 ROOT = provenance.repo_root()
 
@@ -537,28 +537,22 @@ def main(argv=None) -> int:
     args = ap.parse_intermixed_args(argv)
     t0 = time.time()
     where = f"{args.notebook} ({args.preset})"
+    interrupted = f"{where} interrupted; its results folder is left as it was"
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel,
                   allow_slow=args.allow_slow)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
     except PapermillExecutionError as e:
         known = notebook_error(e)
         if known is None:
             raise
         message, code = known
         if code == 130:
-            message = f"{where} interrupted; its results folder is left as it was"
+            message = interrupted
         print(f"error: {message}", file=sys.stderr)
         return code
-    except KeyboardInterrupt:
-        print(f"error: {where} interrupted; its results folder is left as it was", file=sys.stderr)
-        return 130
-    except OSError as e:
-        print(f"error: {os_error(e, f'run {where}')}", file=sys.stderr)
-        return 2
+    except (ConfigError, OSError, KeyboardInterrupt) as e:
+        return exit_status(e, f"run {where}", interrupted)
     print(summary_line(args.notebook, out, time.time() - t0))
     return 0
 

@@ -815,7 +815,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, a folder of other settings, a
     read-only or full disk) ends as one line ``error: ...`` and exit status 2; Ctrl-C as one
     line and 130."""
-    from hr.config import os_error
+    from hr.config import exit_status
 
     args = _parser().parse_args(argv)
     out = args.out
@@ -828,16 +828,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             workers=args.workers, backend=args.backend, ray_address=args.ray_address,
             progress=not args.no_progress,
         )
-    except GenerationError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"error: {os_error(e, f'generate {args.task} in {args.out or out}')}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"error: interrupted; the complete shards in {out} are kept and the same command "
-              "makes the rest", file=sys.stderr)
-        return 130
+    except (GenerationError, OSError, KeyboardInterrupt) as e:
+        return exit_status(e, f"generate {args.task} in {out}", "interrupted; the complete shards "
+                           f"in {out} are kept and the same command makes the rest",
+                           known=(GenerationError,))
     print(summary_line(report))
     return 0
 

@@ -49,7 +49,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     import sys
 
     from hr import workbook
-    from hr.config import os_error, parse_override
+    from hr.config import exit_status, parse_override
 
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
     ap.add_argument("--notebook", action="append", default=None,
@@ -97,15 +97,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                            ray_address=cfg.ray_address, resources=cfg.resources(),
                            threads_per_run=cfg.threads_per_run, generate_workers=cfg.generate_workers,
                            max_runs=cfg.max_runs, archive=archive)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"error: {os_error(e, f'run the sweep in {root}')}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print(f"error: sweep interrupted; its unfinished runs resume from their last checkpoints "
-              f"in {root} next time", file=sys.stderr)
-        return 130
+    except (ConfigError, OSError, KeyboardInterrupt) as e:
+        return exit_status(e, f"run the sweep in {root}", "sweep interrupted; its unfinished runs "
+                           f"resume from their last checkpoints in {root} next time")
     print(report)
     return 1 if report.failed else 0
