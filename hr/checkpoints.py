@@ -108,6 +108,7 @@ class Manager:
                                                enable_async_checkpointing=False)
         self._mgr = ocp.CheckpointManager(self.directory, options=options,
                                           item_names=("agent", "loop"))
+        self._failed: set[int] = set()  # steps whose save failed (their folders are removed)
 
     def latest_step(self) -> int | None:
         self._mgr.reload()
@@ -126,8 +127,10 @@ class Manager:
                 ))
                 self._mgr.wait_until_finished()
             except Exception as e:
-                for tmp in self.directory.glob(f"{step}.orbax-checkpoint-tmp*"):
-                    shutil.rmtree(tmp, ignore_errors=True)
+                self._failed.add(step)
+                with contextlib.suppress(Exception):  # its writer threads may still be at work
+                    self._mgr.wait_until_finished()
+                self._remove_partial()
                 failure = write_failure(e, self.directory / str(step))
                 if failure is None:
                     raise
@@ -146,8 +149,19 @@ class Manager:
         return self._mgr.restore(step, args=ocp.args.Composite(
             agent=ocp.args.StandardRestore()))["agent"]
 
+    def _remove_partial(self) -> None:
+        for step in self._failed:
+            for tmp in self.directory.glob(f"{step}.orbax-checkpoint-tmp*"):
+                shutil.rmtree(tmp, ignore_errors=True)
+
     def close(self) -> None:
-        self._mgr.close()
+        with _held_stderr() as held:
+            try:
+                self._mgr.close()
+            finally:
+                # A failed save's threads are done now: what they wrote last goes too.
+                held.discard = bool(self._failed)
+                self._remove_partial()
 
 
 def same_state(a, b) -> bool:

@@ -26,6 +26,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 from test_sweep import toy_runs, toy_train  # noqa: E402
+from test_train import data_dir as data_dir  # noqa: E402 (a fixture)
 
 
 def tree(folder: Path) -> dict:
@@ -369,20 +370,10 @@ def test_workbook_with_a_read_only_results_folder_is_one_line(mount_tmpfs):
     assert tree(ro) == before
 
 
-@pytest.fixture(scope="module")
-def tiny_data(tmp_path_factory):
-    from hr.envs.generate import generate
-
-    out = tmp_path_factory.mktemp("pointmaze")
-    generate("pointmaze-medium", out, num_shards=1, episodes_per_shard=6, episode_length=101,
-             seed=0, progress=False)
-    return out
-
-
 @pytest.mark.slow
-def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mount_tmpfs, tiny_data):
+def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mount_tmpfs, data_dir):
     full = mount_tmpfs("full", size="64k")
-    res = run_cli("hr.train", "--env", ENV, "--data", str(tiny_data), "--agent", "nsacbc",
+    res = run_cli("hr.train", "--env", ENV, "--data", str(data_dir), "--agent", "nsacbc",
                   "--out", str(full / "t"), "steps=40", "batch_size=16", "log_interval=10",
                   "save_interval=20", "eval_interval=0", "progress=false")
     assert res.returncode == 2, res.stderr[-3000:]
