@@ -250,9 +250,23 @@ class VecEnv:
     def _call(self, cmd, per_slice_args):
         if self.workers == 0:
             return [getattr(self._local, cmd)(*per_slice_args[0])]
-        for conn, args in zip(self._conns, per_slice_args):
-            conn.send((cmd, args))
-        return [conn.recv() for conn in self._conns]
+        try:
+            for conn, args in zip(self._conns, per_slice_args):
+                conn.send((cmd, args))
+            return [conn.recv() for conn in self._conns]
+        except (BrokenPipeError, EOFError, ConnectionResetError):
+            raise RuntimeError(self._deaths()) from None
+
+    def _deaths(self) -> str:
+        """Which environment worker processes died, and how (a pipe error says neither)."""
+        from hr.locks import describe_exit
+
+        for proc in self._procs:
+            proc.join(timeout=1.0)
+        dead = [f"process {p.pid} by {describe_exit(p.exitcode)}" for p in self._procs
+                if p.exitcode is not None]
+        return ("an evaluation worker was killed (" + "; ".join(dead) + ")" if dead
+                else "an evaluation worker stopped answering")
 
     def reset(self, seeds, task_ids):
         outs = self._call("reset", [(seeds[lo:hi], task_ids[lo:hi]) for lo, hi in self._bounds])

@@ -30,7 +30,8 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["LOCK", "LockedError", "hold", "holder", "pid_alive", "process_start", "is_stale"]
+__all__ = ["LOCK", "LockedError", "hold", "holder", "pid_alive", "process_start", "is_stale",
+           "describe_exit"]
 
 LOCK = ".lock"
 
@@ -58,6 +59,19 @@ def pid_alive(pid: int) -> bool:
         return stat[stat.rindex(")") + 2:].split()[0] not in ("Z", "X")
     except (OSError, ValueError, IndexError):
         return True
+
+
+def describe_exit(code: int | None) -> str:
+    """How a child process ended, from its ``exitcode`` (:mod:`multiprocessing`): ``signal
+    SIGKILL`` for -9, ``exit status 3`` for 3."""
+    import signal
+
+    if code is None or code >= 0:
+        return f"exit status {code}"
+    try:
+        return f"signal {signal.Signals(-code).name}"
+    except ValueError:
+        return f"signal {-code}"
 
 
 def process_start(pid: int) -> int | None:

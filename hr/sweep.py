@@ -796,17 +796,6 @@ def _run_local(runs, root, run_fn, workers, env, on_result):
                                     traceback=traceback.format_exc()))
 
 
-def _signal_name(code: int | None) -> str:
-    import signal
-
-    if code is None or code >= 0:
-        return f"exit status {code}"
-    try:
-        return f"signal {signal.Signals(-code).name}"
-    except ValueError:
-        return f"signal {-code}"
-
-
 def _worker_death(pool, root, run: Run, error: BaseException) -> str:
     """What a run that a worker process did not return says: which worker died, of which
     signal (or exit status), and which run it was running (its run folder's lock names the
@@ -819,13 +808,13 @@ def _worker_death(pool, root, run: Run, error: BaseException) -> str:
     if holder.get("pid") in dead:
         pid = holder["pid"]
         return (f"worker process {pid} running run {run.id} was killed by "
-                f"{_signal_name(dead[pid])}; run the sweep again to resume it")
+                f"{locks.describe_exit(dead[pid])}; run the sweep again to resume it")
     killed = []
     for pid, code in sorted(dead.items()):
         ran = [d.name for d in Path(root).iterdir()
                if d.is_dir() and (locks.holder(d, LOCK) or {}).get("pid") == pid]
         killed.append(f"process {pid}" + (f" (run {ran[0]})" if ran else "")
-                      + f" by {_signal_name(code)}")
+                      + f" by {locks.describe_exit(code)}")
     return (f"stopped: the sweep's worker pool broke when a worker was killed ({'; '.join(killed)}); "
             "run the sweep again to resume it")
 

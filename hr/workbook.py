@@ -185,8 +185,13 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     check_keys(nb_path, params)
     require_name(params.get("preset"), "preset")  # a folder name: checked before any work
     if not allow_slow:
-        check_time(f"{notebook} --preset {preset}",
-                   *projected_training(notebook, preset, dict(overrides or {})))
+        try:
+            projection = projected_training(notebook, preset, dict(overrides or {}))
+        except (OSError, KeyError, ValueError, TypeError, ZeroDivisionError) as e:
+            if isinstance(e, ConfigError):
+                raise  # what the notebook itself would stop on
+            projection = (0, float("nan"), "")  # no measurement to project from: no check
+        check_time(f"{notebook} --preset {preset}", *projection)
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         channel = Path(tmp) / "progress.jsonl"

@@ -448,3 +448,21 @@ def test_the_paper_preset_without_a_gpu_says_how_long_and_asks_for_a_flag(tmp_pa
     assert not any(tmp_path.iterdir())
     # the ci preset is not slow: no projection stops it
     assert workbook.projected_training("toy_horizon", "ci", {})[0] == 6 * 400
+
+
+def test_a_killed_evaluation_worker_is_named_not_a_broken_pipe():
+    import numpy as np
+
+    from hr.evaluation import VecEnv
+
+    venv = VecEnv(ENV, num_envs=2, workers=1)
+    try:
+        venv.reset(np.array([0, 1]), np.array([1, 1]))  # it works before the kill
+        pid = venv._procs[0].pid
+        os.kill(pid, signal.SIGKILL)
+        venv._procs[0].join(timeout=30)
+        killed = rf"^an evaluation worker was killed \(process {pid} by signal SIGKILL\)$"
+        with pytest.raises(RuntimeError, match=killed):
+            venv.reset(np.array([0, 1]), np.array([1, 1]))
+    finally:
+        venv.close()
