@@ -550,9 +550,12 @@ def finished_dir(root: str | os.PathLike, run: Run, archive: str | os.PathLike |
         d = run_dir(archive, run)
         why = verify_run(d, run)
         if why is not None:
+            from hr.provenance import shown_path
+
+            shown = shown_path(d, root=Path.cwd())
             raise DamagedRunError(
-                f"archived run {run.id} ({run.label}) in {d} is damaged: {why}; restore it "
-                f"(git checkout -- {d}) or delete that folder to train the run again")
+                f"archived run {run.id} ({run.label}) in {shown} is damaged: {why}; restore it "
+                f"(git checkout -- {shown}) or delete that folder to train the run again")
         return d
     return None
 
