@@ -39,7 +39,7 @@ import numpy as np
 from hr import locks
 from hr.agents import AGENTS, agent_config, task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.config import ConfigError, build, parse_override, require, require_seed, to_dict
+from hr.config import ConfigError, build, exit_status, parse_override, read_yaml, require, require_seed, to_dict
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -126,7 +126,11 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
     ``agent_config:`` in the mapping, or as ``agent.key=value`` / bare ``key=value``
     overrides. Anything unknown or mistyped raises :class:`ConfigError` naming it."""
     values = dict(values or {})
-    agent_values = dict(values.pop("agent_config", None) or {})
+    agent_values = values.pop("agent_config", None) or {}
+    if not isinstance(agent_values, Mapping):
+        raise ConfigError(f"parameter 'agent_config' must be a mapping of agent setting: value, "
+                          f"got {agent_values!r}")
+    agent_values = dict(agent_values)
     train_fields = {f.name for f in dataclasses.fields(TrainConfig)}
     train_values = dict(values)
     pending = []
@@ -396,6 +400,22 @@ def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     if step == 1:
         return cfg.eval_from <= 1
     return step >= cfg.eval_from and step % cfg.eval_interval == 0
+
+
+def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1
+                 ) -> tuple[list[int], list[int]]:
+    """The steps of the rows a finished run's ``train.csv`` and ``eval.csv`` hold, from its
+    settings (what :func:`train` writes: every ``log_interval`` and the last step; the
+    evaluations of :func:`_is_eval_step`), so a finished run's logs can be checked."""
+    train_steps = list(range(log_interval, steps + 1, log_interval))
+    if not train_steps or train_steps[-1] != steps:
+        train_steps.append(steps)
+    if eval_interval <= 0:
+        return train_steps, []
+    first = max(eval_from, 2)
+    start = -(-first // eval_interval) * eval_interval
+    evals = ([1] if eval_from <= 1 else []) + list(range(start, steps + 1, eval_interval))
+    return train_steps, evals
 
 
 def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
@@ -684,36 +704,16 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _read_yaml_config(path: Path) -> dict:
-    import yaml
-
-    if not path.is_file():
-        raise ConfigError(f"config file {path} does not exist")
-    try:
-        values = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"{path}: cannot be read ({e})") from None
-    values = values or {}
-    if not isinstance(values, dict):
-        raise ConfigError(f"{path} must hold a mapping of setting: value")
-    return values
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, data, a held run folder)
     ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""
     from hr.data import DatasetError
 
-    args = _parser().parse_args(argv)
+    args = _parser().parse_intermixed_args(argv)
     values: dict = {}
     try:
         if args.config:
-            values = _read_yaml_config(Path(args.config))
+            values = read_yaml(args.config)
         for name in ("env", "data", "shards", "agent", "out"):
             if getattr(args, name) is not None:
                 values[name] = getattr(args, name)
@@ -727,12 +727,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except NonFiniteLossError as e:
         print(f"error: {e}", file=sys.stderr)
         return 3
-    except (ConfigError, DatasetError, locks.LockedError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"error: {e.filename or ''}: {e.strerror or e}".lstrip(": "), file=sys.stderr)
-        return 2
+    except (ConfigError, DatasetError, locks.LockedError, OSError, KeyboardInterrupt) as e:
+        if isinstance(e, OSError):
+            # A failed checkpoint write leaves orbax futures whose error (reported here) asyncio
+            # would log again at exit.
+            import logging
+
+            logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+        return exit_status(e, f"train in {cfg.out}", f"interrupted; {cfg.out} resumes from its "
+                           "last checkpoint when the same command is run again",
+                           known=(DatasetError, locks.LockedError))
     last = result.eval_rows[-1] if result.eval_rows else {}
     print(f"{cfg.agent} on {cfg.env}: {result.steps} steps in {result.seconds:.0f} s; "
           f"logs in {result.out}"

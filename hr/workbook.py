@@ -26,6 +26,7 @@ run that did not finish every part of its study (``require_complete=False``) is 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -37,11 +38,9 @@ import threading
 import time
 from pathlib import Path
 
-import yaml
-
+from hr import locks, provenance
 from hr import progress as hr_progress
-from hr import provenance
-from hr.config import ConfigError, build
+from hr.config import ConfigError, build, exit_status, os_error, read_yaml, require_name
 
 ROOT = provenance.repo_root()
 
@@ -52,8 +51,16 @@ EXECUTION_KEYS = frozenset({
     "backend", "workers", "threads_per_run", "generate_workers", "ray_address", "ray_resources",
     "eval_workers", "max_runs", "progress",
 })
-# Set by hr.workbook.run for the notebook's kernel: where ResultsWriter.commit says it wrote.
+# Set by hr.workbook.run for the notebook's kernel: where ResultsWriter says it writes (its
+# temporary folder, from the start) and where its commit put the results.
 RECEIPT_ENV = "HR_WORKBOOK_RECEIPT"
+# The errors a notebook raises for something the user did (a setting, a folder, the data, a
+# held run): the runner reports them as one line, not as papermill's traceback.
+USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "GenerationError",
+                         "LockedError", "OSError", "PermissionError"})
+# A run whose projected training time on this machine is longer than this needs --allow-slow
+# when no accelerator is visible.
+SLOW_S = 24 * 3600
 
 
 def preset_path(notebook: str, preset: str) -> Path:
@@ -61,13 +68,13 @@ def preset_path(notebook: str, preset: str) -> Path:
 
 
 def load_preset(notebook: str, preset: str) -> dict:
+    require_name(notebook, "notebook")
+    require_name(preset, "preset")
     path = preset_path(notebook, preset)
     if not path.exists():
         known = sorted(p.stem for p in path.parent.glob("*.yaml"))
         raise ConfigError(f"no preset '{preset}' for {notebook} (known: {', '.join(known)})")
-    values = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(values, dict):
-        raise ConfigError(f"{path} must hold a mapping of parameter: value")
+    values = read_yaml(path, what="parameter")
     values.setdefault("preset", preset)
     return values
 
@@ -158,51 +165,159 @@ class ProgressTail:
 
 
 def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
-        kernel: str | None = None, progress: bool = True) -> Path:
+        kernel: str | None = None, progress: bool = True, allow_slow: bool = False) -> Path:
     """Execute a notebook with a preset; returns its results folder (the preset's own, or the
     folder named for the overrides: see the module's docstring).
 
-    ``progress``: papermill's cell bar and the library's progress lines on stderr.
+    ``progress``: papermill's cell bar and the library's progress lines on stderr. A run that
+    fails or is interrupted removes the temporary folder its notebook was writing. A run that
+    would train for days on a machine without a GPU is refused (:func:`check_time`) unless
+    ``allow_slow``.
     """
     import papermill as pm
 
+    require_name(notebook, "notebook")
     nb_path = ROOT / "notebooks" / f"{notebook}.ipynb"
     if not nb_path.exists():
         raise ConfigError(f"no notebook {nb_path}")
     params = load_preset(notebook, preset)
     params.update(overrides or {})
     check_keys(nb_path, params)
+    require_name(params.get("preset"), "preset")  # a folder name: checked before any work
+    if not allow_slow:
+        try:
+            projection = projected_training(notebook, preset, dict(overrides or {}))
+        except (OSError, KeyError, ValueError, TypeError, ZeroDivisionError) as e:
+            if isinstance(e, ConfigError):
+                raise  # what the notebook itself would stop on
+            projection = (0, float("nan"), "")  # no measurement to project from: no check
+        check_time(f"{notebook} --preset {preset}", *projection)
     with tempfile.TemporaryDirectory() as tmp:
         executed = Path(tmp) / f"{notebook}.ipynb"
         channel = Path(tmp) / "progress.jsonl"
         receipt = Path(tmp) / "receipt.json"
         # The kernel inherits the environment: the library's loops write their progress to the
         # side channel instead of the notebook (with progress off, they write nowhere), and the
-        # notebook's ResultsWriter says in the receipt where it committed.
+        # notebook's ResultsWriter says in the receipt where it writes and where it committed.
         saved = {k: os.environ.get(k) for k in (hr_progress.ENV, RECEIPT_ENV)}
         os.environ[hr_progress.ENV] = str(channel) if progress else os.devnull
         os.environ[RECEIPT_ENV] = str(receipt)
         try:
-            if progress:
-                with ProgressTail(channel, f"{notebook} {params['preset']}"):
-                    pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                        progress_bar=True, cwd=str(ROOT / "notebooks"))
-            else:
+            tail = (ProgressTail(channel, f"{notebook} {params['preset']}") if progress
+                    else contextlib.nullcontext())
+            with tail:
                 pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                    progress_bar=False, cwd=str(ROOT / "notebooks"))
+                                    progress_bar=progress, cwd=str(ROOT / "notebooks"))
+        except BaseException:
+            _remove_unfinished(_read_receipt(receipt))
+            raise
         finally:
             for k, v in saved.items():
                 if v is None:
                     os.environ.pop(k, None)
                 else:
                     os.environ[k] = v
-        if not receipt.is_file():
+        final = _read_receipt(receipt).get("final")
+        if final is None:
             raise ConfigError(f"{nb_path.name} finished without committing its results")
         # The notebook moved its results into place as its last step; add the executed copy.
-        out_dir = Path(json.loads(receipt.read_text())["final"])
-        write_executed(executed, out_dir / f"{notebook}.ipynb", source=nb_path)
-        os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
+        out_dir = Path(final)
+        try:
+            write_executed(executed, out_dir / f"{notebook}.ipynb", source=nb_path)
+            os.replace(out_dir / f"{notebook}.ipynb.tmp", out_dir / f"{notebook}.ipynb")
+        except OSError as e:
+            raise os_error(e, f"write the executed notebook into {out_dir}") from None
     return out_dir
+
+
+def archived_cpu_rate() -> tuple[float, str]:
+    """Training steps per second of the sweep runs archived in ``results/runs`` (all trained
+    on CPU: their settings' steps over their wall times, evaluations included)."""
+    steps = seconds = 0.0
+    for done in (ROOT / "results" / "runs").glob("*/done.json"):
+        try:
+            run = json.loads((done.parent / "run.json").read_text())
+            record = json.loads(done.read_text())
+        except (OSError, ValueError):
+            continue
+        if run.get("device", {}).get("platform", "cpu") == "cpu" and record.get("wall_time_s"):
+            steps += float(run["train"]["steps"])
+            seconds += float(record["wall_time_s"])
+    return (steps / seconds if seconds else float("nan")), "the CPU runs archived in results/runs"
+
+
+def _toy_groups(values: dict) -> int:
+    from hr.studies import toy_horizon
+
+    cfg = build(toy_horizon.ToyStudyConfig, {**notebook_defaults("toy_horizon"), **values})
+    return len({r.group_key for r in toy_horizon.expand_runs(cfg)})
+
+
+def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int, float, str]:
+    """``(steps, steps per second, source)``: the gradient steps a run of ``notebook`` with
+    ``preset`` and ``overrides`` still has to train (toy_horizon: every group's; a sweep: its
+    unfinished runs'), and the rate this repository measured for that notebook on CPU (the
+    committed ``cpu`` results). Their ratio is a lower bound of the time on a CPU: the rate
+    is that of the cpu preset's networks, the paper's are larger."""
+    if notebook == "toy_horizon":
+        params = {**load_preset(notebook, preset), **overrides}
+        groups = _toy_groups(params)
+        source = ROOT / "results" / "toy_horizon" / "cpu" / "provenance.json"
+        prov = json.loads(source.read_text())
+        cpu_steps = _toy_groups(prov["parameters"]) * int(prov["parameters"]["steps"])
+        rate = cpu_steps / float(prov["training_wall_time_s"])
+        return groups * int(params["steps"]), rate, provenance.shown_path(source)
+    from hr.studies.cli import SWEEP_NOTEBOOKS, notebook_runs
+    from hr.sweep import run_status
+
+    if notebook not in SWEEP_NOTEBOOKS:
+        return 0, float("nan"), ""
+    cfg, runs = notebook_runs(notebook, preset, overrides)
+    root = resolve(cfg.runs_root)
+    archive = resolve(cfg.runs_archive) if cfg.runs_archive else None
+    steps = sum(int(r.train["steps"]) for r in runs if run_status(root, r, archive) != "finished")
+    return steps, *archived_cpu_rate()
+
+
+def accelerator() -> str | None:
+    """The JAX backend the notebook's kernel will get when it is not the CPU (``'gpu'``,
+    ``'tpu'``), else None; asked in a child process so that this one never claims the GPU."""
+    import subprocess
+
+    env = {**os.environ, "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
+    res = subprocess.run([sys.executable, "-c", "import jax; print(jax.default_backend())"],
+                         capture_output=True, text=True, env=env, check=False)
+    backend = (res.stdout.strip().splitlines() or ["cpu"])[-1]
+    return None if backend == "cpu" else backend
+
+
+def check_time(what: str, steps: int, rate: float, source: str) -> None:
+    """Refuse, before any work, ``what`` (e.g. ``toy_horizon --preset paper``) when its
+    ``steps`` at ``rate`` steps/s (measured on CPU, :func:`projected_training`) take more than
+    :data:`SLOW_S` and this machine has no accelerator; the message gives the projection and
+    the flag that starts it anyway."""
+    if not steps or not rate > 0 or steps / rate <= SLOW_S or accelerator() is not None:
+        return
+    raise ConfigError(
+        f"{what} trains {steps:,} steps; at the {rate:,.0f} steps/s measured on CPU ({source}) "
+        f"that is at least {hr_progress.format_seconds(steps / rate)} ({steps / rate / 86400:,.1f} "
+        "days), and this machine has no GPU (JAX backend cpu): run it on a GPU machine, or pass "
+        "--allow-slow to start it here anyway")
+
+
+def _read_receipt(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _remove_unfinished(receipt: dict) -> None:
+    """After a failed or interrupted notebook: remove the temporary folder its ResultsWriter
+    announced, unless it committed (the kernel is gone or going: nothing writes there)."""
+    tmp = receipt.get("tmp")
+    if tmp and not receipt.get("final") and Path(tmp).name.startswith(".tmp-"):
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def write_executed(executed: Path, final: Path, source: Path, root: Path | None = None) -> None:
@@ -311,20 +426,40 @@ class ResultsWriter:
     """Collects a notebook's outputs in a temporary folder, moved into place by ``commit``.
 
     ``parameters`` are the notebook's resolved settings: compared with the preset's own
-    (:func:`run_overrides`), they decide the folder, ``<preset>`` or ``<preset>+<hash>``."""
+    (:func:`run_overrides`), they decide the folder, ``<preset>`` or ``<preset>+<hash>``.
+
+    ``notebook`` and ``preset`` must be folder names (:func:`hr.config.require_name`): the
+    writer only ever creates, replaces or removes ``<root>/<notebook>/<folder>`` and its own
+    hidden ``.tmp-*`` / ``.old-*`` folders beside it. The temporary folder holds a lock
+    (:mod:`hr.locks`) naming its process; a later writer removes the ones of dead processes
+    (an interrupted run's), and puts back a previous result a dead process had moved aside."""
 
     def __init__(self, notebook: str, preset: str, parameters: dict | None = None,
                  root: str | Path = "results"):
-        self.notebook, self.preset = notebook, preset
+        self.notebook = require_name(notebook, "notebook")
+        self.preset = require_name(preset, "preset")
         self.root = root
         self.parameters = parameters or {}
         self.overrides = run_overrides(notebook, preset, self.parameters, self._complete(None))
         self.final = results_dir(notebook, results_folder_name(preset, self.overrides), root)
-        self.final.parent.mkdir(parents=True, exist_ok=True)
-        self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
+        self._lock = contextlib.ExitStack()
+        try:
+            self.final.parent.mkdir(parents=True, exist_ok=True)
+            remove_stale(self.final.parent)
+            self.dir = Path(tempfile.mkdtemp(prefix=f".tmp-{preset}-", dir=self.final.parent))
+            self._lock.enter_context(locks.hold(self.dir, f"writing the results of {notebook}"))
+        except OSError as e:
+            raise os_error(e, f"write results in {self.final.parent}") from None
+        self._announce({"tmp": str(self.dir)})
         self.t0 = time.time()
         # The code that runs is the code at the start: later commits must not be credited.
         self.commit_at_start = provenance.git_commit()
+
+    @staticmethod
+    def _announce(record: dict) -> None:
+        receipt = os.environ.get(RECEIPT_ENV)
+        if receipt:
+            Path(receipt).write_text(json.dumps(record))
 
     def path(self, name: str) -> Path:
         return self.dir / name
@@ -347,47 +482,109 @@ class ResultsWriter:
                                        self._complete(complete))
         self.final = results_dir(self.notebook, results_folder_name(self.preset, self.overrides),
                                  self.root)
-        prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
-        prov.update(self.commit_at_start)
-        prov["overrides"] = _plain(self.overrides)
-        (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
-        old = None
-        if self.final.exists():
-            old = self.final.with_name(f".old-{self.preset}-{os.getpid()}")
-            os.replace(self.final, old)
-        os.replace(self.dir, self.final)
+        # Only ever the one folder this run owns, beside its temporary folder.
+        if self.final.parent != self.dir.parent:
+            raise ConfigError(f"results folder {self.final} is not beside {self.dir}")
+        try:
+            prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
+            prov.update(self.commit_at_start)
+            prov["overrides"] = _plain(self.overrides)
+            (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
+            self._lock.close()  # the lock file is not part of the results
+            old = None
+            if self.final.exists():
+                old = self.final.with_name(f".old-{self.final.name}-{os.getpid()}")
+                os.replace(self.final, old)
+            os.replace(self.dir, self.final)
+        except OSError as e:
+            raise os_error(e, f"write results in {self.final.parent}") from None
         if old is not None:
             # Keep the executed notebook of the previous run only until the runner writes the new one.
             shutil.rmtree(old, ignore_errors=True)
-        receipt = os.environ.get(RECEIPT_ENV)
-        if receipt:
-            Path(receipt).write_text(json.dumps({"final": str(self.final)}))
+        self._announce({"tmp": str(self.dir), "final": str(self.final)})
         return self.final
 
     def abort(self) -> None:
+        self._lock.close()
         shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def remove_stale(folder: Path) -> list[Path]:
+    """Remove what dead writers left in a notebook's results folder ``folder``: ``.tmp-*``
+    folders whose lock names a process that is gone, and ``.old-<name>-<pid>`` copies of a
+    dead process, which are
+    put back as ``<name>`` when that folder is missing (the process died between its two
+    renames). Returns the folders removed or put back."""
+    done = []
+    for d in sorted(folder.glob(".tmp-*")):
+        info = locks.holder(d)
+        # Without a lock (a writer of an earlier version, or one between making the folder and
+        # locking it) nothing tells whether its process lives: it is left alone.
+        if info is not None and locks.is_stale(info):
+            shutil.rmtree(d, ignore_errors=True)
+            done.append(d)
+    for d in sorted(folder.glob(".old-*-*")):
+        name, _, pid = d.name[len(".old-"):].rpartition("-")
+        if not pid.isdigit() or locks.pid_alive(int(pid)) or not name:
+            continue
+        if not (folder / name).exists():
+            os.replace(d, folder / name)
+        else:
+            shutil.rmtree(d, ignore_errors=True)
+        done.append(d)
+    return done
 
 
 def asdict(cfg) -> dict:
     return dataclasses.asdict(cfg)
 
 
+def notebook_error(e) -> tuple[str, int] | None:
+    """``(message, exit status)`` for a papermill execution error that the user caused (a
+    :data:`USER_ERRORS` exception raised in the notebook: status 2) or an interrupt (130);
+    None for anything else (a bug: papermill's traceback says where)."""
+    ename, evalue = getattr(e, "ename", None), getattr(e, "evalue", "")
+    if ename == "KeyboardInterrupt":
+        return "interrupted", 130
+    if ename in USER_ERRORS:
+        return evalue, 2
+    return None
+
+
 def main(argv=None) -> int:
+    """The command line. Every error a user can cause (a setting, a preset, a folder, the
+    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C as
+    one line and exit status 130, with the temporary results folder removed."""
+    from papermill.exceptions import PapermillExecutionError
+
     from hr.config import parse_override
 
     ap = argparse.ArgumentParser(prog="python -m hr.workbook", description=__doc__.split("\n")[0])
     ap.add_argument("notebook", help="notebook name in notebooks/ (e.g. toy_horizon)")
     ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
     ap.add_argument("--kernel", default=None, help="Jupyter kernel (default: the notebook's)")
+    ap.add_argument("--allow-slow", action="store_true",
+                    help="start a run projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
     args = ap.parse_intermixed_args(argv)
     t0 = time.time()
+    where = f"{args.notebook} ({args.preset})"
+    interrupted = f"{where} interrupted; its results folder is left as it was"
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
-        out = run(args.notebook, args.preset, overrides, kernel=args.kernel)
-    except ConfigError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+        out = run(args.notebook, args.preset, overrides, kernel=args.kernel,
+                  allow_slow=args.allow_slow)
+    except PapermillExecutionError as e:
+        known = notebook_error(e)
+        if known is None:
+            raise
+        message, code = known
+        if code == 130:
+            message = interrupted
+        print(f"error: {message}", file=sys.stderr)
+        return code
+    except (ConfigError, OSError, KeyboardInterrupt) as e:
+        return exit_status(e, f"run {where}", interrupted)
     print(summary_line(args.notebook, out, time.time() - t0))
     return 0
 
