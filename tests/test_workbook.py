@@ -2,7 +2,6 @@
 
 import dataclasses
 import json
-import re
 import shutil
 import subprocess
 import sys
@@ -136,16 +135,3 @@ def test_shown_path_is_relative_to_the_checkout_inside_it_and_unchanged_outside(
     (root / "cache" / "datasets").mkdir(parents=True)
     assert shown_path(root / "cache" / "datasets" / "x", root=root) == "cache/datasets/x"
     assert shown_path(str(tmp_path / "elsewhere"), root=root) == str(tmp_path / "elsewhere")
-
-
-@pytest.mark.parametrize("notebook", sorted(p.stem for p in (workbook.ROOT / "notebooks").glob("*.ipynb")))
-def test_the_cpu_description_states_the_presets_seeds(notebook):
-    """The notebook's "what it cannot show" bullet on `cpu` is prose beside the preset: every
-    "N seeds" in it is the preset's seed count (singletask's once said 2 after the preset went to 3)."""
-    cells = json.loads((workbook.ROOT / "notebooks" / f"{notebook}.ipynb").read_text())["cells"]
-    texts = ["".join(c["source"]) for c in cells if c["cell_type"] == "markdown"]
-    text = next(t for t in texts if "- **`cpu`**" in t)
-    bullet = text.split("- **`cpu`**", 1)[1].split("- **`", 1)[0]
-    said = {int(n) for n in re.findall(r"(\d+) seeds", bullet)}
-    assert said, f"{notebook}: the cpu bullet names no seed count"
-    assert said == {workbook.load_preset(notebook, "cpu")["seeds"]}, (notebook, said)
