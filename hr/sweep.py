@@ -790,21 +790,41 @@ def _run_local(runs, root, run_fn, workers, env, on_result):
     with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx,
                              initializer=_init_worker, initargs=(dict(env), os.getpid())) as pool:
         futures = {pool.submit(execute_run, r, str(root), run_fn): r for r in runs}
+        deaths = None
         for f in as_completed(futures):
             r = futures[f]
             try:
                 on_result(f.result())
             except Exception as e:  # noqa: BLE001 - a worker died (killed, out of memory)
-                on_result(RunResult(r.id, r.label, "failed", error=_worker_death(pool, root, r, e),
+                deaths = deaths if deaths is not None else _pool_deaths(pool)
+                on_result(RunResult(r.id, r.label, "failed", error=_worker_death(deaths, root, r, e),
                                     traceback=traceback.format_exc()))
 
 
-def _worker_death(pool, root, run: Run, error: BaseException) -> str:
-    """What a run that a worker process did not return says: which worker died, of which
-    signal (or exit status), and which run it was running (its run folder's lock names the
-    worker's process id). The other runs of a pool that broke are named as stopped by it."""
-    dead = {pid: p.exitcode for pid, p in (getattr(pool, "_processes", None) or {}).items()
-            if p.exitcode not in (None, 0)}
+def _pool_deaths(pool, wait: float = 10.0) -> dict[int, int]:
+    """``{pid: exitcode}`` of the workers of a broken pool that were killed: the pool learns
+    of a death from the process's pipe, a moment before its exit status can be read, and then
+    stops the other workers (SIGTERM), so this waits up to ``wait`` seconds for every worker's
+    exit status; those the pool stopped are left out when another death explains the break."""
+    import signal
+
+    procs = dict(getattr(pool, "_processes", None) or {})
+    deadline = time.monotonic() + wait
+    while True:
+        for p in procs.values():
+            p.join(timeout=0.05)
+        if all(p.exitcode is not None for p in procs.values()) or time.monotonic() > deadline:
+            break
+    dead = {pid: p.exitcode for pid, p in procs.items() if p.exitcode not in (None, 0)}
+    killed = {pid: code for pid, code in dead.items() if code != -signal.SIGTERM}
+    return killed or dead
+
+
+def _worker_death(dead: Mapping[int, int], root, run: Run, error: BaseException) -> str:
+    """What a run that a worker process did not return says: which worker died (``dead``:
+    :func:`_pool_deaths`), of which signal (or exit status), and which run it was running (its
+    run folder's lock names the worker's process id). The other runs of a pool that broke are
+    named as stopped by it."""
     if not dead:
         return f"worker died: {type(error).__name__}: {error}"
     holder = locks.holder(run_dir(root, run), LOCK) or {}
