@@ -4,7 +4,8 @@ A sweep study's ``provenance.json`` lists its runs (``run_ids``); each archived 
 ``done.json`` has its wall time, one run on one core (runs go two at a time on the 2 cores), so
 the sum over a study's runs is its cost in core-hours. Runs shared with a study listed earlier
 (the ablations reuse ``data_scaling``'s 0.1M runs) are counted once, where first listed. The
-toy study records its training's wall time on 2 cores (``training_wall_time_s``).
+toy study records the sum of its training groups' wall times (``training_wall_time_s``, one group
+on one core, two at a time).
 
     python -m hr.costs            # the markdown table, as the README shows it
 """
@@ -45,9 +46,9 @@ def study_costs(results: Path | None = None, preset: str = "cpu",
             seen.update(ids)
             out.append(StudyCost(nb, len(ids), len(new), seconds / 3600, "sum of the runs' wall times"))
         else:
-            seconds = 2 * float(prov["training_wall_time_s"])
+            seconds = float(prov["training_wall_time_s"])
             out.append(StudyCost(nb, int(prov["groups"]), int(prov["groups"]), seconds / 3600,
-                                 "2 cores x the training's wall time"))
+                                 "sum of the training groups' wall times"))
     return out
 
 

@@ -40,13 +40,13 @@ def _quoted(text: str) -> set[str]:
 
 def _computed(notebook: str) -> set[str]:
     """Every number of the study's committed tables and CSVs as a finding may quote it: as
-    written, and rounded to 1, 2 or 3 decimals, as a fraction or in percent."""
+    written, rounded to 1, 2 or 3 decimals or 3 significant digits, as a fraction or in percent."""
     out = set()
     for path in (ROOT / "results" / notebook / "cpu").glob("*"):
         if path.suffix in (".md", ".csv"):
             for token in re.findall(r"-?\d+\.\d+(?:e-?\d+)?", path.read_text()):
                 x = float(token)
-                out |= {token, f"{x:.1f}", f"{x:.2f}", f"{x:.3f}", f"{100 * x:.1f}"}
+                out |= {token, f"{x:.1f}", f"{x:.2f}", f"{x:.3f}", f"{x:.3g}", f"{100 * x:.1f}"}
     return out
 
 
