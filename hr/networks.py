@@ -323,13 +323,17 @@ def length_normalize(z: jnp.ndarray) -> jnp.ndarray:
 
 
 class LogParam(nn.Module):
-    """A positive scalar ``exp(log_value)`` (SAC's entropy coefficient ``lambda``)."""
+    """A positive scalar ``exp(log_value)`` (SAC's entropy coefficient ``lambda``). Its
+    parameter is a strongly typed float32: a weakly typed one (what ``jnp.log`` of a Python
+    float gives) comes out of the first update strongly typed, and the jitted training chunk
+    then compiled again for the new input type."""
 
     init_value: float = 1.0
 
     @nn.compact
     def __call__(self):
-        log_value = self.param("log_value", lambda _: jnp.full((), jnp.log(self.init_value)))
+        log_value = self.param("log_value",
+                               lambda _: jnp.full((), jnp.log(self.init_value), dtype=jnp.float32))
         return jnp.exp(log_value)
 
 

@@ -58,9 +58,26 @@ def act(agent, obs, goals, key, temperature):
     return agent.sample_actions(obs, goals, key, temperature=temperature)
 
 
+def weak_leaves(agent):
+    """Paths of the weakly typed leaves of an agent's state (a weak leaf becomes strong in the
+    first update, and the jitted chunk then compiles again for the new input type)."""
+    return [jax.tree_util.keystr(path) for path, x in jax.tree_util.tree_leaves_with_path(agent.state())
+            if getattr(x, "weak_type", False)]
+
+
+def test_sacbc_chunk_compiles_once(dataset):
+    """SAC+BC's entropy coefficient once started weakly typed: its chunk compiled three times."""
+    agent, sample, _ = make_agent("sacbc", dataset)
+    chunk = make_chunk(sample)
+    for start in (0, 2, 4):
+        agent, _, _, _ = chunk(agent, dataset, jax.random.PRNGKey(1), jnp.int32(start), jnp.int32(2))
+    assert chunk._cache_size() == 1
+
+
 @pytest.mark.parametrize("name", OFFLINE_AGENTS)
 def test_agent_trains_acts_and_restores(name, dataset, tmp_path):
     agent, sample, batch = make_agent(name, dataset)
+    assert not weak_leaves(agent), weak_leaves(agent)
     chunk = make_chunk(sample)
     agent, info, bad_step, _ = chunk(agent, dataset, jax.random.PRNGKey(1), jnp.int32(0),
                                      jnp.int32(20))
