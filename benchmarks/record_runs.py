@@ -1,35 +1,134 @@
-"""Summarise finished training runs (``hr.train`` output folders) into
-``results/benchmarks/<name>.{json,md}``: the command's settings, the evaluation curve, the
-final losses and the wall time.
+"""Summarise training runs (``hr.train`` output folders, finished or still going) into
+``results/benchmarks/<name>.{json,md}``: the command's settings, the evaluation curve, whether
+the curve has levelled off (:func:`levelling`, the criterion in :data:`LEVELLING`), the
+training rate, the final losses and the wall time.
 
     python benchmarks/record_runs.py cpu_runs cache/runs/cube-single-sharsa cache/runs/cube-single-sacbc
+    python benchmarks/record_runs.py data_scaling_budget results/runs/<id> ... \
+        --note-file benchmarks/data_scaling_budget_note.md --load-log cache/load.log
+
+``--load-log``: lines ``<unix time> <1-min> <5-min> <15-min load average>`` sampled while the
+runs trained (e.g. ``while true; do echo "$(date +%s) $(cut -d' ' -f1-3 /proc/loadavg)";
+sleep 60; done >> cache/load.log``); each run's row then gives the mean 1-minute load over its
+wall time, so that a rate measured beside other jobs says so.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import datetime as _dt
 import json
+import math
+import statistics
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
+# 95% two-sided normal quantile.
+Z95 = 1.96
 
-def summarise(folder: Path) -> dict:
+LEVELLING = (
+    "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
+    "when (a) the evaluations of its last third (steps >= 2/3 of its last evaluated step; at "
+    "least two evaluations) agree within their binomial 95% error, every pair differing by at "
+    "most 1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
+    "evaluation, and (b) it is not still climbing: the last third's pooled success is at most "
+    "1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) above the middle third's (evaluations at steps in "
+    "[1/3, 2/3) of the last step; pooled p, N the episodes of each third). A curve at 0 "
+    "throughout its last third is reported as 'flat at 0' (it never started), not as levelled; "
+    "one with fewer than two evaluations in its last third, or none in its middle third, is "
+    "'too short'.")
+
+
+def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
+    """Whether a learning curve has levelled off, by :data:`LEVELLING`. ``curve``: (step,
+    success in [0, 1]) per evaluation; ``episodes``: the episodes of one evaluation. Returns the
+    verdict (``levelled``, ``still climbing``, ``spread beyond binomial error``, ``flat at 0``,
+    ``too short``) and the numbers it was judged from."""
+    curve = sorted((int(s), float(v)) for s, v in curve)
+    if not curve:
+        return {"verdict": "too short"}
+    end = curve[-1][0]
+    last = [v for s, v in curve if 3 * s >= 2 * end]
+    mid = [v for s, v in curve if 3 * s >= end and 3 * s < 2 * end]
+    out = {"last_third_steps": [s for s, _ in curve if 3 * s >= 2 * end],
+           "middle_third_steps": [s for s, _ in curve if end <= 3 * s < 2 * end]}
+    if len(last) < 2 or not mid:
+        return {**out, "verdict": "too short"}
+    p = sum(last) / len(last)
+    spread = max(last) - min(last)
+    allowed_spread = Z95 * math.sqrt(2 * p * (1 - p) / episodes)
+    p_mid = sum(mid) / len(mid)
+    n_last, n_mid = episodes * len(last), episodes * len(mid)
+    pooled = (p * n_last + p_mid * n_mid) / (n_last + n_mid)
+    allowed_climb = Z95 * math.sqrt(pooled * (1 - pooled) * (1 / n_last + 1 / n_mid))
+    out.update(last_third_mean=p, spread=spread, allowed_spread=allowed_spread,
+               middle_third_mean=p_mid, climb=p - p_mid, allowed_climb=allowed_climb)
+    if max(last) == 0:
+        verdict = "flat at 0"
+    elif p - p_mid > allowed_climb:
+        verdict = "still climbing"
+    elif spread > allowed_spread:
+        verdict = "spread beyond binomial error"
+    else:
+        verdict = "levelled"
+    return {**out, "verdict": verdict}
+
+
+def training_rate(train: list[dict], eval_steps: list[int]) -> float | None:
+    """Median steps/s of the logged training intervals that hold no evaluation, no checkpoint
+    restore and no compilation: the first interval of each session (elapsed time restarts at a
+    resume) and an interval that starts at an evaluated step (the evaluation runs after that
+    step's log row) are left out. None when no interval is left."""
+    rates, prev = [], None
+    for row in train:
+        step, elapsed = int(float(row["step"])), float(row["time/elapsed_s"])
+        if prev is not None and elapsed > prev[1] and prev[0] not in eval_steps:
+            rates.append(float(row["time/steps_per_s"]))
+        prev = (step, elapsed)
+    return statistics.median(rates) if rates else None
+
+
+def _load_during(load_log: Path | None, start: str | None, end: str | None) -> float | None:
+    """Mean 1-minute load average of ``load_log`` between two ISO times (end: now)."""
+    if load_log is None or start is None:
+        return None
+    t0 = _dt.datetime.fromisoformat(start).timestamp()
+    t1 = _dt.datetime.fromisoformat(end).timestamp() if end else _dt.datetime.now(_dt.UTC).timestamp()
+    loads = [float(f[1]) for f in (line.split() for line in load_log.read_text().splitlines())
+             if len(f) >= 2 and t0 <= float(f[0]) <= t1]
+    return sum(loads) / len(loads) if loads else None
+
+
+def summarise(folder: Path, load_log: Path | None = None) -> dict:
     cfg = json.loads((folder / "config.json").read_text())
     train = list(csv.DictReader((folder / "train.csv").open()))
-    evals = list(csv.DictReader((folder / "eval.csv").open()))
+    evals = list(csv.DictReader((folder / "eval.csv").open())) if (folder / "eval.csv").is_file() else []
     last = train[-1]
     done = folder / "done.json"
     run = folder / "run.json"  # a sweep run (hr.sweep) also names its variant
+    prov = folder / "provenance.json"  # a finished sweep run's start and end
+    prov = json.loads(prov.read_text()) if prov.is_file() else {}
+    eval_rows = [{k: float(v) for k, v in r.items()} for r in evals]
+    goals = sum(k.startswith("eval/task") for k in (evals[0] if evals else {}))
+    episodes = int(cfg["train"]["eval_episodes"]) * max(goals, 1)
+    start = prov.get("started_at")
+    if start is None and (folder / "config.json").is_file():  # still going: the folder's start
+        start = _dt.datetime.fromtimestamp((folder / "config.json").stat().st_mtime, _dt.UTC).isoformat()
     return {
         "variant": json.loads(run.read_text()).get("variant") if run.is_file() else None,
+        "finished": done.is_file(),
         "wall_time_s": json.loads(done.read_text())["wall_time_s"] if done.is_file() else None,
         "folder": str(folder),
         "config": cfg,
-        "eval": [{k: float(v) for k, v in r.items()} for r in evals],
+        "eval": eval_rows,
+        "episodes_per_evaluation": episodes,
+        "levelling": levelling([(r["step"], r["eval/overall_success"]) for r in eval_rows], episodes),
+        "training_steps_per_s": training_rate(train, [int(r["step"]) for r in eval_rows]),
+        "mean_load": _load_during(load_log, start, prov.get("finished_at")),
         "final_losses": {k: float(v) for k, v in last.items() if "loss" in k},
         "elapsed_s": float(last["time/elapsed_s"]),
         "steps": int(last["step"]),
@@ -38,21 +137,30 @@ def summarise(folder: Path) -> dict:
 
 def summary_table(runs: list[dict]) -> list[str]:
     """One row per run: agent (and the sweep's variant label, if any), task, seed, network,
-    overall success (%) at each evaluation and the mean of the last three, evaluation time and
-    the run's wall time."""
+    batch, overall success (%) at each evaluation and the mean of the last three, the levelling
+    verdict, the training rate (and the mean load while it ran, when known), evaluation time
+    and the run's wall time (of this session, for a run still going)."""
     steps = sorted({int(e["step"]) for r in runs for e in r["eval"]})
-    lines = ["| agent | task | seed | network | " + " | ".join(f"success @ {s:,}" for s in steps)
-             + " | mean of last 3 | evaluation (min) | wall (min) |",
-             "| --- | --- | ---: | --- |" + " ---: |" * (len(steps) + 3)]
+    lines = ["| agent | task | seed | network | batch | " + " | ".join(f"success @ {s:,}" for s in steps)
+             + " | mean of last 3 | levelled off? | training steps/s | mean load | evaluation (min) "
+             "| wall (min) |",
+             "| --- | --- | ---: | --- | ---: |" + " ---: |" * (len(steps) + 1) + " --- |" + " ---: |" * 4]
     for r in runs:
         t, a = r["config"]["train"], r["config"]["agent"]
         at = {int(e["step"]): 100 * e["eval/overall_success"] for e in r["eval"]}
         last = [at[s] for s in sorted(at)[-3:]]
         wall = r["wall_time_s"] if r["wall_time_s"] is not None else r["elapsed_s"]
         agent = f"{t['agent']} ({r['variant']})" if r.get("variant") else t["agent"]
+        rate, load = r.get("training_steps_per_s"), r.get("mean_load")
+        verdict = r["levelling"]["verdict"] if "levelling" in r else ""
+        if r.get("finished") is False:
+            verdict += f" (running, at step {r['steps']:,})"
         lines.append(f"| {agent} | {t['env']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
+                     f"{t['batch_size']} | "
                      + " | ".join(f"{at[s]:.1f}" if s in at else "" for s in steps)
-                     + f" | {sum(last) / len(last):.1f} | "
+                     + f" | {sum(last) / len(last):.1f} | {verdict} | "
+                     + (f"{rate:.1f}" if rate is not None else "") + " | "
+                     + (f"{load:.1f}" if load is not None else "") + " | "
                      f"{sum(e.get('time/eval_s', 0) for e in r['eval']) / 60:.1f} | {wall / 60:.1f} |")
     return lines + [""]
 
@@ -62,13 +170,19 @@ def main(argv=None):
     p.add_argument("name")
     p.add_argument("folders", nargs="+")
     p.add_argument("--note", default="", help="a paragraph put under the title")
+    p.add_argument("--note-file", default=None, help="a Markdown file put under the title (after --note)")
+    p.add_argument("--load-log", default=None, help="load averages sampled while the runs trained")
+    p.add_argument("--title", default="Training runs")
     args = p.parse_args(argv)
-    runs = [summarise(Path(f)) for f in args.folders]
-    lines = ["# Training runs", ""] + ([args.note, ""] if args.note else []) + summary_table(runs)
-    for r in runs:
+    load_log = Path(args.load_log) if args.load_log else None
+    runs = [summarise(Path(f), load_log) for f in args.folders]
+    note = "\n\n".join(x for x in (args.note, Path(args.note_file).read_text().strip() if args.note_file else "")
+                        if x)
+    lines = [f"# {args.title}", ""] + ([note, ""] if note else []) + summary_table(runs) + [LEVELLING, ""]
+    for r in (r for r in runs if r["eval"]):
         t, a = r["config"]["train"], r["config"]["agent"]
         lines += [
-            f"## {t['agent']} on {t['env']}",
+            f"## {t['agent']}{f' ({v})' if (v := r.get('variant')) else ''} on {t['env']}",
             "",
             f"Data `{t['data']}` ({t['shards'] or 'all'} shard(s)), {t['steps']} steps, batch "
             f"{t['batch_size']}, networks {a['actor_hidden']} / {a['value_hidden']}, "
@@ -84,7 +198,7 @@ def main(argv=None):
                          + " | ".join(f"{v:.2f}" for k, v in e.items() if k.startswith("eval/"))
                          + " |")
         lines.append("")
-    _record.write(args.name, {"runs": runs, "note": args.note}, "\n".join(lines))
+    _record.write(args.name, {"runs": runs, "note": note, "levelling_criterion": LEVELLING}, "\n".join(lines))
 
 
 if __name__ == "__main__":

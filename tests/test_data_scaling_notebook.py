@@ -30,7 +30,7 @@ def test_cpu_preset_is_the_notebook_default():
     assert build(DataScalingConfig, {k: eval(v) for k, v in defaults.items()}) == DataScalingConfig()
 
 
-@pytest.mark.parametrize("preset", ["ci", "cpu", "paper"])
+@pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -49,6 +49,22 @@ def test_cpu_preset_is_a_real_small_grid():
     assert {(r.train["eval_episodes"], r.train["eval_from"], r.train["eval_interval"], r.train["steps"])
             for r in runs} == {(15, 10_000, 10_000, 30_000)}
     assert cfg.early_step == 10_000
+
+
+def test_calibration_preset_trains_long_on_the_cpu_presets_data():
+    """Issue #32's calibration: seed-0 SHARSA and SAC+BC on the cpu preset's 0.1M shard, each
+    setting over a budget 4x the cpu preset's, the committed [256]x4 / batch 256 among them."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration"))
+    cpu = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
+    runs = data_scaling.study_runs(cfg)
+    cpu_data = {r.data for r in data_scaling.study_runs(cpu) if r.num_shards == 1}
+    assert {r.data for r in runs} == cpu_data and {r.num_shards for r in runs} == {1}
+    assert {r.agent for r in runs} == {"sharsa", "sacbc"} and {r.seed for r in runs} == {0}
+    assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["eval_episodes"])
+            for r in runs} == {(120_000, 20_000, 20_000, 15)}
+    assert {(r.variant, r.train["batch_size"], len(r.agent_config["value_hidden"])) for r in runs} >= {
+        ("[256]x4 batch 256", 256, 4), ("[256]x4 batch 64", 64, 4), ("[256]x2 batch 256", 256, 2)}
+    assert cfg.workers == 1
 
 
 def test_paper_preset_is_the_papers_grid():

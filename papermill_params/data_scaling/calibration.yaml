@@ -1,0 +1,48 @@
+# Calibration of data_scaling's cpu study (issue #32, step 1): seed-0 learning curves of SHARSA
+# and SAC+BC long enough to see where success levels off, for cheaper settings against the
+# committed [256]x4 / batch 256. Not a notebook preset for drawing: its runs are read by
+# benchmarks/record_runs.py into results/benchmarks/data_scaling_calibration_curves.{md,json},
+# which states the levelling criterion and says, per run, whether it levelled off.
+#
+#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset calibration [--max-runs N]
+#   python -m hr.sweep --notebook data_scaling --preset calibration --status
+#
+# runs the variants below in order (each variant: SHARSA then SAC+BC), one at a time
+# (workers 1), archiving each finished run in results/runs/; a run stopped midway resumes from
+# its last checkpoint (every 10K steps) on the same machine.
+# Settings: puzzle-3x3, one shard of 100 play episodes (0.1M transitions, data seed 0: the
+# shard of the cpu preset), seed 0, the paper's puzzle settings per method, 120K steps,
+# evaluations every 20K steps from 20K (6 rounds of 15 episodes per goal, 75 episodes), so the
+# last third (80K, 100K, 120K) is three rounds. The budget of the committed preset, 30K steps,
+# left every method mid-climb.
+# Order: the cheap settings first (compared with the committed runs' 10K/20K/30K curves, same
+# data and seed), then [256]x4 / batch 256 itself over the long budget. The largest dataset
+# (sizes: [10], 1M transitions, ~70 core-minutes to generate) comes once a setting is chosen:
+#   python -m hr.sweep --notebook data_scaling --preset calibration sizes=[10] --max-runs 2
+# (with the chosen variant first, or `variants=...` on the command line).
+preset: calibration
+tasks: [puzzle-3x3]
+methods: [sharsa, sacbc]
+easy_tasks: []
+sizes: [1]
+seeds: 1
+steps: 120000
+eval_interval: 20000
+early_step: 20000
+eval_episodes: 15
+last_k: 3
+batch_size: 256
+hidden: [256, 256, 256, 256]
+train_overrides: {eval_from: 20000, save_interval: 10000}
+variants:
+  "[256]x4 batch 64": {train: {batch_size: 64}}
+  "[256]x2 batch 256": {agent: {actor_hidden: [256, 256], value_hidden: [256, 256]}}
+  "[256]x4 batch 256": {}
+episodes_per_shard: 100
+episode_length: 1001
+data_seed: 0
+backend: local
+workers: 1
+threads_per_run: 1
+generate_workers: 1
+eval_workers: 1
