@@ -47,14 +47,19 @@ def _setting(run) -> str:
 
 
 def settings(notebooks, preset):
-    """``{label: run}``: one run (seed 0) per distinct setting of the notebooks' presets."""
-    out, seen = {}, set()
+    """``{label: run}``: one run (seed 0) per distinct setting of the notebooks' presets, labelled
+    by its variant (or agent); a variant that several agents run is labelled ``variant agent``."""
+    runs, seen = [], set()
     for nb in notebooks:
         for r in notebook_runs(nb, preset)[1]:
             if r.seed == 0 and _setting(r) not in seen:
                 seen.add(_setting(r))
-                out[r.variant or r.agent] = r
-    return out
+                runs.append(r)
+    agents = {}
+    for r in runs:
+        agents.setdefault(r.variant, set()).add(r.agent)
+    return {(f"{r.variant} {r.agent}" if r.variant and len(agents[r.variant]) > 1 else r.variant or r.agent): r
+            for r in runs}
 
 
 class Timed:

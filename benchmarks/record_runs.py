@@ -4,8 +4,14 @@ the curve has levelled off (:func:`levelling`, the criterion in :data:`LEVELLING
 training rate, the final losses and the wall time.
 
     python benchmarks/record_runs.py cpu_runs cache/runs/cube-single-sharsa cache/runs/cube-single-sacbc
-    python benchmarks/record_runs.py data_scaling_budget results/runs/<id> ... \
+    python benchmarks/record_runs.py data_scaling_budget results/runs/<id> \\
+        --runs-of data_scaling:calibration \\
         --note-file benchmarks/data_scaling_budget_note.md --load-log cache/load.log
+
+``--runs-of NOTEBOOK:PRESET`` adds the runs of a sweep notebook's preset (``python -m hr.sweep
+--notebook NOTEBOOK --preset PRESET``) in the sweep's order: each finished one from
+``cache/runs`` or the archive ``results/runs``, each started one from ``cache/runs`` (its
+curve so far), none not yet started.
 
 ``--load-log``: lines ``<unix time> <1-min> <5-min> <15-min load average>`` sampled while the
 runs trained (e.g. ``while true; do echo "$(date +%s) $(cut -d' ' -f1-3 /proc/loadavg)";
@@ -158,24 +164,47 @@ def summary_table(runs: list[dict]) -> list[str]:
         lines.append(f"| {agent} | {t['env']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
                      f"{t['batch_size']} | "
                      + " | ".join(f"{at[s]:.1f}" if s in at else "" for s in steps)
-                     + f" | {sum(last) / len(last):.1f} | {verdict} | "
+                     + f" | {f'{sum(last) / len(last):.1f}' if last else ''} | {verdict} | "
                      + (f"{rate:.1f}" if rate is not None else "") + " | "
                      + (f"{load:.1f}" if load is not None else "") + " | "
                      f"{sum(e.get('time/eval_s', 0) for e in r['eval']) / 60:.1f} | {wall / 60:.1f} |")
     return lines + [""]
 
 
+def preset_folders(spec: str) -> list[Path]:
+    """The folders of the finished or started runs of ``NOTEBOOK:PRESET`` (``--runs-of``)."""
+    from hr import workbook
+    from hr.studies.cli import notebook_runs
+    from hr.sweep import finished_dir, run_dir
+
+    notebook, _, preset = spec.partition(":")
+    cfg, runs = notebook_runs(notebook, preset or "cpu")
+    root = workbook.resolve(cfg.runs_root)
+    archive = workbook.resolve(cfg.runs_archive) if cfg.runs_archive else None
+    out = []
+    for r in runs:
+        d = finished_dir(root, r, archive) or run_dir(root, r)
+        if (d / "train.csv").is_file():
+            out.append(d)
+    return out
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("name")
-    p.add_argument("folders", nargs="+")
+    p.add_argument("folders", nargs="*")
+    p.add_argument("--runs-of", action="append", default=[], metavar="NOTEBOOK:PRESET",
+                   help="add the finished and started runs of a sweep notebook's preset")
     p.add_argument("--note", default="", help="a paragraph put under the title")
     p.add_argument("--note-file", default=None, help="a Markdown file put under the title (after --note)")
     p.add_argument("--load-log", default=None, help="load averages sampled while the runs trained")
     p.add_argument("--title", default="Training runs")
     args = p.parse_args(argv)
     load_log = Path(args.load_log) if args.load_log else None
-    runs = [summarise(Path(f), load_log) for f in args.folders]
+    folders = [Path(f) for f in args.folders] + [d for spec in args.runs_of for d in preset_folders(spec)]
+    if not folders:
+        p.error("no run folders (give folders or --runs-of)")
+    runs = [summarise(f, load_log) for f in folders]
     note = "\n\n".join(x for x in (args.note, Path(args.note_file).read_text().strip() if args.note_file else "")
                         if x)
     lines = [f"# {args.title}", ""] + ([note, ""] if note else []) + summary_table(runs) + [LEVELLING, ""]
