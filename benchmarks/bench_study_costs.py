@@ -101,6 +101,8 @@ def archive_anchor(run, archive):
     archive = Path(archive)
     peers = [p for p in (Run.from_json(json.loads(f.read_text())) for f in sorted(archive.glob("*/run.json")))
              if _setting(p) == _setting(run)]
+    if not peers:
+        return None, None, 0
     train = load_train(peers, archive, archive=archive)
     evals = load_evals(peers, archive, archive=archive)
     rates = []
