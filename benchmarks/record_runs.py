@@ -38,28 +38,33 @@ Z95 = 1.96
 
 LEVELLING = (
     "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
-    "when (a) the evaluations of its last third (steps >= 2/3 of its last evaluated step; at "
-    "least two evaluations) agree within their binomial 95% error, every pair differing by at "
-    "most 1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
-    "evaluation, and (b) it is not still climbing: the last third's pooled success is at most "
-    "1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) above the middle third's (evaluations at steps in "
-    "[1/3, 2/3) of the last step; pooled p, N the episodes of each third). A curve at 0 "
-    "throughout its last third is reported as 'flat at 0' (it never started), not as levelled; "
-    "one with fewer than two evaluations in its last third, or none in its middle third, is "
-    "'too short'.")
+    "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
+    "two evaluations) agree within their binomial 95% error, every pair differing by at most "
+    "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
+    "evaluation. 'levelled' also says whether the plateau reaches back into the middle third "
+    "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
+    "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
+    "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
+    "third' when it is significantly above (the curve rose into its last third, and a climb "
+    "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
+    "(the last third rises beyond that error from its first to its last evaluation) or 'spread "
+    "beyond binomial error'. A curve at 0 throughout its last third is 'flat at 0' (it never "
+    "started), not levelled; one with fewer than two evaluations in its last third, or none in "
+    "its middle third, is 'too short'.")
 
 
 def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     """Whether a learning curve has levelled off, by :data:`LEVELLING`. ``curve``: (step,
     success in [0, 1]) per evaluation; ``episodes``: the episodes of one evaluation. Returns the
-    verdict (``levelled``, ``still climbing``, ``spread beyond binomial error``, ``flat at 0``,
-    ``too short``) and the numbers it was judged from."""
+    verdict (``levelled since the middle third``, ``levelled in the last third``, ``still
+    climbing``, ``spread beyond binomial error``, ``flat at 0``, ``too short``) and the numbers
+    it was judged from."""
     curve = sorted((int(s), float(v)) for s, v in curve)
     if not curve:
         return {"verdict": "too short"}
     end = curve[-1][0]
     last = [v for s, v in curve if 3 * s >= 2 * end]
-    mid = [v for s, v in curve if 3 * s >= end and 3 * s < 2 * end]
+    mid = [v for s, v in curve if end <= 3 * s < 2 * end]
     out = {"last_third_steps": [s for s, _ in curve if 3 * s >= 2 * end],
            "middle_third_steps": [s for s, _ in curve if end <= 3 * s < 2 * end]}
     if len(last) < 2 or not mid:
@@ -75,12 +80,13 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
                middle_third_mean=p_mid, climb=p - p_mid, allowed_climb=allowed_climb)
     if max(last) == 0:
         verdict = "flat at 0"
-    elif p - p_mid > allowed_climb:
+    elif spread <= allowed_spread:
+        verdict = ("levelled since the middle third" if p - p_mid <= allowed_climb
+                   else "levelled in the last third")
+    elif last[-1] - last[0] > allowed_spread:
         verdict = "still climbing"
-    elif spread > allowed_spread:
-        verdict = "spread beyond binomial error"
     else:
-        verdict = "levelled"
+        verdict = "spread beyond binomial error"
     return {**out, "verdict": verdict}
 
 

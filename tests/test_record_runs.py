@@ -22,12 +22,15 @@ def test_a_plateau_within_binomial_error_is_levelled():
     out = rr.levelling(curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49), 75)
     assert out["last_third_steps"] == [80_000, 100_000, 120_000]
     assert out["middle_third_steps"] == [40_000, 60_000]
-    assert out["verdict"] == "levelled", out
+    assert out["verdict"] == "levelled since the middle third", out
+    # a curve that rose into its last third and agrees within it
+    assert rr.levelling(curve(0.05, 0.08, 0.2, 0.36, 0.44, 0.47), 75)["verdict"] == "levelled in the last third"
 
 
 def test_spread_and_flat_and_short_curves():
     # 0.3 vs 0.6 at 75 episodes is beyond 1.96 sqrt(2 p (1 - p) / 75) ~ 0.16
     assert rr.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)["verdict"] == "spread beyond binomial error"
+    assert rr.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
     assert rr.levelling(curve(0, 0, 0, 0, 0, 0), 75)["verdict"] == "flat at 0"
     assert rr.levelling(curve(0.1, 0.2), 75)["verdict"] == "too short"
     assert rr.levelling([], 75)["verdict"] == "too short"
