@@ -39,7 +39,7 @@ Z95 = 1.96
 LEVELLING = (
     "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
     "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
-    "two evaluations) agree within their binomial 95% error, every pair differing by at most "
+    "three evaluations) agree within their binomial 95% error, every pair differing by at most "
     "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
     "evaluation. 'levelled' also says whether the plateau reaches back into the middle third "
     "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
@@ -49,8 +49,8 @@ LEVELLING = (
     "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
     "(the last third rises beyond that error from its first to its last evaluation) or 'spread "
     "beyond binomial error'. A curve at 0 throughout its last third is 'flat at 0' (it never "
-    "started), not levelled; one with fewer than two evaluations in its last third, or none in "
-    "its middle third, is 'too short'.")
+    "started), not levelled; one with none in its middle third, or fewer than three evaluations "
+    "in its last third that do not show a climb, is 'too short'.")
 
 
 def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
@@ -80,13 +80,13 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
                middle_third_mean=p_mid, climb=p - p_mid, allowed_climb=allowed_climb)
     if max(last) == 0:
         verdict = "flat at 0"
-    elif spread <= allowed_spread:
+    elif spread > allowed_spread:
+        verdict = "still climbing" if last[-1] - last[0] > allowed_spread else "spread beyond binomial error"
+    elif len(last) < 3:
+        verdict = "too short"
+    else:
         verdict = ("levelled since the middle third" if p - p_mid <= allowed_climb
                    else "levelled in the last third")
-    elif last[-1] - last[0] > allowed_spread:
-        verdict = "still climbing"
-    else:
-        verdict = "spread beyond binomial error"
     return {**out, "verdict": verdict}
 
 

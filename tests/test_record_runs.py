@@ -33,6 +33,8 @@ def test_spread_and_flat_and_short_curves():
     assert rr.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
     assert rr.levelling(curve(0, 0, 0, 0, 0, 0), 75)["verdict"] == "flat at 0"
     assert rr.levelling(curve(0.1, 0.2), 75)["verdict"] == "too short"
+    # two evaluations in the last third that agree cannot tell (the cpu preset's SAC+BC seed 0)
+    assert rr.levelling(curve(0.0, 0.053, 0.12, every=10_000), 75)["verdict"] == "too short"
     assert rr.levelling([], 75)["verdict"] == "too short"
 
 
