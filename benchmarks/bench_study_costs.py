@@ -47,14 +47,19 @@ def _setting(run) -> str:
 
 
 def settings(notebooks, preset):
-    """``{label: run}``: one run (seed 0) per distinct setting of the notebooks' presets."""
-    out, seen = {}, set()
+    """``{label: run}``: one run (seed 0) per distinct setting of the notebooks' presets, labelled
+    by its variant (or agent); a variant that several agents run is labelled ``variant agent``."""
+    runs, seen = [], set()
     for nb in notebooks:
         for r in notebook_runs(nb, preset)[1]:
             if r.seed == 0 and _setting(r) not in seen:
                 seen.add(_setting(r))
-                out[r.variant or r.agent] = r
-    return out
+                runs.append(r)
+    agents = {}
+    for r in runs:
+        agents.setdefault(r.variant, set()).add(r.agent)
+    return {(f"{r.variant} {r.agent}" if r.variant and len(agents[r.variant]) > 1 else r.variant or r.agent): r
+            for r in runs}
 
 
 class Timed:
@@ -96,6 +101,8 @@ def archive_anchor(run, archive):
     archive = Path(archive)
     peers = [p for p in (Run.from_json(json.loads(f.read_text())) for f in sorted(archive.glob("*/run.json")))
              if _setting(p) == _setting(run)]
+    if not peers:
+        return None, None, 0
     train = load_train(peers, archive, archive=archive)
     evals = load_evals(peers, archive, archive=archive)
     rates = []
