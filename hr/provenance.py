@@ -70,19 +70,31 @@ def rewrite_json_paths(src: Path, dst: Path) -> bool:
     return True
 
 
+CODE = ("hr", "notebooks", "papermill_params", "pyproject.toml")  # what a result's code is
+
+
+def _git(root: Path, *args) -> subprocess.CompletedProcess:
+    return subprocess.run(["git", *args], cwd=root, capture_output=True, text=True, check=False)
+
+
 def git_commit(root: Path | None = None) -> dict:
     root = root or repo_root()
-
-    def git(*args):
-        return subprocess.run(
-            ["git", *args], cwd=root, capture_output=True, text=True, check=False
-        ).stdout
-
-    commit = git("rev-parse", "HEAD").strip() or "unknown"
-    changed = git("status", "--porcelain", "--untracked-files=no", "--", "hr", "notebooks",
-                  "papermill_params", "pyproject.toml")
+    commit = _git(root, "rev-parse", "HEAD").stdout.strip() or "unknown"
+    changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--", *CODE).stdout
     files = [line[3:] for line in changed.splitlines() if line.strip()]
     return {"commit": commit, "dirty": bool(files), "dirty_files": files}
+
+
+def code_changed(start: dict, end: dict, root: Path | None = None) -> bool:
+    """Whether the code (:data:`CODE`) differs between two :func:`git_commit` records: a new
+    commit that touches only other files (results, benchmarks, docs) is no change. Unknown
+    commits count as changed."""
+    if start == end:
+        return False
+    if start.get("dirty") or end.get("dirty") or "unknown" in (start.get("commit"), end.get("commit")):
+        return True
+    diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *CODE)
+    return diff.returncode != 0
 
 
 def package_versions() -> dict:

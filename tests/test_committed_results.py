@@ -14,7 +14,7 @@ import latex_check
 import notebook_checks
 import pytest
 
-from hr import workbook
+from hr import provenance, workbook
 
 RESULTS = workbook.ROOT / "results"
 pytestmark = pytest.mark.skipif(bool(os.environ.get("HR_SKIP_RESULTS")), reason="HR_SKIP_RESULTS is set")
@@ -60,7 +60,10 @@ def test_table_compiles(path, tmp_path):
 def test_results_come_from_a_clean_tree(path):
     prov = json.loads(path.read_text())
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
-    assert not prov.get("changed_during_run"), f"{_id(path)}: the tree changed while it ran: {prov.get('at_finish')}"
+    # A new commit while it ran that touched no code (results, records) is no change.
+    changed = prov.get("changed_during_run") and provenance.code_changed(
+        {k: prov[k] for k in ("commit", "dirty", "dirty_files")}, prov.get("at_finish", {}))
+    assert not changed, f"{_id(path)}: the code changed while it ran: {prov.get('at_finish')}"
 
 
 # An absolute path of a machine's file system: '/work/x', '/home/u/x', '/tmp/x', '/root/x', ...

@@ -133,7 +133,8 @@ def test_failed_run_leaves_results_untouched(tmp_path):
     old.mkdir(parents=True)
     (old / "results_2.csv").write_text("earlier results\n")
     # Passes the runner's key check, fails the notebook's range check.
-    with pytest.raises(papermill.PapermillExecutionError, match="early_step"):
+    # The notebook's ConfigError comes back as itself (the runner's one error line), not papermill's.
+    with pytest.raises(ConfigError, match="early_step"):
         workbook.run("data_scaling", "ci", {"early_step": 70, "results_root": str(tmp_path)}, progress=False)
     assert (old / "results_2.csv").read_text() == "earlier results\n"
     assert sorted(p.name for p in (tmp_path / "data_scaling").iterdir()) == ["ci"]

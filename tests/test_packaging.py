@@ -56,11 +56,12 @@ def _notebook_sources(path: Path):
 
 def _third_party(files) -> dict[str, set[str]]:
     """Third-party import name -> the files importing it (the standard library, ``hr`` and
-    modules that are files of the same folder, e.g. tests' helpers, left out)."""
+    modules that are files of the same folder or of ``benchmarks/`` and ``tests/`` left out)."""
     found: dict[str, set[str]] = {}
     for path in files:
         sources = _notebook_sources(path) if path.suffix == ".ipynb" else [path.read_text()]
-        local = {p.stem for p in path.parent.glob("*.py")}
+        # the project's own script folders (tests import benchmarks/record_runs.py, say)
+        local = {p.stem for folder in (path.parent, ROOT / "benchmarks", ROOT / "tests") for p in folder.glob("*.py")}
         for src in sources:
             for mod in _imports(src) - set(sys.stdlib_module_names) - local - {"hr", "__future__"}:
                 found.setdefault(mod, set()).add(path.relative_to(ROOT).as_posix())

@@ -65,3 +65,28 @@ def test_archived_run_records_name_the_checkouts_folders_relatively(tmp_path, mo
         kept = json.loads((sweep.run_dir(archive, r) / "run.json").read_text())
         assert kept["data"]["folder"] == provenance.shown_path(r.data.folder, tmp_path)
         assert kept["id"] == r.id
+
+
+def test_code_changed_only_when_the_code_differs_between_commits(tmp_path):
+    import subprocess
+
+    def git(*args):
+        return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=tmp_path,
+                              check=True, capture_output=True, text=True).stdout.strip()
+
+    git("init", "-q")
+    (tmp_path / "hr").mkdir()
+    (tmp_path / "hr" / "a.py").write_text("x = 1\n")
+    git("add", "-A"), git("commit", "-qm", "code")
+    first = provenance.git_commit(tmp_path)
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "r.csv").write_text("1\n")
+    git("add", "-A"), git("commit", "-qm", "a result")
+    second = provenance.git_commit(tmp_path)
+    (tmp_path / "hr" / "a.py").write_text("x = 2\n")
+    git("add", "-A"), git("commit", "-qm", "new code")
+    third = provenance.git_commit(tmp_path)
+    assert first["commit"] != second["commit"]
+    assert not provenance.code_changed(first, second, tmp_path)  # only a result was committed
+    assert provenance.code_changed(second, third, tmp_path)
+    assert provenance.code_changed(first, {**first, "dirty": True}, tmp_path)

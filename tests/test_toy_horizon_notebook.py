@@ -77,7 +77,8 @@ def test_failed_run_leaves_results_untouched(tmp_path):
     old.mkdir(parents=True)
     (old / "summary.csv").write_text("earlier results\n")
     # Passes the runner's key check, fails the notebook's range check (n_step >= H).
-    with pytest.raises(papermill.PapermillExecutionError, match="n_step"):
+    # The notebook's ConfigError comes back as itself (the runner's one error line), not papermill's.
+    with pytest.raises(ConfigError, match="n_step"):
         workbook.run("toy_horizon", "ci", {"n_step": 99, "results_root": str(tmp_path)}, progress=False)
     assert (old / "summary.csv").read_text() == "earlier results\n"
     assert sorted(p.name for p in (tmp_path / "toy_horizon").iterdir()) == ["ci"]
@@ -113,7 +114,7 @@ def test_ci_preset_runs_and_writes_everything(tmp_path):
 
 def test_cli_overrides_after_the_preset(monkeypatch):
     seen = {}
-    monkeypatch.setattr(workbook, "run", lambda nb, preset, overrides, kernel=None: seen.update(
+    monkeypatch.setattr(workbook, "run", lambda nb, preset, overrides, kernel=None, **kw: seen.update(
         nb=nb, preset=preset, overrides=overrides) or workbook.ROOT)
     assert workbook.main(["toy_horizon", "--preset", "ci", "steps=800", "horizons=[8,16]"]) == 0
     assert seen == {"nb": "toy_horizon", "preset": "ci", "overrides": {"steps": 800, "horizons": [8, 16]}}
