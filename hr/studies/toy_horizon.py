@@ -34,7 +34,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from hr import plotting, provenance
+from hr import plotting, provenance, stats
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
@@ -629,6 +629,9 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
         lines.append(f"\nLargest converged horizon: H = {h}. TD errors {'are' if td_alike else 'are not'} "
                      f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
                      f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
+        if cfg.seeds < stats.MIN_SEEDS:
+            lines.append(f"With {cfg.seeds} seeds a side these are descriptive: the workbook claims a "
+                         f"difference only from {stats.MIN_SEEDS} ({stats.CLAIM_RULE}), so it cannot tell.")
         if not r.q_levelled:
             lines.append(f"There the seed-mean Q errors still move ({_signed(r.q_change_1step)} 1-step, "
                          f"{_signed(r.q_change_nstep)} {n}-step, from {qw} of training) while the TD losses "
