@@ -29,19 +29,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
 from hr.agents import AGENTS, agent_config  # noqa: E402
-from hr.envs.ogbench_envs import env_dims, episode_length, parse_dataset_name  # noqa: E402
+from hr.envs.ogbench_envs import env_dims, episode_length  # noqa: E402
 from hr.evaluation import VecEnv, agent_policy, evaluate, evaluate_sequential  # noqa: E402
+from hr.tasks import Task  # noqa: E402
 
 
-def make_agent(name, env, width):
-    obs_dim, act_dim = env_dims(parse_dataset_name(env).env_name)
+def make_agent(name, task, width):
+    obs_dim, act_dim = env_dims(task)
     from hr.envs.ogbench_envs import make_eval_setup
 
-    goal_dim = len(next(iter(make_eval_setup(env).goals.values())))
+    goal_dim = len(next(iter(make_eval_setup(task).goals.values())))
     b = 4
     batch = {"observations": jnp.zeros((b, obs_dim)), "actions": jnp.zeros((b, act_dim)),
              "actor_goals": jnp.zeros((b, goal_dim)), "high_actor_goals": jnp.zeros((b, goal_dim))}
-    cfg = agent_config(name, env, actor_hidden=(width,) * 4, value_hidden=(width,) * 4)
+    cfg = agent_config(name, task, actor_hidden=(width,) * 4, value_hidden=(width,) * 4)
     return AGENTS[name].create(jax.random.PRNGKey(0), batch, cfg)
 
 
@@ -53,26 +54,27 @@ def main(argv=None):
     p.add_argument("--width", type=int, default=256)
     p.add_argument("--max-steps", type=int, default=None)
     args = p.parse_args(argv)
+    task = Task.parse(args.env)
 
-    horizon = episode_length(args.env) if args.max_steps is None else args.max_steps
+    horizon = episode_length(task) if args.max_steps is None else args.max_steps
     rows = []
     for name in args.agents.split(","):
-        policy = agent_policy(make_agent(name, args.env, args.width), temperature=0.0)
+        policy = agent_policy(make_agent(name, task, args.width), temperature=0.0)
         key = jax.random.PRNGKey(1)
         kw = dict(episodes=args.episodes, seed=0, max_steps=args.max_steps)
         # compile both batch shapes first (1 row; all episodes of the round)
-        evaluate_sequential(policy, args.env, key, episodes=1, max_steps=2)
-        evaluate(policy, args.env, key, episodes=args.episodes, max_steps=2)
-        seq = evaluate_sequential(policy, args.env, key, **kw)
-        bat = evaluate(policy, args.env, key, **kw)
+        evaluate_sequential(policy, task, key, episodes=1, max_steps=2)
+        evaluate(policy, task, key, episodes=args.episodes, max_steps=2)
+        seq = evaluate_sequential(policy, task, key, **kw)
+        bat = evaluate(policy, task, key, **kw)
         # Workers are started once per run (hr.train reuses them across rounds): time their
         # start-up apart from the round.
         t = time.perf_counter()
-        venv = VecEnv(args.env, len(seq.task_ids) * args.episodes, workers=2)
+        venv = VecEnv(task, len(seq.task_ids) * args.episodes, workers=2)
         venv.reset(np.zeros(venv.num_envs, int), np.repeat(seq.task_ids, args.episodes))
         startup = time.perf_counter() - t
         try:
-            wrk = evaluate(policy, args.env, key, venv=venv, **kw)
+            wrk = evaluate(policy, task, key, venv=venv, **kw)
         finally:
             venv.close()
         same = bool(np.array_equal(seq.success, bat.success)

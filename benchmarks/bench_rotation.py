@@ -35,8 +35,9 @@ import _record  # noqa: E402
 
 from hr import data, sampling  # noqa: E402
 from hr.networks import MLP  # noqa: E402
+from hr.tasks import Task  # noqa: E402
 
-NAME = "cube-double-play-oraclerep-v0"  # widths: obs 37, action 5, qpos 28, qvel 26
+TASK = Task.parse("cube-double-play-oraclerep-v0")  # widths: obs 37, action 5, qpos 28, qvel 26
 
 
 def write_shards(folder: Path, k: int, episodes: int, length: int):
@@ -75,9 +76,9 @@ def make_update(batch_size, width):
 
 def run(paths, args, background: bool):
     update, params, opt_state = make_update(args.batch, args.width)
-    prepare = lambda p: data.to_device(data.load_shard(p, NAME))  # noqa: E731
+    prepare = lambda p: data.to_device(data.load_shard(p, TASK))  # noqa: E731
     if background:
-        rot = data.ShardRotator(paths, NAME, args.interval)
+        rot = data.ShardRotator(paths, TASK, args.interval)
         get = rot.maybe_swap
     else:
         state = {"i": 0, "ds": prepare(paths[0])}
@@ -144,9 +145,9 @@ def main():
     try:
         write_shards(tmp, args.shards, args.episodes, args.length)
         paths = data.shard_paths(tmp)
-        data.load_shard(paths[0], NAME)  # warm the env-dims cache outside the timings
+        data.load_shard(paths[0], TASK)  # warm the env-dims cache outside the timings
         t = time.perf_counter()
-        data.to_device(data.load_shard(paths[0], NAME))
+        data.to_device(data.load_shard(paths[0], TASK))
         prepare_s = time.perf_counter() - t
         bg = run(paths, args, background=True)
         sync = run(paths, args, background=False)
@@ -157,7 +158,7 @@ def main():
     md = "\n".join([
         "# Shard rotation benchmark", "",
         f"{args.shards} synthetic shards of {args.episodes} x {args.length} = {rows} rows "
-        f"({NAME} widths); preparing one takes {prepare_s:.2f} s on the training thread. "
+        f"({TASK.dataset_name} widths); preparing one takes {prepare_s:.2f} s on the training thread. "
         f"Update: flat batch {args.batch} + MLP [{args.width}, {args.width}] Adam step; a swap "
         f"every {args.interval} steps, {bg['swaps']} swaps.", "",
         "| swap | median step (ms) | stall per swap, median / max (ms) | "

@@ -34,10 +34,11 @@ import _record  # noqa: E402
 from bench_sampling import make_arrays  # noqa: E402
 
 from hr import data, provenance  # noqa: E402
-from hr.agents import AGENTS, agent_config, task_of  # noqa: E402
+from hr.agents import AGENTS, agent_config  # noqa: E402
 from hr.studies.cli import notebook_runs  # noqa: E402
 from hr.studies.model_size import task_dims  # noqa: E402
-from hr.sweep import Run, dataset_name_for_task, load_evals, load_train  # noqa: E402
+from hr.sweep import Run, load_evals, load_train  # noqa: E402
+from hr.tasks import Task  # noqa: E402
 from hr.train import make_chunk, make_sampler  # noqa: E402
 
 
@@ -67,7 +68,7 @@ class Timed:
 
     def __init__(self, run, ds):
         cls = AGENTS[run.agent]
-        self.cfg = agent_config(run.agent, task_of(dataset_name_for_task(run.task)), **dict(run.agent_config))
+        self.cfg = agent_config(run.agent, Task.parse(run.task), **dict(run.agent_config))
         self.batch = int(run.train["batch_size"])
         sample = make_sampler(cls, self.cfg, self.batch)
         key = jax.random.PRNGKey(0)

@@ -6,7 +6,7 @@ Implements docs/data.md:
   sorted order (natural order, so ``...-999`` comes before ``...-1000``);
 - *compact form*: ``valids = 1 - terminals`` and ``terminals`` marks the last two rows of each
   episode, so the successor of valid row ``i`` is ``i + 1`` (as ``ogbench.load_dataset`` does);
-- *oracle reps* for ``*-oraclerep-*`` names, computed as ``ogbench.relabel_utils.add_oracle_reps``
+- *oracle reps* for ``oraclerep`` tasks (:class:`hr.tasks.Task`), computed as ``ogbench.relabel_utils.add_oracle_reps``
   does: cube positions ``(xyz - [0.425, 0, 0]) * 10`` for ``cube``, button states for ``puzzle``,
   ``qpos[:, :2]`` for ``*maze``;
 - actions clipped to ``[-1 + 1e-5, 1 - 1e-5]`` after loading;
@@ -34,6 +34,9 @@ import flax.struct
 import jax
 import numpy as np
 
+from hr.envs.ogbench_envs import env_dims, make_env
+from hr.tasks import Task
+
 __all__ = [
     "ACTION_CLIP",
     "DatasetError",
@@ -49,12 +52,10 @@ __all__ = [
     "final_indices",
     "to_device",
     "from_episodes",
-    "singletask_components",
 ]
 
 ACTION_CLIP = 1.0 - 1e-5
 REQUIRED_KEYS = ("observations", "actions", "terminals")
-_CUBE_COUNTS = {"single": 1, "double": 2, "triple": 3, "quadruple": 4, "octuple": 8}
 # Layout of manipulation qpos (OGBench): 14 arm/gripper entries, then 7 per cube (xyz + quat).
 _QPOS_OBJ_START = 14
 _QPOS_CUBE_LEN = 7
@@ -124,36 +125,34 @@ def shard_paths(
 # One shard
 
 
-def _needs(dataset_name: str | None) -> tuple[str, ...]:
-    """Extra keys a dataset name needs for its goal reps or single-task rewards (read only
-    those: decompression costs)."""
-    if dataset_name is None:
+def _needs(task: Task | None) -> tuple[str, ...]:
+    """Extra keys a task needs for its goal reps or single-task rewards (read only those:
+    decompression costs)."""
+    if task is None:
         return ()
-    if "singletask" in dataset_name.split("-"):
-        return ("qpos", "button_states") if dataset_name.startswith("puzzle") else ("qpos",)
-    if "oraclerep" not in dataset_name:
-        return ()
-    return ("button_states",) if dataset_name.startswith("puzzle") else ("qpos",)
+    if task.singletask:
+        return ("qpos", "button_states") if task.domain == "puzzle" else ("qpos",)
+    return (task.state_key,) if task.oraclerep else ()
 
 
 def read_shard(
     path: str | Path,
     keys: Sequence[str] | None = None,
-    dataset_name: str | None = None,
+    task: Task | None = None,
     optional: Sequence[str] = (),
 ) -> dict[str, np.ndarray]:
     """Read and validate one shard file; returns the raw arrays (OGBench file layout).
 
-    ``keys``: arrays to read besides the required ones and what ``dataset_name``'s oracle reps
+    ``keys``: arrays to read besides the required ones and what ``task``'s oracle reps
     need; ``optional``: arrays read only if the file has them. Checks, each raising
     :class:`DatasetError` naming the file: file exists and is a readable, complete ``.npz``;
     required keys present; array ranks; equal lengths; at least one row; the last row
-    terminal; finite floats; and, when ``dataset_name`` is given, observation / action /
+    terminal; finite floats; and, when ``task`` is given, observation / action /
     qpos widths equal to the environment's.
     """
     path = Path(path)
     _open_npz(path).close()  # a clear message for a missing, truncated or non-zip file
-    wanted = list(dict.fromkeys([*REQUIRED_KEYS, *(keys or ()), *_needs(dataset_name)]))
+    wanted = list(dict.fromkeys([*REQUIRED_KEYS, *(keys or ()), *_needs(task)]))
     arrays: dict[str, np.ndarray] = {}
     try:
         with np.load(path, allow_pickle=False) as f:
@@ -169,12 +168,12 @@ def read_shard(
         raise
     except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as e:
         raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
-    _validate(path, arrays, dataset_name)
+    _validate(path, arrays, task)
     return arrays
 
 
-def _check_shapes(path: Path, shapes: dict[str, tuple], dataset_name: str | None) -> int:
-    """Ranks, equal lengths, at least one row and (given ``dataset_name``) the widths the
+def _check_shapes(path: Path, shapes: dict[str, tuple], task: Task | None) -> int:
+    """Ranks, equal lengths, at least one row and (given ``task``) the widths the
     environment has; returns the number of rows."""
     for k, nd in (("observations", 2), ("actions", 2), ("terminals", 1)):
         if len(shapes[k]) != nd:
@@ -186,32 +185,29 @@ def _check_shapes(path: Path, shapes: dict[str, tuple], dataset_name: str | None
     n = lengths["observations"]
     if n == 0:
         raise DatasetError(f"{path}: the shard has no rows")
-    if dataset_name is not None:
-        from hr.envs.ogbench_envs import env_dims, parse_dataset_name
-
-        parsed = parse_dataset_name(dataset_name)
-        ob_dim, act_dim = env_dims(parsed.env_name)
+    if task is not None:
+        ob_dim, act_dim = env_dims(task)
         if shapes["observations"][1] != ob_dim:
             raise DatasetError(
                 f"{path}: observations have {shapes['observations'][1]} columns but "
-                f"{parsed.env_name} observations have {ob_dim} (is this a {dataset_name} file?)"
+                f"{task.env_name} observations have {ob_dim} (is this a {task.dataset_name} file?)"
             )
         if shapes["actions"][1] != act_dim:
             raise DatasetError(
-                f"{path}: actions have {shapes['actions'][1]} columns but {parsed.env_name} "
+                f"{path}: actions have {shapes['actions'][1]} columns but {task.env_name} "
                 f"actions have {act_dim}"
             )
-        if "qpos" in shapes and parsed.domain == "cube":
-            need = _QPOS_OBJ_START + _QPOS_CUBE_LEN * _num_cubes(dataset_name)
+        if "qpos" in shapes and task.domain == "cube":
+            need = _QPOS_OBJ_START + _QPOS_CUBE_LEN * task.num_cubes
             if len(shapes["qpos"]) != 2 or shapes["qpos"][1] != need:
                 raise DatasetError(
-                    f"{path}: qpos has shape {shapes['qpos']}, {parsed.env_name} has {need} columns"
+                    f"{path}: qpos has shape {shapes['qpos']}, {task.env_name} has {need} columns"
                 )
     return n
 
 
-def _validate(path: Path, a: dict[str, np.ndarray], dataset_name: str | None) -> None:
-    _check_shapes(path, {k: v.shape for k, v in a.items()}, dataset_name)
+def _validate(path: Path, a: dict[str, np.ndarray], task: Task | None) -> None:
+    _check_shapes(path, {k: v.shape for k, v in a.items()}, task)
     term = a["terminals"]
     if not term[-1]:
         raise DatasetError(
@@ -238,16 +234,16 @@ def _open_npz(path: Path) -> zipfile.ZipFile:
 
 
 def inspect_shard(
-    path: str | Path, dataset_name: str | None = None, keys: Sequence[str] = ()
+    path: str | Path, task: Task | None = None, keys: Sequence[str] = ()
 ) -> int:
     """Check one shard file from its headers alone (no array is decompressed) and return its
     number of rows: a complete ``.npz`` archive, the required keys (and ``keys``, and what
-    ``dataset_name`` needs) present, ranks and lengths that agree, widths equal to the
+    ``task`` needs) present, ranks and lengths that agree, widths equal to the
     environment's. Cheap enough to run on every shard of a dataset before training; what
     only the values show (non-finite entries, a cut-off last episode) :func:`read_shard`
     finds when the shard is loaded. Raises :class:`DatasetError` naming the file."""
     path = Path(path)
-    wanted = list(dict.fromkeys([*REQUIRED_KEYS, *keys, *_needs(dataset_name)]))
+    wanted = list(dict.fromkeys([*REQUIRED_KEYS, *keys, *_needs(task)]))
     shapes = {}
     with _open_npz(path) as z:
         present = {n[: -len(".npy")] for n in z.namelist() if n.endswith(".npy")}
@@ -267,35 +263,25 @@ def inspect_shard(
             if dtype.hasobject:
                 raise DatasetError(f"{path}: array '{k}' holds Python objects, not numbers")
             shapes[k] = shape
-    return _check_shapes(path, shapes, dataset_name)
+    return _check_shapes(path, shapes, task)
 
 
-def _num_cubes(dataset_name: str) -> int:
-    word = dataset_name.split("-")[1]
-    if word not in _CUBE_COUNTS:
-        raise DatasetError(f"{dataset_name}: unknown cube count {word!r}")
-    return _CUBE_COUNTS[word]
-
-
-def oracle_reps(dataset_name: str, arrays: dict[str, np.ndarray]) -> np.ndarray:
+def oracle_reps(task: Task, arrays: dict[str, np.ndarray]) -> np.ndarray:
     """Oracle goal representation of every row, as OGBench's ``add_oracle_reps`` computes it.
 
     cube: ``(cube xyz - [0.425, 0, 0]) * 10`` for every cube, flattened; puzzle: button states;
     maze: ``qpos[:, :2]``. float32 ``[N, goal_dim]``.
     """
-    domain = dataset_name.split("-")[0]
-    if domain.endswith("maze"):
+    if task.navigation:
         reps = arrays["qpos"][:, :2]
-    elif domain == "cube":
-        k = _num_cubes(dataset_name)
+    elif task.domain == "cube":
+        k = task.num_cubes
         qpos = arrays["qpos"]
         cols = [_QPOS_OBJ_START + i * _QPOS_CUBE_LEN + j for i in range(k) for j in range(3)]
         xyz = qpos[:, cols].reshape(-1, k, 3).astype(np.float64)
         reps = ((xyz - _XYZ_CENTER) * _XYZ_SCALER).reshape(-1, k * 3)
-    elif domain == "puzzle":
+    else:  # puzzle
         reps = arrays["button_states"]
-    else:
-        raise DatasetError(f"{dataset_name}: no oracle representation defined for '{domain}'")
     return np.asarray(reps, dtype=np.float32)
 
 
@@ -312,34 +298,15 @@ def compact(terminals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @functools.cache
-def _relabel_env(dataset_name: str):
-    """The single-task env whose fixed task labels a shard's rewards (made once per name) and
+def _relabel_env(task: Task):
+    """The single-task env whose fixed task labels a shard's rewards (made once per task) and
     a lock: ``relabel_dataset`` resets it, and shards are prepared in a worker thread."""
-    from hr.envs.ogbench_envs import make_env
-
-    return make_env(dataset_name), threading.Lock()
-
-
-def singletask_components(dataset_name: str) -> int:
-    """``K``, the number of parts a single-task reward counts (OGBench ``relabel_dataset``):
-    the reward of a row is ``(number of parts at their target) - K`` in ``[-K, 0]``; puzzle
-    ``RxC``: ``R * C`` buttons, cube: the number of cubes, ``*maze``: 1 (at the goal or not)."""
-    from hr.envs.ogbench_envs import parse_dataset_name
-
-    parsed = parse_dataset_name(dataset_name)
-    if parsed.domain == "puzzle":
-        rows, cols = parsed.task.split("-")[1].split("x")
-        return int(rows) * int(cols)
-    if parsed.domain == "cube":
-        return _num_cubes(dataset_name)
-    if parsed.domain.endswith("maze"):
-        return 1
-    raise DatasetError(f"{dataset_name}: no single-task reward defined for '{parsed.domain}'")
+    return make_env(task), threading.Lock()
 
 
 def load_shard(
     path: str | Path,
-    dataset_name: str | None = None,
+    task: Task | None = None,
     *,
     compact_form: bool = True,
     clip_actions: bool = True,
@@ -352,22 +319,22 @@ def load_shard(
     Returns ``observations``, ``actions`` (clipped to ``±(1 - 1e-5)``), ``terminals`` and, in the
     compact form, ``valids``; otherwise ``next_observations`` with the invalid rows dropped, as
     ``ogbench.load_dataset(compact_dataset=False)`` does. ``oracle_reps`` is added for
-    ``*-oraclerep-*`` names (``add_oracle_reps=None``) or on request. ``add_info`` keeps
+    an ``oraclerep`` task (``add_oracle_reps=None``) or on request. ``add_info`` keeps
     ``qpos`` / ``qvel`` / ``button_states`` when the file has them.
 
-    A ``*-singletask-*`` name adds ``rewards`` and ``masks`` of its fixed task, computed by
+    A single-task ``task`` adds ``rewards`` and ``masks`` of its fixed task, computed by
     OGBench's own ``relabel_dataset`` on the evaluation env (``env``, made when not given), as
     ``ogbench.make_env_and_datasets`` does.
     """
     if add_oracle_reps is None:
-        add_oracle_reps = dataset_name is not None and "oraclerep" in dataset_name
-    if add_oracle_reps and dataset_name is None:
-        raise DatasetError("oracle reps need the dataset name (e.g. 'cube-double-play-oraclerep-v0')")
+        add_oracle_reps = task is not None and task.oraclerep
+    if add_oracle_reps and task is None:
+        raise DatasetError("oracle reps need the task (e.g. Task.parse('cube-double'))")
     keys: list[str] = []
     if add_oracle_reps:
-        keys.append("button_states" if dataset_name.startswith("puzzle") else "qpos")
+        keys.append(task.state_key)
     optional = ("qpos", "qvel", "button_states") if add_info else ()
-    raw = read_shard(path, keys=keys, dataset_name=dataset_name, optional=optional)
+    raw = read_shard(path, keys=keys, task=task, optional=optional)
 
     out: dict[str, np.ndarray] = {
         "observations": raw["observations"].astype(np.float32, copy=False),
@@ -376,21 +343,21 @@ def load_shard(
     if clip_actions:
         np.clip(out["actions"], -ACTION_CLIP, ACTION_CLIP, out=out["actions"])
     if add_oracle_reps:
-        out["oracle_reps"] = oracle_reps(dataset_name, raw)
+        out["oracle_reps"] = oracle_reps(task, raw)
     if add_info:
         for k in ("qpos", "qvel", "button_states"):
             if k in raw:
                 out[k] = raw[k]
-    if dataset_name is not None and "singletask" in dataset_name.split("-"):
+    if task is not None and task.singletask:
         from ogbench.relabel_utils import relabel_dataset
 
         info = {k: raw[k] for k in ("qpos", "button_states") if k in raw}
         if env is not None:
-            relabel_dataset(dataset_name, env, info)  # the name only selects the domain
-        else:  # one env per name and process: a shard rotation would otherwise make one per shard
-            env, lock = _relabel_env(dataset_name)
+            relabel_dataset(task.dataset_name, env, info)  # the name only selects the domain
+        else:  # one env per task and process: a shard rotation would otherwise make one per shard
+            env, lock = _relabel_env(task)
             with lock:
-                relabel_dataset(dataset_name, env, info)
+                relabel_dataset(task.dataset_name, env, info)
         out["rewards"], out["masks"] = info["rewards"], info["masks"]
     if compact_form:
         out["terminals"], out["valids"] = compact(raw["terminals"])
@@ -428,7 +395,7 @@ class DeviceDataset:
     goal_reps: jax.Array  # [N, goal_dim] float32
     final_idx: jax.Array  # [N] int32
     valid_idx: jax.Array  # [num_valid] int32
-    # Single-task (``*-singletask-*``) shards only: OGBench's per-row reward of the fixed task
+    # Single-task shards only: OGBench's per-row reward of the fixed task
     # (``relabel_dataset``: ``#parts at target - K``, of the row's own state) and
     # ``mask = 1 - success``; None for goal-conditioned data (hr.sampling.sample_reward_*).
     rewards: jax.Array | None = None  # [N] float32
@@ -531,7 +498,7 @@ class ShardRotator:
 
     Usage::
 
-        with ShardRotator(shard_paths(folder, k), "puzzle-4x5-play-oraclerep-v0", 1000) as rot:
+        with ShardRotator(shard_paths(folder, k), Task.parse("puzzle-4x5"), 1000) as rot:
             for step in range(num_steps):
                 data = rot.maybe_swap(step)
                 state, info = update(state, data, key)
@@ -540,7 +507,7 @@ class ShardRotator:
     def __init__(
         self,
         paths: Sequence[str | Path],
-        dataset_name: str | None = None,
+        task: Task | None = None,
         replace_interval: int = 1000,
         *,
         prepare: Callable[[Path], Any] | None = None,
@@ -554,7 +521,7 @@ class ShardRotator:
             raise DatasetError(f"replace_interval must be >= 0, got {replace_interval}")
         self.replace_interval = int(replace_interval)
         self._prepare = prepare or (
-            lambda p: to_device(load_shard(p, dataset_name, **load_kwargs))
+            lambda p: to_device(load_shard(p, task, **load_kwargs))
         )
         self.index = start % len(self.paths)
         self.current = self._prepare(self.paths[self.index])

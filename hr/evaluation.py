@@ -26,6 +26,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hr.envs.ogbench_envs import episode_length, eval_task_ids, make_env
+from hr.tasks import Task
+
 # policy(observations [E, obs], goals [E, goal], keys [E, 2] uint32) -> actions [E, act]
 Policy = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
@@ -100,10 +103,8 @@ def seeded_reset(env, seed: int, task_id: int):
         np.random.set_state(state)
 
 
-def _make(dataset_name: str):
-    from hr.envs.ogbench_envs import make_env
-
-    return make_env(dataset_name)
+def _make(task: Task):
+    return make_env(task)
 
 
 def clone_env(env):
@@ -163,14 +164,14 @@ class _Slice:
     (gymnasium's EzPickle maze envs, small) are built once and reused.
     """
 
-    def __init__(self, dataset_name: str, n: int):
-        self.dataset_name, self.n = dataset_name, n
-        self.template = _make(dataset_name)
+    def __init__(self, task: Task, n: int):
+        self.task, self.n = task, n
+        self.template = _make(task)
         try:
             self.envs = [clone_env(self.template) for _ in range(n)]
             self.clonable = True
         except Exception:  # noqa: BLE001
-            self.envs = [self.template] + [_make(dataset_name) for _ in range(n - 1)]
+            self.envs = [self.template] + [_make(task) for _ in range(n - 1)]
             self.clonable = False
         self._used = False
 
@@ -204,8 +205,8 @@ class _Slice:
             env.close()
 
 
-def _worker(conn, dataset_name: str, n: int):
-    envs = _Slice(dataset_name, n)
+def _worker(conn, task: Task, n: int):
+    envs = _Slice(task, n)
     try:
         while True:
             cmd, args = conn.recv()
@@ -225,11 +226,11 @@ class VecEnv:
     environments (finished episodes) are not stepped.
     """
 
-    def __init__(self, dataset_name: str, num_envs: int, workers: int = 0):
+    def __init__(self, task: Task, num_envs: int, workers: int = 0):
         self.num_envs = num_envs
         self.workers = min(workers, num_envs)
         if self.workers == 0:
-            self._local = _Slice(dataset_name, num_envs)
+            self._local = _Slice(task, num_envs)
             self._bounds = [(0, num_envs)]
             return
         sizes = [num_envs // self.workers + (i < num_envs % self.workers)
@@ -239,7 +240,7 @@ class VecEnv:
         lo = 0
         for size in sizes:
             parent, child = ctx.Pipe()
-            proc = ctx.Process(target=_worker, args=(child, dataset_name, size), daemon=True)
+            proc = ctx.Process(target=_worker, args=(child, task, size), daemon=True)
             proc.start()
             child.close()
             self._bounds.append((lo, lo + size))
@@ -304,12 +305,10 @@ class VecEnv:
 # --------------------------------------------------------------------------------------------
 
 
-def _setup(dataset_name: str, task_ids, max_steps):
-    from hr.envs.ogbench_envs import episode_length, eval_task_ids
-
+def _setup(task: Task, task_ids, max_steps):
     if task_ids is None:
-        task_ids = eval_task_ids(dataset_name)
-    horizon = episode_length(dataset_name)
+        task_ids = eval_task_ids(task)
+    horizon = episode_length(task)
     if max_steps is not None:
         horizon = min(horizon, int(max_steps))
     return list(task_ids), horizon
@@ -317,7 +316,7 @@ def _setup(dataset_name: str, task_ids, max_steps):
 
 def evaluate(
     policy: Policy,
-    dataset_name: str,
+    task: Task,
     key,
     *,
     episodes: int = 15,
@@ -333,14 +332,14 @@ def evaluate(
     paper's numbers use the registered length). ``venv`` reuses a :class:`VecEnv` of
     ``len(task_ids) * episodes`` environments across rounds.
     """
-    task_ids, horizon = _setup(dataset_name, task_ids, max_steps)
+    task_ids, horizon = _setup(task, task_ids, max_steps)
     g, e = len(task_ids), episodes
     n = g * e
     seeds = np.array([episode_seed(seed, k, j) for k in task_ids for j in range(e)])
     tasks = np.repeat(task_ids, e)
     ep_keys = episode_keys(key, task_ids, e).reshape(n, -1)
     own = venv is None
-    venv = venv or VecEnv(dataset_name, n, workers)
+    venv = venv or VecEnv(task, n, workers)
     if venv.num_envs != n:
         raise ValueError(f"venv has {venv.num_envs} environments, the round needs {n}")
     t0 = time.perf_counter()
@@ -371,7 +370,7 @@ def evaluate(
 
 def evaluate_sequential(
     policy: Policy,
-    dataset_name: str,
+    task: Task,
     key,
     *,
     episodes: int = 15,
@@ -381,8 +380,8 @@ def evaluate_sequential(
 ) -> EvalResult:
     """The common loop: one episode at a time, one policy call (batch of 1) per step; the
     same environment seeds and policy keys as :func:`evaluate` (the reference to match)."""
-    task_ids, horizon = _setup(dataset_name, task_ids, max_steps)
-    envs = _Slice(dataset_name, 1)  # a fresh (cloned) env per episode, as in evaluate
+    task_ids, horizon = _setup(task, task_ids, max_steps)
+    envs = _Slice(task, 1)  # a fresh (cloned) env per episode, as in evaluate
     ep_keys = episode_keys(key, task_ids, episodes)
     success = np.zeros((len(task_ids), episodes), bool)
     lengths = np.zeros((len(task_ids), episodes), int)

@@ -62,6 +62,7 @@ from typing import Any
 from hr import locks, provenance
 from hr.config import ConfigError
 from hr.locks import LockedError as _Busy
+from hr.tasks import Task
 
 __all__ = [
     "SWEEP_VERSION",
@@ -70,8 +71,6 @@ __all__ = [
     "RunResult",
     "SweepReport",
     "dataset_for_task",
-    "dataset_name_for_task",
-    "split_singletask",
     "expand",
     "run_dir",
     "run_status",
@@ -233,71 +232,31 @@ class Run:
 # Grid expansion
 # --------------------------------------------------------------------------------------------
 
-_GOAL_CONDITIONED_TYPE = {"cube": "play", "puzzle": "play", "pointmaze": "navigate",
-                          "antmaze": "navigate", "humanoidmaze": "navigate"}
-
-
-def split_singletask(task: str) -> tuple[str, str | None]:
-    """``'puzzle-4x5-singletask-task1' -> ('puzzle-4x5', 'singletask-task1')``;
-    ``'puzzle-4x5-singletask' -> ('puzzle-4x5', 'singletask')`` (OGBench's default task);
-    a goal-conditioned task gives ``(task, None)``."""
-    parts = task.split("-")
-    if "singletask" not in parts:
-        return task, None
-    pos = parts.index("singletask")
-    tail = parts[pos + 1:]
-    if pos == 0 or len(tail) > 1 or (tail and not (tail[0].startswith("task") and tail[0][4:].isdigit())):
-        raise ConfigError(f"task '{task}': a reward-based task is '<task>-singletask[-taskN]', "
-                          "e.g. 'puzzle-4x5-singletask-task1'")
-    return "-".join(parts[:pos]), "-".join(parts[pos:])
-
-
-def dataset_name_for_task(task: str) -> str:
-    """OGBench's goal-conditioned dataset name of ``task`` with oracle goal representations:
-    ``'puzzle-4x5' -> 'puzzle-4x5-play-oraclerep-v0'``, ``'humanoidmaze-giant' ->
-    'humanoidmaze-giant-navigate-oraclerep-v0'``; a reward-based task names OGBench's
-    single-task dataset: ``'puzzle-4x5-singletask-task1' -> 'puzzle-4x5-play-singletask-task1-v0'``
-    (trained on the base task's play shards with the fixed task's rewards)."""
-    base, single = split_singletask(task)
-    domain = base.split("-")[0]
-    if domain not in _GOAL_CONDITIONED_TYPE:
-        raise ConfigError(f"task '{task}': unknown domain '{domain}' "
-                          f"(known: {', '.join(_GOAL_CONDITIONED_TYPE)})")
-    if single is not None:
-        return f"{base}-{_GOAL_CONDITIONED_TYPE[domain]}-{single}-v0"
-    return f"{task}-{_GOAL_CONDITIONED_TYPE[domain]}-oraclerep-v0"
-
-
-def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/datasets",
+def dataset_for_task(task: Task, dataset_root: str | os.PathLike = "cache/datasets",
                      episodes_per_shard: int = 1000, episode_length: int = 1001, seed: int = 0,
                      folder: str | os.PathLike | None = None) -> DataSpec:
-    """The dataset of ``task`` (``'puzzle-3x3'``): OGBench's oraclerep dataset name, and its
-    folder ``<dataset_root>/<task>-<type>-v0`` (for ``'puzzle-3x3-singletask-task1'``: the
-    single-task name and the *same* folder as ``'puzzle-3x3'``, whose rewards are computed when
-    a shard is loaded) (a suffix names non-default generation settings
-    so that different settings never share a folder). ``humanoidmaze`` / ``antmaze`` cannot be
-    generated here: give ``folder`` holding OGBench's files."""
-    dataset_name = dataset_name_for_task(task)
-    task = split_singletask(task)[0]  # a single-task run reads its base task's play shards
-    domain, kind = task.split("-")[0], _GOAL_CONDITIONED_TYPE[task.split("-")[0]]
-    generate = domain not in ("antmaze", "humanoidmaze")
-    if not generate and folder is None:
-        from hr.envs.generate import GenerationError, normalize_task
+    """The dataset of ``task`` (``Task.parse('puzzle-3x3')``): OGBench's dataset name
+    (:attr:`hr.tasks.Task.dataset_name`), and its folder ``<dataset_root>/<files name>``
+    (``puzzle-3x3-play-v0``; for ``'puzzle-3x3-singletask-task1'``: the single-task name and the
+    *same* folder as ``'puzzle-3x3'``, whose rewards are computed when a shard is loaded) (a
+    suffix names non-default generation settings so that different settings never share a
+    folder). A task whose data cannot be generated here (``humanoidmaze``, ``antmaze``) needs
+    ``folder`` holding OGBench's files."""
+    if not task.generatable and folder is None:
+        from hr.envs.generate import refusal
 
-        try:
-            normalize_task(task)
-        except GenerationError as e:
-            raise ConfigError(f"task '{task}': {e}") from e
+        raise ConfigError(f"task '{task.base}': {refusal(task)}")
     if folder is None:
         from hr.workbook import resolve
 
         suffix = ""
         if (episodes_per_shard, episode_length, seed) != (1000, 1001, 0):
             suffix = f"-e{episodes_per_shard}-l{episode_length}-s{seed}"
-        folder = resolve(dataset_root) / f"{task}-{kind}-v0{suffix}"
-    return DataSpec(task=task, dataset_name=dataset_name, folder=str(folder),
+        folder = resolve(dataset_root) / f"{task.files_name}{suffix}"
+    # A single-task run reads its base task's shards: the data's task is the base task.
+    return DataSpec(task=task.base, dataset_name=task.dataset_name, folder=str(folder),
                     episodes_per_shard=int(episodes_per_shard), episode_length=int(episode_length),
-                    seed=int(seed), generate=generate)
+                    seed=int(seed), generate=task.generatable)
 
 
 # TrainConfig fields the sweep sets per run, or that change how a run executes but not its
@@ -306,15 +265,14 @@ PER_RUN_FIELDS = ("env", "data", "agent", "shards", "out", "seed")
 EXECUTION_FIELDS = ("progress", "eval_workers")
 
 
-def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) -> dict:
+def default_train_config(task: Task, agent: str, overrides: Mapping[str, Any]) -> dict:
     """The training-loop settings (:class:`hr.train.TrainConfig`) of ``agent`` on ``task`` with
     ``overrides``, fully resolved (defaults included, so they are part of the run's identity).
 
-    ``steps`` defaults to the task's paper value (:func:`hr.agents.task_settings`) and
+    ``steps`` defaults to the task's paper value (:attr:`hr.tasks.Task.train_steps`) and
     ``replace_interval`` to the task's shard replace interval.
     """
     from hr import train
-    from hr.agents import task_settings
     from hr.config import build
 
     taken = sorted(set(overrides) & set(PER_RUN_FIELDS + EXECUTION_FIELDS))
@@ -322,12 +280,12 @@ def default_train_config(task: str, agent: str, overrides: Mapping[str, Any]) ->
         raise ConfigError(f"training setting(s) {taken} are set by the sweep per run "
                           f"({', '.join(PER_RUN_FIELDS)}) or are execution options "
                           f"({', '.join(EXECUTION_FIELDS)}: pass them as 'execution')")
-    values = {"steps": task_settings(task)["train_steps"], **overrides}
-    values.update(env=dataset_name_for_task(task), agent=agent)
+    values = {"steps": task.train_steps, **overrides}
+    values.update(env=task.dataset_name, agent=agent)
     try:
         cfg = build(train.TrainConfig, values)
     except ConfigError as e:
-        raise ConfigError(f"training settings of {agent} on {task}: {e}") from e
+        raise ConfigError(f"training settings of {agent} on {task.name}: {e}") from e
     out = {k: v for k, v in dataclasses.asdict(cfg).items()
            if k not in PER_RUN_FIELDS + EXECUTION_FIELDS}
     out["replace_interval"] = cfg.rotation_interval
@@ -358,7 +316,7 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
 
 def expand(
     agents: Sequence[str],
-    tasks: Sequence[str],
+    tasks: Sequence[str | Task],
     num_shards: Sequence[int],
     seeds: Sequence[int],
     *,
@@ -369,19 +327,22 @@ def expand(
     data: Mapping[str, Any] | None = None,
     data_folders: Mapping[str, str] | None = None,
     dataset_root: str | os.PathLike = "cache/datasets",
-    train_config: Callable[[str, str, Mapping[str, Any]], dict] | None = None,
+    train_config: Callable[[Task, str, Mapping[str, Any]], dict] | None = None,
     execution: Mapping[str, Any] | None = None,
 ) -> list[Run]:
     """Every combination of ``agents x tasks x num_shards x seeds x variants``, resolved.
+
+    Each task name is parsed here, once (:meth:`hr.tasks.Task.parse`); the run records its
+    short name (:attr:`hr.tasks.Task.name`).
 
     - the agent config is :func:`hr.agents.agent_config` ``(agent, task, **overrides)``, the
       overrides being ``common_overrides``, then ``agent_overrides[agent]``, then the variant's
       (``variants`` maps a label to overrides; default: one unnamed variant with none). A key
       an agent's config does not have is an error naming it;
-    - the training settings are ``train`` resolved by ``train_config`` (default: the training
-      module's config for the task);
+    - the training settings are ``train`` resolved by ``train_config(task, agent, train)``
+      (default: :func:`default_train_config`, the training module's config for the task);
     - the dataset is :func:`dataset_for_task` with ``data`` (``episodes_per_shard``,
-      ``episode_length``, ``seed``) or the folder ``data_folders[task]``;
+      ``episode_length``, ``seed``) or the folder ``data_folders[task name]``;
     - ``execution`` (e.g. ``{"progress": False, "eval_workers": 2}``) goes to every run's
       training function but not into its identity.
     """
@@ -408,19 +369,22 @@ def expand(
     variants = dict(variants) if variants else {"": {}}
     train_config = train_config or default_train_config
     runs = []
-    for task in tasks:
-        spec = dataset_for_task(task, dataset_root, folder=(data_folders or {}).get(task), **data)
+    for name in tasks:
+        task = Task.parse(name)
+        folders = data_folders or {}
+        folder = folders.get(name, folders.get(task.name)) if isinstance(name, str) else folders.get(task.name)
+        spec = dataset_for_task(task, dataset_root, folder=folder, **data)
         for agent in agents:
             for vname, vover in variants.items():
                 over = {**(common_overrides or {}), **(agent_overrides or {}).get(agent, {}), **vover}
                 try:
                     cfg = agent_config(agent, task, **over)
                 except ConfigError as e:
-                    raise ConfigError(f"{agent} on {task}{f' [{vname}]' if vname else ''}: {e}") from e
+                    raise ConfigError(f"{agent} on {task.name}{f' [{vname}]' if vname else ''}: {e}") from e
                 tcfg = train_config(task, agent, dict(train or {}))
                 for k in num_shards:
                     for seed in seeds:
-                        runs.append(Run(agent=agent, task=task, num_shards=int(k), seed=int(seed),
+                        runs.append(Run(agent=agent, task=task.name, num_shards=int(k), seed=int(seed),
                                         agent_config=_jsonable(cfg), train=tcfg, data=spec,
                                         variant=vname, execution=dict(execution or {})))
     ids = [r.id for r in runs]
@@ -731,7 +695,7 @@ def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local
             if spec.generate:
                 from hr.envs.generate import generate
 
-                generate(spec.task, folder, num_shards=k, episodes_per_shard=spec.episodes_per_shard,
+                generate(Task.parse(spec.task), folder, num_shards=k, episodes_per_shard=spec.episodes_per_shard,
                          episode_length=spec.episode_length, seed=spec.seed, workers=workers,
                          backend=backend, ray_address=ray_address, progress=progress)
             hr_data.shard_paths(folder, k)

@@ -37,9 +37,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from hr import locks
-from hr.agents import AGENTS, agent_config, task_of, task_settings
+from hr.agents import AGENTS, agent_config
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
 from hr.config import ConfigError, build, exit_status, parse_override, read_yaml, require, require_seed, to_dict
+from hr.tasks import Task
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -48,11 +49,12 @@ from hr.config import ConfigError, build, exit_status, parse_override, read_yaml
 
 @dataclasses.dataclass(frozen=True)
 class TrainConfig:
-    """A training run. ``env`` is the OGBench dataset name (it picks the evaluation env and
-    the task's paper settings; a ``*-singletask-*`` name such as
-    ``puzzle-3x3-play-singletask-task1-v0`` trains on the play shards' single-task rewards
-    with no goals and evaluates the fixed task), ``data`` the folder of shards, ``shards`` how many of them
-    (1, 10, 100, 1000 = 1M .. 1B transitions; None: all)."""
+    """A training run. ``env`` is the OGBench dataset name, or a task name (parsed once into
+    :attr:`task`, a :class:`hr.tasks.Task`); it picks the evaluation env and the task's paper
+    settings. A ``*-singletask-*`` name such as ``puzzle-3x3-play-singletask-task1-v0`` trains
+    on the play shards' single-task rewards with no goals and evaluates the fixed task.
+    ``data`` is the folder of shards, ``shards`` how many of them (1, 10, 100, 1000 = 1M .. 1B
+    transitions; None: all)."""
 
     env: str = "puzzle-3x3-play-oraclerep-v0"
     data: str = "cache/datasets/puzzle-3x3-play-v0"  # where `python -m hr.envs.generate puzzle-3x3` writes
@@ -74,11 +76,19 @@ class TrainConfig:
     eval_max_steps: int | None = None  # None: the registered episode length
     progress: bool = True
 
+    @functools.cached_property
+    def task(self) -> Task:
+        """The task ``env`` names, parsed once (here, when the config is checked)."""
+        try:
+            return Task.parse(self.env)
+        except ConfigError as e:
+            raise ConfigError(f"parameter 'env': {e}") from None
+
     def validate(self) -> None:
         trainable = [k for k, v in AGENTS.items() if isinstance(v, type) and issubclass(v, Agent)]
         require(self.agent in trainable, "agent",
                 f"is unknown: '{self.agent}' (known: {', '.join(trainable)})")
-        _check_env(self.env)
+        _check_env(self.task)
         for name in ("steps", "batch_size", "log_interval", "save_interval", "steps_per_call",
                      "eval_episodes"):
             require(getattr(self, name) >= 1, name, f"must be >= 1, got {getattr(self, name)}")
@@ -98,26 +108,16 @@ class TrainConfig:
     def rotation_interval(self) -> int:
         if self.replace_interval is not None:
             return self.replace_interval
-        return task_settings(self.env)["replace_interval"]
+        return self.task.replace_interval
 
 
-def _check_env(name: str) -> None:
-    from hr.envs.ogbench_envs import parse_dataset_name
-
-    try:
-        parsed = parse_dataset_name(name)
-    except ValueError as e:
-        raise ConfigError(f"parameter 'env': {e}") from None
+def _check_env(task: Task) -> None:
     import gymnasium
     import ogbench  # noqa: F401  (registers the environments)
 
-    if parsed.env_name not in gymnasium.registry:
-        raise ConfigError(f"parameter 'env': unknown environment '{name}' "
-                          f"(no registered environment '{parsed.env_name}')")
-    try:
-        task_settings(parsed.task)
-    except ConfigError as e:
-        raise ConfigError(f"parameter 'env': {e}") from None
+    if task.env_name not in gymnasium.registry:
+        raise ConfigError(f"parameter 'env': unknown environment '{task.dataset_name}' "
+                          f"(no registered environment '{task.env_name}')")
 
 
 def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = ()):
@@ -153,7 +153,7 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
             raise ConfigError(f"unknown parameter '{key}'{hint} for the run or agent "
                               f"'{cfg.agent}'")
         agent_values[key] = value
-    return cfg, agent_config(cfg.agent, task_of(cfg.env), **agent_values)
+    return cfg, agent_config(cfg.agent, cfg.task, **agent_values)
 
 
 # --------------------------------------------------------------------------------------------
@@ -181,23 +181,15 @@ def sampling_config(cfg: AgentConfig):
     return SamplingConfig(**kwargs)
 
 
-def is_reward_based(env: str) -> bool:
-    """Is ``env`` a reward-based OGBench name (``*-singletask-*``)? Its runs train on the
-    shards' single-task rewards with no goals (:func:`hr.sampling.sample_reward_flat`)."""
-    from hr.envs.ogbench_envs import parse_dataset_name
-
-    return parse_dataset_name(env).singletask
-
-
-def reward_sampling_config(cfg: AgentConfig, env: str):
-    """The reward-based sampler's settings for an agent on a single-task ``env``: the agent's
-    discount and ``n``, and the reward form its value loss needs (``'unit'`` values in [0, 1]
-    for BCE critics, OGBench's raw rewards for regression ones; see
+def reward_sampling_config(cfg: AgentConfig, task: Task):
+    """The reward-based sampler's settings for an agent on a single-task ``task`` (whose runs
+    train on the shards' single-task rewards with no goals, :func:`hr.sampling.sample_reward_flat`):
+    the agent's discount and ``n``, and the reward form its value loss needs (``'unit'`` values
+    in [0, 1] for BCE critics, OGBench's raw rewards for regression ones; see
     :class:`hr.sampling.RewardSamplingConfig`)."""
-    from hr.data import singletask_components
     from hr.sampling import RewardSamplingConfig
 
-    kwargs = dict(discount=cfg.discount, num_components=singletask_components(env),
+    kwargs = dict(discount=cfg.discount, num_components=task.reward_components,
                   reward_form="unit" if getattr(cfg, "value_loss", None) == "bce" else "raw")
     if isinstance(cfg, HierarchicalConfig):
         kwargs.update(subgoal_steps=cfg.subgoal_steps, actor_subgoal_steps=cfg.actor_subgoal_steps)
@@ -451,8 +443,8 @@ def check_data(cfg: TrainConfig) -> list[Path]:
     paths = shard_paths(cfg.data, cfg.shards)
     shard_paths(cfg.data, cfg.shards, split="val")  # names a missing twin as such
     for p in paths:
-        inspect_shard(p, cfg.env)
-        inspect_shard(val_path(p), cfg.env)
+        inspect_shard(p, cfg.task)
+        inspect_shard(val_path(p), cfg.task)
     return paths
 
 
@@ -460,9 +452,9 @@ def _open_data(cfg: TrainConfig, rotation: int, start_index: int, paths: list[Pa
     from hr.data import ShardRotator, load_shard, to_device, val_path
 
     def prepare(p):
-        return (to_device(load_shard(p, cfg.env)), to_device(load_shard(val_path(p), cfg.env)))
+        return (to_device(load_shard(p, cfg.task)), to_device(load_shard(val_path(p), cfg.task)))
 
-    return ShardRotator(paths, cfg.env, rotation, prepare=prepare, start=start_index)
+    return ShardRotator(paths, cfg.task, rotation, prepare=prepare, start=start_index)
 
 
 def _run_config(cfg: TrainConfig, agent_cfg) -> dict:
@@ -546,7 +538,7 @@ def train(
     """
     cfg = config if isinstance(config, TrainConfig) else build(TrainConfig, config)
     if agent is None or isinstance(agent, Mapping):
-        agent_cfg = agent_config(cfg.agent, task_of(cfg.env), **dict(agent or {}))
+        agent_cfg = agent_config(cfg.agent, cfg.task, **dict(agent or {}))
     else:
         agent_cfg = agent
     agent_cls = AGENTS[cfg.agent]
@@ -598,7 +590,7 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
 
     key = jax.random.PRNGKey(cfg.seed)
     init_key, batch_key, val_key, eval_key = jax.random.split(key, 4)
-    reward = reward_sampling_config(agent_cfg, cfg.env) if is_reward_based(cfg.env) else None
+    reward = reward_sampling_config(agent_cfg, cfg.task) if cfg.task.singletask else None
     sample, sample_jit, chunk, validate = compiled_functions(agent_cls, agent_cfg, cfg.batch_size,
                                                              reward)
     data, val_data = rotator.current
@@ -616,12 +608,12 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
     if cfg.eval_interval > 0 and cfg.eval_workers > 0:
         from hr.envs.ogbench_envs import eval_task_ids
 
-        venv = VecEnv(cfg.env, len(eval_task_ids(cfg.env)) * cfg.eval_episodes, cfg.eval_workers)
+        venv = VecEnv(cfg.task, len(eval_task_ids(cfg.task)) * cfg.eval_episodes, cfg.eval_workers)
 
     # Without progress (e.g. a run inside a sweep) nothing is printed; a side channel, when
     # hr.workbook set one, still gets the step counts (hr.progress).
     bar = hr_progress.bar(total=cfg.steps, initial=step, quiet=not cfg.progress, unit="steps",
-                          dynamic_ncols=True, desc=f"{cfg.agent} {task_of(cfg.env)} seed {cfg.seed}",
+                          dynamic_ncols=True, desc=f"{cfg.agent} {cfg.task.base} seed {cfg.seed}",
                           interval=30.0)
     last_log_time, last_log_step = time.perf_counter(), step
     try:
@@ -658,7 +650,7 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
                 policy = agent_policy(agent, cfg.eval_temperature)
                 if goal_width is not None:
                     policy = without_goals(policy, goal_width)
-                result = evaluate(policy, cfg.env,
+                result = evaluate(policy, cfg.task,
                                   jax.random.fold_in(eval_key, step), episodes=cfg.eval_episodes,
                                   seed=cfg.seed * 7919 + step, workers=cfg.eval_workers,
                                   max_steps=cfg.eval_max_steps, venv=venv)

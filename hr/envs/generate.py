@@ -50,14 +50,17 @@ from pathlib import Path
 
 import numpy as np
 
+from hr.config import ConfigError
+from hr.tasks import SCRIPTED_DOMAINS, Task
+
 __all__ = [
     "GENERATOR_VERSION",
     "GenerationError",
     "ShardJob",
     "ShardResult",
     "GenerationReport",
-    "normalize_task",
-    "dataset_name_for",
+    "refusal",
+    "generatable_task",
     "shard_paths",
     "make_shard",
     "generate",
@@ -77,8 +80,6 @@ _P_STACK = {
     "quadruple": (0.1, 0.5),
     "octuple": (0.0, 0.35),
 }
-_PUZZLES = ("3x3", "4x4", "4x5", "4x6")
-_MAZES = ("medium", "large", "giant", "teleport", "arena")
 PLAN_NOISE = 0.1
 PLAN_NOISE_SMOOTHING = 0.5
 NAVIGATE_NOISE = 0.2
@@ -88,64 +89,45 @@ class GenerationError(ValueError):
     """The requested generation cannot be done (unknown task, learned expert needed, ...)."""
 
 
-def _expert_message(task: str) -> str:
+def _expert_message(task: Task) -> str:
     return (
-        f"cannot generate '{task}' data here: OGBench's '{task.split('-')[0]}' datasets are "
+        f"cannot generate '{task.base}' data here: OGBench's '{task.domain}' datasets are "
         "collected by a learned SAC expert controller (docs/data.md), which is not "
         "available in this project. Use downloaded OGBench files instead: "
-        f"`ogbench.download_datasets(['{task}-navigate-v0'], dataset_dir=...)` (or the paper's "
+        f"`ogbench.download_datasets(['{task.files_name}'], dataset_dir=...)` (or the paper's "
         "1B shards), then point `hr.data.shard_paths(<that folder>)` / "
         "`ogbench.make_env_and_datasets(..., dataset_path=<file>)` at them. "
         "For a navigation task that can be generated locally, use 'pointmaze-*'."
     )
 
 
-def normalize_task(task: str) -> str:
-    """``'cube-double'``, ``'cube-double-v0'`` or ``'cube-double-play-v0'`` -> ``'cube-double'``.
-
-    Raises :class:`GenerationError` for tasks this module cannot generate, saying why.
-    """
-    parts = [p for p in task.strip().split("-") if p]
-    if parts and parts[-1].startswith("v") and parts[-1][1:].isdigit():
-        parts = parts[:-1]
-    for suffix in ("oraclerep",):
-        if parts and parts[-1] == suffix:
-            parts = parts[:-1]
-    if parts and parts[-1] in ("play", "navigate", "noisy", "stitch", "explore"):
-        dtype = parts[-1]
-        parts = parts[:-1]
-        if dtype not in ("play", "navigate"):
-            raise GenerationError(
-                f"task {task!r}: only 'play' (cube, puzzle) and 'navigate' (pointmaze) data "
-                f"can be generated, not {dtype!r}"
-            )
-    name = "-".join(parts)
-    domain = parts[0] if parts else ""
-    if domain in ("antmaze", "humanoidmaze", "antsoccer"):
-        raise GenerationError(_expert_message(name))
-    ok = (
-        (domain == "cube" and len(parts) == 2 and parts[1] in _P_STACK)
-        or (domain == "puzzle" and len(parts) == 2 and parts[1] in _PUZZLES)
-        or (domain == "pointmaze" and len(parts) == 2 and parts[1] in _MAZES)
-    )
-    if not ok:
-        raise GenerationError(
-            f"unknown task {task!r}; expected cube-{{{','.join(_P_STACK)}}}, "
-            f"puzzle-{{{','.join(_PUZZLES)}}} or pointmaze-{{medium,large,giant,teleport}}"
-        )
-    return name
+def refusal(task: Task) -> str | None:
+    """Why ``task``'s data cannot be generated here (None: it can, :attr:`hr.tasks.Task.generatable`)."""
+    if task.generatable:
+        return None
+    if task.domain not in SCRIPTED_DOMAINS:
+        return _expert_message(task)
+    return (f"task {task.dataset_name!r}: only 'play' (cube, puzzle) and 'navigate' (pointmaze) "
+            f"data can be generated, not {task.dataset_type!r}")
 
 
-def dataset_name_for(task: str) -> str:
-    """OGBench's dataset name for the generated data: ``cube-double-play-v0``, ..."""
-    task = normalize_task(task)
-    kind = "navigate" if task.startswith("pointmaze") else "play"
-    return f"{task}-{kind}-v0"
+def generatable_task(task: Task | str) -> Task:
+    """``task`` (a name is parsed: the command line's and a caller's entry point), checked to be
+    one whose data this module makes; raises :class:`GenerationError` saying why not."""
+    if not isinstance(task, Task):
+        try:
+            task = Task.parse(task)
+        except ConfigError as e:
+            raise GenerationError(str(e)) from None
+    why = refusal(task)
+    if why is not None:
+        raise GenerationError(why)
+    return task
 
 
-def shard_paths(out_dir: str | os.PathLike, task: str, index: int) -> tuple[Path, Path]:
+def shard_paths(out_dir: str | os.PathLike, task: Task, index: int) -> tuple[Path, Path]:
     """``(train file, val file)`` of shard ``index``."""
-    stem = f"{dataset_name_for(task)}-{index:04d}"
+    stem = f"{task.files_name}-{index:04d}"
     out = Path(out_dir)
     return out / f"{stem}.npz", out / f"{stem}-val.npz"
 
@@ -154,7 +136,7 @@ def shard_paths(out_dir: str | os.PathLike, task: str, index: int) -> tuple[Path
 class ShardJob:
     """What one worker needs to make one shard; plain data so it pickles to any backend."""
 
-    task: str
+    task: Task
     index: int
     seed: int
     out_dir: str
@@ -226,7 +208,7 @@ class _Buffers:
 class _ManipulationRollout:
     """Play episodes of ``cube-*`` / ``puzzle-*`` with the plan oracles (docs/data.md)."""
 
-    def __init__(self, task: str, episode_length: int):
+    def __init__(self, task: Task, episode_length: int):
         import gymnasium
         import ogbench  # noqa: F401  (registers the environments)
         from ogbench.manipspace.oracles.plan.button_plan import ButtonPlanOracle
@@ -234,19 +216,19 @@ class _ManipulationRollout:
 
         self.task = task
         self.env = gymnasium.make(
-            f"{task}-v0",
+            task.env_name,
             terminate_at_goal=False,
             mode="data_collection",
             max_episode_steps=episode_length,
         )
         kw = dict(env=self.env, noise=PLAN_NOISE, noise_smoothing=PLAN_NOISE_SMOOTHING)
-        if task.startswith("cube"):
+        if task.domain == "cube":
             self.oracles = {"cube": CubePlanOracle(**kw)}
-            self.p_stack = _P_STACK[task.split("-")[1]]
+            self.p_stack = _P_STACK[task.variant]
         else:
             self.oracles = {"button": ButtonPlanOracle(gripper_always_closed=True, **kw)}
             self.p_stack = None  # unused by the puzzle env
-        self.has_buttons = task.startswith("puzzle")
+        self.has_buttons = task.domain == "puzzle"
 
     def dims(self, seed: int) -> tuple[int, int, int, int, int]:
         ob, _ = self.env.reset(seed=seed)
@@ -291,13 +273,13 @@ class _ManipulationRollout:
 class _NavigationRollout:
     """Navigate episodes of ``pointmaze-*`` with the BFS subgoal oracle (docs/data.md)."""
 
-    def __init__(self, task: str, episode_length: int):
+    def __init__(self, task: Task, episode_length: int):
         import gymnasium
         import ogbench  # noqa: F401
 
         self.task = task
         self.env = gymnasium.make(
-            f"{task}-v0", terminate_at_goal=False, max_episode_steps=episode_length
+            task.env_name, terminate_at_goal=False, max_episode_steps=episode_length
         )
         maze = self.env.unwrapped.maze_map
         self.all_cells, self.vertex_cells = [], []
@@ -354,8 +336,8 @@ class _NavigationRollout:
         return buf.n - start
 
 
-def _rollout(task: str, episode_length: int):
-    if task.startswith("pointmaze"):
+def _rollout(task: Task, episode_length: int):
+    if task.navigation:
         return _NavigationRollout(task, episode_length)
     return _ManipulationRollout(task, episode_length)
 
@@ -402,9 +384,9 @@ def remove_stale_tmp(folder: Path, name: str) -> list[Path]:
     return removed
 
 
-def _expected_keys(task: str) -> tuple[str, ...]:
+def _expected_keys(task: Task) -> tuple[str, ...]:
     keys = ("observations", "actions", "terminals", "qpos", "qvel")
-    return keys + ("button_states",) if task.startswith("puzzle") else keys
+    return keys + ("button_states",) if task.domain == "puzzle" else keys
 
 
 def check_shard(job: ShardJob, full: bool = False) -> str | None:
@@ -563,8 +545,8 @@ def manifest_of(job: ShardJob) -> dict:
 
     return {
         "generator_version": GENERATOR_VERSION,
-        "task": job.task,
-        "dataset_name": dataset_name_for(job.task),
+        "task": job.task.base,
+        "dataset_name": job.task.files_name,
         "seed": int(job.seed),
         "episodes_per_shard": int(job.episodes),
         "val_episodes": int(job.val_episodes),
@@ -674,7 +656,7 @@ def _run_ray(jobs: list[ShardJob], address: str | None, bar) -> list[ShardResult
 
 
 def generate(
-    task: str,
+    task: Task | str,
     out_dir: str | os.PathLike,
     *,
     num_shards: int | None = None,
@@ -695,8 +677,9 @@ def generate(
     ``episodes_per_shard * episode_length`` training rows). ``val_episodes`` defaults to a tenth
     of ``episodes_per_shard`` (OGBench: 1000 + 100). ``workers`` local processes (spawned), or
     Ray tasks with ``backend='ray'``. Returns what was made and skipped, and the speed.
+    ``task``: a :class:`hr.tasks.Task` or its name (``'cube-double'``, ``'cube-double-play-v0'``).
     """
-    task = normalize_task(task)
+    task = generatable_task(task)
     if (num_shards is None) == (num_transitions is None):
         raise GenerationError("give exactly one of num_shards and num_transitions")
     for name, value in (("episodes_per_shard", episodes_per_shard),
@@ -766,9 +749,9 @@ def generate(
     t0 = time.perf_counter()
     if skipped and progress:  # complete shards are one line, not a bar
         hr_progress.note(f"{len(skipped)} of {len(jobs)} shards already complete (skipped)",
-                         desc=dataset_name_for(task))
+                         desc=task.files_name)
     with hr_progress.bar(total=total, unit="transitions", unit_scale=True, disable=not progress or not todo,
-                         desc=f"{dataset_name_for(task)}: {len(todo)} shards to generate") as bar:
+                         desc=f"{task.files_name}: {len(todo)} shards to generate") as bar:
         if not todo:
             made = []
         elif backend == "ray":
@@ -778,7 +761,7 @@ def generate(
     # Shards another process finished while this one waited for them count as skipped.
     skipped = sorted(skipped + [r.index for r in made if r.skipped])
     return GenerationReport(
-        dataset_name=dataset_name_for(task), out_dir=out, shards=indices,
+        dataset_name=task.files_name, out_dir=out, shards=indices,
         made=[r for r in made if not r.skipped], skipped=skipped,
         wall_seconds=time.perf_counter() - t0,
     )
@@ -820,9 +803,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     out = args.out
     try:
-        out = args.out or str(Path("cache") / "datasets" / dataset_name_for(args.task))
+        task = generatable_task(args.task)
+        out = args.out or str(Path("cache") / "datasets" / task.files_name)
         report = generate(
-            args.task, out, num_shards=args.shards, num_transitions=args.transitions,
+            task, out, num_shards=args.shards, num_transitions=args.transitions,
             first_shard=args.first_shard, episodes_per_shard=args.episodes,
             val_episodes=args.val_episodes, episode_length=args.length, seed=args.seed,
             workers=args.workers, backend=args.backend, ray_address=args.ray_address,

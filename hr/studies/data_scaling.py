@@ -17,6 +17,7 @@ import pandas as pd
 
 from hr import plotting, readings, tables
 from hr.sweep import Run, expand
+from hr.tasks import Task
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
@@ -239,8 +240,6 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
     """One Markdown bullet saying what a preset runs, every number from its parameters (and
     ``runs``, when given, for the count): tasks and dataset sizes, methods or variants,
     networks, batch, steps, evaluations, seeds, and what a run's point and table results_1 read."""
-    from hr.agents import task_settings
-
     short = plotting.short_number
     tasks = list(cfg.tasks) + [t for t in cfg.easy_tasks if t not in cfg.tasks]
     sizes = sorted({n * cfg.task_data.get(t, {}).get("episodes_per_shard", cfg.episodes_per_shard)
@@ -255,7 +254,7 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
         ev = f"evaluated at {_listed(short(s) for s in evals)}" if len(evals) <= 6 else \
             f"evaluated every {short(cfg.eval_interval)}"
     else:
-        per = {t: task_settings(t)["train_steps"] for t in tasks}
+        per = {t: Task.parse(t).train_steps for t in tasks}
         steps = "each task's paper steps (" + ", ".join(f"{t} {short(v)}" for t, v in per.items()) + ")"
         ev = f"evaluated every {short(cfg.eval_interval)}"
     net = "[1024]x4 (the paper's)" if cfg.hidden is None else f"[{cfg.hidden[0]}]x{len(cfg.hidden)}" \

@@ -36,6 +36,7 @@ from hr.studies.data_scaling import (
     study_runs,
     variant_order,
 )
+from hr.tasks import Task
 
 __all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
            "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
@@ -102,10 +103,8 @@ def task_dims(task: str) -> tuple[int, int, int]:
     """``(observation, action, goal)`` dims of a task's ``oraclerep`` environment (``'puzzle-3x3'``
     or a dataset name), from OGBench's environment and its task goals."""
     from hr.envs.ogbench_envs import make_env
-    from hr.sweep import dataset_name_for_task
 
-    name = task if task.endswith(tuple(f"-v{k}" for k in range(10))) else dataset_name_for_task(task)
-    env = make_env(name)
+    env = make_env(Task.parse(task))
     try:
         obs, info = env.reset(options=dict(task_id=1))
         return int(len(obs)), int(env.action_space.shape[0]), int(len(info["goal"]))

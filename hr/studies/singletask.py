@@ -14,6 +14,7 @@ import pandas as pd
 from hr import plotting, readings, tables
 from hr.studies.data_scaling import StudyConfig, episodes_text, footnote, points_label, points_what, scope, study_runs
 from hr.sweep import Run
+from hr.tasks import Task
 
 __all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
            "points_label", "SINGLETASK_BC_ALPHA", "SINGLETASK_BC_ALPHA_DEFAULT", "singletask_runs",
@@ -32,7 +33,7 @@ def singletask_runs(cfg: StudyConfig) -> list[Run]:
     domain as their default (``cfg.agent_overrides`` and the variants' settings win)."""
     runs: dict[str, Run] = {}
     for task in list(cfg.tasks):
-        alpha = SINGLETASK_BC_ALPHA.get(task.split("-")[0], SINGLETASK_BC_ALPHA_DEFAULT)
+        alpha = SINGLETASK_BC_ALPHA.get(Task.parse(task).domain, SINGLETASK_BC_ALPHA_DEFAULT)
         over = {a: {"alpha": alpha, **dict(cfg.agent_overrides.get(a, {}))} for a in ("sacbc", "nsacbc")}
         over = {**dict(cfg.agent_overrides), **over}
         keep = {k: v for k, v in (("task_sizes", cfg.task_sizes), ("task_data", cfg.task_data),
@@ -99,7 +100,8 @@ def methods_table(cfg: StudyConfig) -> str:
         methods = v.get("methods", cfg.methods)
         settings = dict(v.get("agent", {}))
         if set(methods) & {"sacbc", "nsacbc"} and "alpha" not in settings:
-            alphas = {t: SINGLETASK_BC_ALPHA.get(t.split("-")[0], SINGLETASK_BC_ALPHA_DEFAULT) for t in cfg.tasks}
+            alphas = {t: SINGLETASK_BC_ALPHA.get(Task.parse(t).domain, SINGLETASK_BC_ALPHA_DEFAULT)
+                      for t in cfg.tasks}
             settings["alpha"] = ", ".join(f"{a:g} ({t})" for t, a in alphas.items())
         value, policy, horizon = METHOD_ROLES.get(label, ("-", "-", tables.horizon_reduction_type(methods)))
         text = ", ".join(f"`{k} = {x}`" for k, x in settings.items()) or "the agent's defaults"
