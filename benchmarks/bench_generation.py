@@ -30,6 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
 from hr.envs import generate as gen  # noqa: E402
+from hr.tasks import Task  # noqa: E402
 
 
 def plain_loop(task: str, episodes: int, val_episodes: int, length: int, env_seed: int,
@@ -140,12 +141,12 @@ def per_worker(task, episodes, val_episodes, length, trials, tmp: Path):
                 plain.append(n / s)
                 plain_cpu.append(n / c)
             else:
-                job = gen.ShardJob(task, t, 0, str(d), episodes, val_episodes, length)
+                job = gen.ShardJob(Task.parse(task), t, 0, str(d), episodes, val_episodes, length)
                 c0 = time.process_time()
                 r = gen.make_shard(job)
                 mine.append(r.transitions / r.seconds)
                 mine_cpu.append(r.transitions / (time.process_time() - c0))
-        with np.load(d / "plain-train.npz") as a, np.load(gen.shard_paths(d, task, t)[0]) as b:
+        with np.load(d / "plain-train.npz") as a, np.load(gen.shard_paths(d, Task.parse(task), t)[0]) as b:
             same = sorted(a.files) == sorted(b.files) and all(
                 np.array_equal(a[k], b[k]) for k in a.files)
         if not same:

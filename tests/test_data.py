@@ -14,6 +14,7 @@ import pytest
 from ogbench.relabel_utils import add_oracle_reps
 
 from hr import data
+from hr.tasks import Task
 
 
 def _episodes(n_eps=3, length=6, obs_dim=2, seed=0, nq=None, buttons=None, start=0.0):
@@ -136,17 +137,17 @@ def test_observations_that_do_not_match_the_environment(tmp_path):
     path = _write(tmp_path, "pm-0", _episodes(obs_dim=5, nq=2))
     before = _snapshot(tmp_path)
     with pytest.raises(data.DatasetError, match="observations have 5 columns.*have 2"):
-        data.load_shard(path, "pointmaze-medium-navigate-oraclerep-v0")
+        data.load_shard(path, Task.parse("pointmaze-medium"))
     assert _snapshot(tmp_path) == before
     good = _write(tmp_path, "pm-1", _episodes(obs_dim=2, nq=2))
-    assert data.load_shard(good, "pointmaze-medium-navigate-oraclerep-v0")[
+    assert data.load_shard(good, Task.parse("pointmaze-medium-navigate-oraclerep-v0"))[
         "oracle_reps"].shape == (18, 2)
 
 
 def test_oracle_reps_need_their_key(tmp_path):
     path = _write(tmp_path, "pz", _episodes(obs_dim=4))
     with pytest.raises(data.DatasetError, match="missing key 'button_states'"):
-        data.load_shard(path, "puzzle-3x3-play-oraclerep-v0")
+        data.load_shard(path, Task.parse("puzzle-3x3"))
 
 
 # ----------------------------------------------------------------------------- compact form
@@ -200,9 +201,9 @@ def test_oracle_reps_match_ogbench(name, keys, n_cubes):
     a = _episodes(**keys)
     ref = {k: v.copy() for k, v in a.items()}
     stub = types.SimpleNamespace(unwrapped=types.SimpleNamespace(_num_cubes=n_cubes))
-    env_name = "-".join(name.split("-")[:-3] + ["v0"])
-    add_oracle_reps(env_name, stub, ref)
-    mine = data.oracle_reps(name, a)
+    task = Task.parse(name)
+    add_oracle_reps(task.env_name, stub, ref)
+    mine = data.oracle_reps(task, a)
     assert mine.dtype == np.float32
     np.testing.assert_array_equal(mine, ref["oracle_reps"])
 

@@ -13,8 +13,9 @@ from hr.evaluation import (
     evaluate_sequential,
     step_keys,
 )
+from hr.tasks import Task
 
-MAZE = "pointmaze-medium-navigate-oraclerep-v0"
+MAZE = Task.parse("pointmaze-medium-navigate-oraclerep-v0")
 
 
 def go_to_goal(observations, goals, keys):
@@ -74,7 +75,7 @@ def test_result_aggregates():
 
 def test_cube_double_drops_the_swap_task():
     r = evaluate(lambda o, g, k: np.zeros((len(o), 5), np.float32),
-                 "cube-double-play-oraclerep-v0", jax.random.PRNGKey(0), episodes=1,
+                 Task.parse("cube-double-play-oraclerep-v0"), jax.random.PRNGKey(0), episodes=1,
                  max_steps=2)
     assert r.task_ids == [1, 2, 3, 5]
     assert r.success.shape == (4, 1) and not r.success.any()
@@ -113,13 +114,13 @@ def test_cloned_envs_share_models_and_match_fresh_ones(name):
     from hr.envs.ogbench_envs import make_env
     from hr.evaluation import clone_env, seeded_reset
 
-    base = make_env(name)
+    base = make_env(Task.parse(name))
     clones = [clone_env(base) for _ in range(2)]
     assert clones[0].unwrapped._model is base.unwrapped._model
     assert clones[0].unwrapped._data is not base.unwrapped._data
     dim = base.action_space.shape[0]
     for k, env in enumerate(clones, start=1):
-        fresh = make_env(name)  # envs carry state across episodes: compare first episodes
+        fresh = make_env(Task.parse(name))  # envs carry state across episodes: compare first episodes
         ob_c, info_c = seeded_reset(env, 20 + k, k)
         ob_f, info_f = seeded_reset(fresh, 20 + k, k)
         # Observations and goals alike up to MuJoCo's alignment-level differences (a cube goal

@@ -16,6 +16,9 @@ import pytest
 from hr import data
 from hr.envs import generate as gen
 from hr.envs import ogbench_envs as oe
+from hr.tasks import Task
+
+T = Task.parse
 
 EPISODES, VAL_EPISODES, LENGTH = 2, 1, 25
 
@@ -47,7 +50,7 @@ def test_shards_have_ogbench_layout(cube):
     assert report.dataset_name == "cube-double-play-v0"
     assert [r.index for r in report.made] == [0, 1] and report.skipped == []
     for i in (0, 1):
-        train, val = gen.shard_paths(out, "cube-double", i)
+        train, val = gen.shard_paths(out, T("cube-double"), i)
         for path, eps in ((train, EPISODES), (val, VAL_EPISODES)):
             a = _arrays(path)
             assert set(a) == {"observations", "actions", "terminals", "qpos", "qvel"}
@@ -67,7 +70,7 @@ def test_shards_have_ogbench_layout(cube):
 
 def test_ogbench_loads_generated_shard_unchanged(cube):
     out, _ = cube
-    train, _ = gen.shard_paths(out, "cube-double", 0)
+    train, _ = gen.shard_paths(out, T("cube-double"), 0)
     raw = ogbench.load_dataset(str(train), compact_dataset=True)
     assert raw["observations"].shape == (EPISODES * LENGTH, 37)
     env, tr, va = ogbench.make_env_and_datasets(
@@ -76,7 +79,7 @@ def test_ogbench_loads_generated_shard_unchanged(cube):
     assert va["observations"].shape == (VAL_EPISODES * LENGTH, 37)
     assert tr["oracle_reps"].shape == (EPISODES * LENGTH, 6)
     # hr's loader gives the same arrays (actions additionally clipped to 1 - 1e-5).
-    mine = data.load_shard(train, "cube-double-play-oraclerep-v0")
+    mine = data.load_shard(train, T("cube-double-play-oraclerep-v0"))
     for k in ("observations", "terminals", "valids", "oracle_reps"):
         np.testing.assert_array_equal(mine[k], tr[k])
     np.testing.assert_array_equal(mine["actions"], np.clip(tr["actions"], -1 + 1e-5, 1 - 1e-5))
@@ -87,14 +90,14 @@ def test_same_seed_same_arrays_other_seed_differs(cube, tmp_path):
     out, _ = cube
     _make("cube-double", tmp_path / "again", shards=1)
     _make("cube-double", tmp_path / "seed1", shards=1, seed=1)
-    a = _arrays(gen.shard_paths(out, "cube-double", 0)[0])
-    b = _arrays(gen.shard_paths(tmp_path / "again", "cube-double", 0)[0])
-    c = _arrays(gen.shard_paths(tmp_path / "seed1", "cube-double", 0)[0])
+    a = _arrays(gen.shard_paths(out, T("cube-double"), 0)[0])
+    b = _arrays(gen.shard_paths(tmp_path / "again", T("cube-double"), 0)[0])
+    c = _arrays(gen.shard_paths(tmp_path / "seed1", T("cube-double"), 0)[0])
     for k in a:
         np.testing.assert_array_equal(a[k], b[k])
     assert not np.array_equal(a["observations"], c["observations"])
     # Shards of one dataset differ from each other (seeded from (seed, i)).
-    d = _arrays(gen.shard_paths(out, "cube-double", 1)[0])
+    d = _arrays(gen.shard_paths(out, T("cube-double"), 1)[0])
     assert not np.array_equal(a["observations"], d["observations"])
 
 
@@ -106,8 +109,8 @@ def test_shard_seed_depends_only_on_seed_and_index(tmp_path):
 
 def test_rerun_rebuilds_only_the_deleted_shard(cube):
     out, _ = cube
-    t0, v0 = gen.shard_paths(out, "cube-double", 0)
-    t1, v1 = gen.shard_paths(out, "cube-double", 1)
+    t0, v0 = gen.shard_paths(out, T("cube-double"), 0)
+    t1, v1 = gen.shard_paths(out, T("cube-double"), 1)
     before = {p: (_digest(p), p.stat().st_mtime_ns) for p in (t0, v0, t1, v1)}
     t1.unlink()
     report = _make("cube-double", out)
@@ -136,27 +139,27 @@ def test_workers_give_the_same_shards(cube, tmp_path):
     report = _make("cube-double", tmp_path / "w2", shards=2, workers=2)
     assert sorted(r.index for r in report.made) == [0, 1]
     for i in (0, 1):
-        for a, b in zip(gen.shard_paths(out, "cube-double", i),
-                        gen.shard_paths(tmp_path / "w2", "cube-double", i)):
+        for a, b in zip(gen.shard_paths(out, T("cube-double"), i),
+                        gen.shard_paths(tmp_path / "w2", T("cube-double"), i)):
             assert _digest(a) == _digest(b)
 
 
 def test_puzzle_stores_button_states(tmp_path):
     _make("puzzle-3x3", tmp_path, shards=1)
-    train, _ = gen.shard_paths(tmp_path, "puzzle-3x3", 0)
+    train, _ = gen.shard_paths(tmp_path, T("puzzle-3x3"), 0)
     a = _arrays(train)
     assert a["button_states"].dtype == np.int64 and a["button_states"].shape == (
         EPISODES * LENGTH, 9)
     env, tr, _ = ogbench.make_env_and_datasets(
         "puzzle-3x3-play-oraclerep-v0", dataset_path=str(train), compact_dataset=True
     )
-    mine = data.load_shard(train, "puzzle-3x3-play-oraclerep-v0")
+    mine = data.load_shard(train, T("puzzle-3x3-play-oraclerep-v0"))
     np.testing.assert_array_equal(mine["oracle_reps"], tr["oracle_reps"])
     # Single-task rewards and masks are OGBench's own, for the same file.
     name = "puzzle-3x3-play-singletask-task4-v0"
     env, tr, _ = ogbench.make_env_and_datasets(name, dataset_path=str(train),
                                                compact_dataset=True)
-    mine = data.load_shard(train, name, env=env)
+    mine = data.load_shard(train, T(name), env=env)
     assert mine["rewards"].shape == (EPISODES * LENGTH,) and "oracle_reps" not in mine
     np.testing.assert_array_equal(mine["rewards"], tr["rewards"])
     np.testing.assert_array_equal(mine["masks"], tr["masks"])
@@ -165,7 +168,7 @@ def test_puzzle_stores_button_states(tmp_path):
 def test_pointmaze_navigate(tmp_path):
     report = _make("pointmaze-medium", tmp_path, shards=1)
     assert report.dataset_name == "pointmaze-medium-navigate-v0"
-    train, _ = gen.shard_paths(tmp_path, "pointmaze-medium", 0)
+    train, _ = gen.shard_paths(tmp_path, T("pointmaze-medium"), 0)
     a = _arrays(train)
     # The point's observation is its x-y, and qpos is the state before the step.
     np.testing.assert_allclose(a["observations"], a["qpos"], atol=1e-6)
@@ -186,11 +189,11 @@ def test_learned_expert_tasks_are_refused(task, tmp_path):
 
 
 def test_unknown_tasks_and_sizes(tmp_path):
-    with pytest.raises(gen.GenerationError, match="unknown task"):
-        gen.normalize_task("cube-nonuple")
+    with pytest.raises(gen.GenerationError, match="unknown cube variant"):
+        gen.generatable_task("cube-nonuple")
     with pytest.raises(gen.GenerationError, match="only 'play'"):
-        gen.normalize_task("cube-double-noisy-v0")
-    assert gen.normalize_task("cube-double-play-oraclerep-v0") == "cube-double"
+        gen.generatable_task("cube-double-noisy-v0")
+    assert gen.generatable_task("cube-double-play-oraclerep-v0") == T("cube-double")
     with pytest.raises(gen.GenerationError, match="exactly one"):
         gen.generate("cube-double", tmp_path, progress=False)
 
@@ -228,8 +231,8 @@ def test_ray_backend_makes_the_same_shards(cube, tmp_path):
             ray.shutdown()
     assert sorted(r.index for r in report.made) == [0, 1]
     for i in (0, 1):
-        for a, b in zip(gen.shard_paths(out, "cube-double", i),
-                        gen.shard_paths(tmp_path, "cube-double", i)):
+        for a, b in zip(gen.shard_paths(out, T("cube-double"), i),
+                        gen.shard_paths(tmp_path, T("cube-double"), i)):
             assert _digest(a) == _digest(b)
 
 
@@ -253,7 +256,7 @@ ALL_TASKS = [f"cube-{k}" for k in ("single", "double", "triple", "quadruple", "o
 def test_every_task_generates_validates_and_loads(task, tmp_path):
     gen.generate(task, tmp_path, num_shards=1, episodes_per_shard=1, val_episodes=1,
                  episode_length=8, progress=False)
-    name = gen.dataset_name_for(task).replace("-v0", "-oraclerep-v0")
+    name = T(task)
     (path,) = data.shard_paths(tmp_path)
     mine = data.load_shard(path, name)  # validates widths against the environment
     ref = ogbench.load_dataset(str(path), compact_dataset=True, add_info=True)
@@ -266,19 +269,6 @@ def test_every_task_generates_validates_and_loads(task, tmp_path):
 # ----------------------------------------------------------------------------- evaluation envs
 
 
-def test_parse_dataset_names():
-    p = oe.parse_dataset_name("cube-double-play-oraclerep-v0")
-    assert (p.task, p.dataset_type, p.oraclerep, p.env_name) == (
-        "cube-double", "play", True, "cube-double-v0")
-    p = oe.parse_dataset_name("puzzle-4x5-play-singletask-task3-v0")
-    assert p.singletask and p.singletask_id == 3 and p.env_name == "puzzle-4x5-v0"
-    p = oe.parse_dataset_name("humanoidmaze-giant-navigate-v0")
-    assert p.base_dataset_name == "humanoidmaze-giant-navigate-v0" and not p.oraclerep
-    for bad in ("cube-double", "cube-double-party-v0", "cube-double-play-singletask-x-v0"):
-        with pytest.raises(ValueError, match="dataset"):
-            oe.parse_dataset_name(bad)
-
-
 @pytest.mark.parametrize("name, steps", [
     ("cube-double-play-oraclerep-v0", 500), ("puzzle-3x3-play-oraclerep-v0", 500),
     ("puzzle-4x4-play-oraclerep-v0", 500), ("puzzle-4x5-play-oraclerep-v0", 1000),
@@ -287,11 +277,11 @@ def test_parse_dataset_names():
     ("cube-double-play-singletask-task2-v0", 500),
 ])
 def test_episode_lengths(name, steps):
-    assert oe.episode_length(name) == steps
+    assert oe.episode_length(T(name)) == steps
 
 
 def test_eval_setup_goals():
-    s = oe.make_eval_setup("cube-double-play-oraclerep-v0")
+    s = oe.make_eval_setup(T("cube-double-play-oraclerep-v0"))
     assert s.task_ids == [1, 2, 3, 5]  # the swap task 4 is left out (paper appendix E.2)
     assert set(s.goals) == {1, 2, 3, 5} and all(g.shape == (6,) for g in s.goals.values())
     assert s.max_episode_steps == 500
@@ -300,10 +290,10 @@ def test_eval_setup_goals():
         oe.task_goal(s.env, 1),
         ((s.env.unwrapped.task_infos[0]["goal_xyzs"] - [0.425, 0, 0]) * 10).reshape(-1),
         atol=0.05)
-    p = oe.make_eval_setup("puzzle-4x4-play-oraclerep-v0")
+    p = oe.make_eval_setup(T("puzzle-4x4-play-oraclerep-v0"))
     assert p.task_ids == [1, 2, 3, 4, 5]
     np.testing.assert_array_equal(p.goals[3], p.env.unwrapped.task_infos[2]["goal_button_states"])
-    t = oe.make_eval_setup("puzzle-4x4-play-singletask-task4-v0")
+    t = oe.make_eval_setup(T("puzzle-4x4-play-singletask-task4-v0"))
     assert t.task_ids == [4] and t.goals[4].shape == (83,)
 
 
@@ -356,7 +346,7 @@ def test_a_killed_generator_leaves_no_settings_file_and_no_shard(tmp_path):
 
 def test_a_truncated_or_short_shard_is_made_again(tmp_path, capsys):
     _make("pointmaze-medium", tmp_path, shards=2)
-    t1, v1 = gen.shard_paths(tmp_path, "pointmaze-medium", 1)
+    t1, v1 = gen.shard_paths(tmp_path, T("pointmaze-medium"), 1)
     good = {p: _digest(p) for p in (t1, v1)}
     t1.write_bytes(t1.read_bytes()[:200])  # cut short (a full disk, a partial copy)
     report = _make("pointmaze-medium", tmp_path, shards=2)
@@ -385,7 +375,7 @@ def test_a_shard_that_does_not_read_back_is_not_called_complete(tmp_path, monkey
 
 
 def test_a_live_processs_temporary_files_are_left_alone(tmp_path):
-    t0, _ = gen.shard_paths(tmp_path, "pointmaze-medium", 0)
+    t0, _ = gen.shard_paths(tmp_path, T("pointmaze-medium"), 0)
     live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -418,7 +408,7 @@ def test_two_generators_on_one_folder(tmp_path):
     gen.generate("pointmaze-medium", alone, num_shards=3, episodes_per_shard=3, val_episodes=1,
                  episode_length=50, progress=False)
     for i in range(3):
-        for a, b in zip(gen.shard_paths(out, "pointmaze-medium", i),
-                        gen.shard_paths(alone, "pointmaze-medium", i)):
+        for a, b in zip(gen.shard_paths(out, T("pointmaze-medium"), i),
+                        gen.shard_paths(alone, T("pointmaze-medium"), i)):
             assert _digest(a) == _digest(b)
     assert not [p for p in out.iterdir() if p.name.startswith(".")]

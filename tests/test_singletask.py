@@ -9,10 +9,12 @@ import pytest
 
 from hr import losses, sampling
 from hr.agents import AGENTS, agent_config
-from hr.data import from_episodes, load_shard, shard_paths, singletask_components
+from hr.data import from_episodes, load_shard, shard_paths
+from hr.tasks import Task
 from hr.train import make_sampler, reward_sampling_config
 
 NAME = "puzzle-3x3-play-singletask-task1-v0"
+TASK = Task.parse(NAME)
 TINY = dict(actor_hidden=[16, 16], value_hidden=[16, 16])
 
 
@@ -30,7 +32,7 @@ def shard(tmp_path_factory):
 def test_rewards_and_masks_equal_ogbench_own_singletask_dataset(shard):
     import ogbench
 
-    ours = load_shard(shard, NAME)
+    ours = load_shard(shard, TASK)
     _, train, _ = ogbench.make_env_and_datasets(NAME, dataset_path=str(shard), compact_dataset=True)
     np.testing.assert_array_equal(ours["rewards"], train["rewards"])
     np.testing.assert_array_equal(ours["masks"], train["masks"])
@@ -42,7 +44,7 @@ def test_rewards_of_a_hand_built_trajectory(shard):
     """r = (buttons at the task's target) - 9, mask = 0 only where all nine are."""
     from hr.envs.ogbench_envs import make_env
 
-    env = make_env(NAME)
+    env = make_env(TASK)
     env.reset()
     target = env.unwrapped._target_button_states.astype(np.int64).copy()
     states = np.stack([1 - target, target, target.copy(), target])  # 0, 9, 8, 9 at target
@@ -55,12 +57,12 @@ def test_rewards_of_a_hand_built_trajectory(shard):
     path = shard.parent / "hand" / "hand.npz"
     path.parent.mkdir()
     np.savez_compressed(path, **arrays)
-    got = load_shard(path, NAME)
+    got = load_shard(path, TASK)
     np.testing.assert_array_equal(got["rewards"], [-9.0, 0.0, -1.0, 0.0])
     np.testing.assert_array_equal(got["masks"], [1.0, 0.0, 1.0, 0.0])
-    assert singletask_components(NAME) == 9
-    assert singletask_components("cube-quadruple-play-singletask-task1-v0") == 4
-    assert singletask_components("humanoidmaze-giant-navigate-singletask-task1-v0") == 1
+    assert TASK.reward_components == 9
+    assert Task.parse("cube-quadruple-play-singletask-task1-v0").reward_components == 4
+    assert Task.parse("humanoidmaze-giant-navigate-singletask-task1-v0").reward_components == 1
 
 
 def _data():
@@ -152,7 +154,7 @@ def test_every_singletask_method_trains_with_finite_losses(label):
         pytest.skip("SHARSA's value_learning option has not landed yet")
     cfg = agent_config(agent, "puzzle-3x3-singletask-task1", **TINY, **over)
     data, _, _ = _data()
-    rcfg = reward_sampling_config(cfg, NAME)
+    rcfg = reward_sampling_config(cfg, TASK)
     assert rcfg.reward_form == ("raw" if agent == "iql" else "unit")
     sample = jax.jit(make_sampler(cls, cfg, 8, rcfg))
     a = cls.create(jax.random.PRNGKey(0), sample(jax.random.PRNGKey(1), data), cfg)
@@ -170,7 +172,7 @@ def test_awr_actor_loss_on_hand_computed_values():
     cfg = agent_config("iql", "puzzle-3x3-singletask-task1", **TINY, expectile=0.5,
                        actor_loss="awr", alpha=10.0)
     data, _, _ = _data()
-    sample = make_sampler(AGENTS["iql"], cfg, 6, reward_sampling_config(cfg, NAME))
+    sample = make_sampler(AGENTS["iql"], cfg, 6, reward_sampling_config(cfg, TASK))
     batch = sample(jax.random.PRNGKey(0), data)
     agent = AGENTS["iql"].create(jax.random.PRNGKey(0), batch, cfg)
     loss, _ = agent.actor_loss(agent.params, batch)

@@ -465,8 +465,9 @@ def test_a_killed_evaluation_worker_is_named_not_a_broken_pipe():
     import numpy as np
 
     from hr.evaluation import VecEnv
+    from hr.tasks import Task
 
-    venv = VecEnv(ENV, num_envs=2, workers=1)
+    venv = VecEnv(Task.parse(ENV), num_envs=2, workers=1)
     try:
         venv.reset(np.array([0, 1]), np.array([1, 1]))  # it works before the kill
         pid = venv._procs[0].pid
