@@ -48,7 +48,7 @@ DOMAINS: dict[str, tuple[str, ...]] = {
 DATASET_TYPES: tuple[str, ...] = tuple(dict.fromkeys(t for ts in DOMAINS.values() for t in ts))
 # Number of cubes of each cube environment.
 CUBE_COUNTS = {"single": 1, "double": 2, "triple": 3, "quadruple": 4, "octuple": 8}
-_MAZES = ("medium", "large", "giant", "teleport", "arena")
+_MAZES = ("medium", "large", "giant", "teleport")
 # The variants (second part of a base task) of each domain.
 VARIANTS: dict[str, tuple[str, ...]] = {
     "cube": tuple(CUBE_COUNTS),
@@ -126,6 +126,10 @@ class Task:
         elif oraclerep:
             raise ConfigError(f"task {name!r}: 'oraclerep' follows a dataset type "
                               f"({', '.join(DATASET_TYPES)})")
+        if dataset_type is not None and version is None:
+            # '<task>-play' would mean the dataset without oracle goals: say it in full.
+            raise ConfigError(f"task {name!r}: a dataset name ends in its version, e.g. "
+                              f"'{name}-v0' (or name the task alone: '{'-'.join(parts)}')")
         if len(parts) != 2:
             raise ConfigError(f"task {name!r}: a task is named {_FORMS}")
         domain, variant = parts

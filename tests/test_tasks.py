@@ -57,9 +57,8 @@ def test_full_dataset_and_env_names():
     n = Task.parse("cube-double-noisy-v0")
     assert n.dataset_type == "noisy" and not n.generatable
     assert Task.parse("antmaze-large-stitch-v0").dataset_type == "stitch"
-    # An environment name (and a dataset name without its version) means the task.
+    # An environment name means the task.
     assert Task.parse("cube-double-v0") == Task.parse("cube-double")
-    assert Task.parse("cube-double-play") == Task.parse("cube-double-play-v0")
     # Every name the parser gives parses back to the same task.
     for name in ("cube-octuple", "puzzle-4x4-singletask-task4", "humanoidmaze-giant-navigate-v0",
                  "pointmaze-teleport-stitch-v0", "cube-single-play-singletask-v0"):
@@ -86,6 +85,8 @@ def test_reward_components():
     ("cube-double-navigate-v0", "no 'navigate' data for cube"),
     ("cube-double-play-singletask-x-v0", "'singletask-taskK'"),
     ("puzzle-4x5-oraclerep-v0", "'oraclerep' follows a dataset type"),
+    ("puzzle-3x3-play", "ends in its version, e.g. 'puzzle-3x3-play-v0'"),
+    ("puzzle-3x3-play-oraclerep", "ends in its version"),
     ("puzzle", "a task is named"),
     ("", "a task is named"),
 ])

@@ -168,7 +168,8 @@ def test_hiql_actor_next_observations_match_the_sampler():
 
 @pytest.mark.parametrize("overrides, message", [
     (["--agent", "sarsa"], "unknown: 'sarsa'"),
-    (["--env", "cube-nonuple-play-oraclerep-v0"], "unknown environment"),
+    (["--env", "cube-nonuple-play-oraclerep-v0"], "unknown cube variant 'nonuple'"),
+    (["--env", "cube-double-play-oraclerep-v7"], "unknown environment"),
     (["--env", "puzzle-3x3-play"], "parameter 'env'"),
     (["alpah=0.3"], "unknown parameter 'alpah'"),
     (["num_samples=many"], "'num_samples' must be an integer"),
