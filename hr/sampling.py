@@ -361,7 +361,7 @@ class RewardSamplingConfig:
       (so ``r' = 1`` at success, ``0`` with every part wrong); masks are unchanged. An affine
       map with positive slope leaves the order of values, hence every argmax, unchanged.
 
-    ``num_components`` is ``K`` (:func:`hr.data.singletask_components`); ``subgoal_steps`` is
+    ``num_components`` is ``K`` (:attr:`hr.tasks.Task.reward_components`); ``subgoal_steps`` is
     ``n`` of the n-step targets, ``actor_subgoal_steps`` (default ``n``) that of the high-level
     actor targets. Frozen and hashable (a static argument of ``jax.jit``).
     """
