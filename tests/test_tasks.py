@@ -147,3 +147,17 @@ def test_run_ids_of_the_cpu_presets_are_the_archived_ones(notebook):
         assert old.identity() == r.identity() and old.id == r.id
         assert archived["data"]["dataset_name"] == r.data.dataset_name
         assert archived["data"]["task"] == r.data.task
+
+
+def test_every_archived_run_names_the_dataset_its_task_parses_to():
+    """All archived runs (those of older presets too): the dataset name, the data's task and the
+    dataset folder each run recorded are what its task's name parses to."""
+    specs = sorted((REPO / "results" / "runs").glob("*/run.json"))
+    assert specs
+    for spec in specs:
+        d = json.loads(spec.read_text())
+        t = Task.parse(d["task"])
+        assert t.name == d["task"]
+        assert d["data"]["dataset_name"] == t.dataset_name, spec
+        assert d["data"]["task"] == t.base and d["data"]["generate"] == t.generatable, spec
+        assert Path(d["data"]["folder"]).name.startswith(t.files_name), spec
