@@ -31,7 +31,7 @@ import _record  # noqa: E402
 from bench_sampling import HostSampler, make_arrays  # noqa: E402
 
 from hr import data  # noqa: E402
-from hr.agents import AGENTS, OFFLINE_AGENTS, agent_config  # noqa: E402
+from hr.methods import AGENTS, OFFLINE_AGENTS, agent_config  # noqa: E402
 from hr.train import make_chunk, make_sampler, sampling_config  # noqa: E402
 
 # puzzle-4x5 widths: observations 99, button-state goals 20, actions 5

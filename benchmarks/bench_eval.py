@@ -28,9 +28,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
-from hr.agents import AGENTS, agent_config  # noqa: E402
 from hr.envs.ogbench_envs import env_dims, episode_length, parse_dataset_name  # noqa: E402
 from hr.evaluation import VecEnv, agent_policy, evaluate, evaluate_sequential  # noqa: E402
+from hr.methods import AGENTS, agent_config  # noqa: E402
 
 
 def make_agent(name, env, width):

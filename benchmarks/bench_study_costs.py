@@ -34,7 +34,8 @@ import _record  # noqa: E402
 from bench_sampling import make_arrays  # noqa: E402
 
 from hr import data, provenance  # noqa: E402
-from hr.agents import AGENTS, agent_config, task_of  # noqa: E402
+from hr.agents import task_of  # noqa: E402
+from hr.methods import AGENTS, agent_config  # noqa: E402
 from hr.studies.cli import notebook_runs  # noqa: E402
 from hr.studies.model_size import task_dims  # noqa: E402
 from hr.sweep import Run, dataset_name_for_task, load_evals, load_train  # noqa: E402

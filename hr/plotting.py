@@ -35,6 +35,7 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 
+from hr import methods as method_table
 from hr import stats
 
 DPI = 150  # what hr.workbook.ResultsWriter saves at
@@ -46,7 +47,8 @@ PERCENT = (0.0, 100.0)  # the range of a success axis in percent: intervals are 
 LINE_WIDTH = 1.4
 MARKER_SIZE = 5.0
 
-STANDARD, REDUCED, DEFAULT, VARIANT = "standard", "horizon reduction", "default", "variant"
+STANDARD, REDUCED = method_table.STANDARD, method_table.REDUCED
+DEFAULT, VARIANT = "default", "variant"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,25 +64,17 @@ class Style:
         return {"color": self.colour, "marker": self.marker, "linestyle": self.linestyle}
 
 
-# Every method the workbook draws, by the name its figures show (hr.tables.METHOD_LABELS, the
-# single-task names, the combination lock's learners). One mapping for every notebook.
+# Every method the workbook draws, by the name its figures show: the method table's rows
+# (hr.methods: colour, marker, family), and two settings the studies draw as methods of their
+# own (flat_ablations' SARSA value learning, singletask's SHARSA at expectile 0.7).
+def _row_style(m: method_table.Method) -> Style:
+    return Style(m.colour, m.marker, m.linestyle, m.family)
+
+
 METHOD_STYLES: dict[str, Style] = {
-    # standard (flat) offline RL: blues and purples, dashed
-    "flow BC": Style("#6baed6", "o", "--", STANDARD),
-    "IQL": Style("#41b6c4", "s", "--", STANDARD),
-    "CRL": Style("#253494", "^", "--", STANDARD),
-    "SAC+BC": Style("#1f78b4", "D", "--", STANDARD),
-    "FQL": Style("#7570b3", "v", "--", STANDARD),
+    **{m.label: _row_style(m) for m in method_table.METHODS.values()},
     "SARSA": Style("#9e9ac8", "P", "--", STANDARD),
-    "1-step DQN": Style("#2b8cbe", "o", "--", STANDARD),
-    # horizon reduction: reds and oranges, solid
-    "n-SAC+BC": Style("#fd8d3c", "s", "-", REDUCED),
-    "HFBC": Style("#fdae6b", "^", "-", REDUCED),
-    "HIQL": Style("#d94801", "v", "-", REDUCED),
-    "SHARSA": Style("#cb181d", "o", "-", REDUCED),
-    "double SHARSA": Style("#67000d", "D", "-", REDUCED),
     "SHARSA (κ 0.7)": Style("#fb6a4a", "X", "-", REDUCED),
-    "n-step DQN": Style("#e6550d", "s", "-", REDUCED),
 }
 # The same method under the name of its setting (table singletask's default SHARSA).
 METHOD_ALIASES = {"SHARSA (κ 0.5)": "SHARSA"}
@@ -104,8 +98,12 @@ def style():
 
 
 def method_style(label: str) -> Style | None:
-    """The style of a method by the name figures show (``'SHARSA'``, ``'flow BC'``), or None."""
-    return METHOD_STYLES.get(METHOD_ALIASES.get(label, label))
+    """The style of a method by the name figures show (``'SHARSA'``, ``'flow BC'``; a row
+    :func:`hr.methods.register` added included), or None."""
+    label = METHOD_ALIASES.get(label, label)
+    if label in METHOD_STYLES:
+        return METHOD_STYLES[label]
+    return next((_row_style(m) for m in method_table.METHODS.values() if m.label == label), None)
 
 
 def method_of(label: str) -> str | None:
@@ -117,7 +115,7 @@ def method_of(label: str) -> str | None:
     if method_style(label) is not None:
         return METHOD_ALIASES.get(label, label)
     m = re.fullmatch(r"(.+) \(default\)", label) or re.search(r"(?:^|\()([^()]+?) default\b", label)
-    return m.group(1) if m and m.group(1) in METHOD_STYLES else None
+    return m.group(1) if m and method_style(m.group(1)) is not None else None
 
 
 def styles_for(labels: Sequence[str], default: Sequence[str] = (), family: str = STANDARD,
@@ -149,10 +147,8 @@ def styles_for(labels: Sequence[str], default: Sequence[str] = (), family: str =
 
 
 def method_order(methods) -> list[str]:
-    """Method keys (``'sacbc'``) in the paper's order (:data:`hr.tables.METHOD_LABELS`)."""
-    from hr.tables import METHOD_LABELS
-
-    paper = {m: i for i, m in enumerate(METHOD_LABELS)}
+    """Method keys (``'sacbc'``) in the order of the method table (:data:`hr.methods.METHODS`)."""
+    paper = {m: i for i, m in enumerate(method_table.METHODS)}
     return sorted(dict.fromkeys(methods), key=lambda m: (paper.get(m, len(paper)), m))
 
 
@@ -160,8 +156,7 @@ def labelled_methods(df: pd.DataFrame, methods=None):
     """``(frame, order, styles)``: the rows of ``methods`` (default: every method of ``df``, in
     the paper's order) with a ``label`` column (the method's name as the paper writes it), the
     labels in that order, and ``{label: Style}``."""
-    from hr.tables import method_label
-
+    method_label = method_table.label
     methods = [m for m in (methods or method_order(set(df["method"]))) if m in set(df["method"])]
     df = df[df["method"].isin(methods)].copy()
     df["label"] = df["method"].map(method_label)

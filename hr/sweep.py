@@ -340,8 +340,8 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     ``stop_after`` ends the session early as if killed there (tests); the run is then not
     finished and this raises."""
     from hr import train
-    from hr.agents import AGENTS
     from hr.config import build
+    from hr.methods import AGENTS
 
     values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
               "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
@@ -385,7 +385,7 @@ def expand(
     - ``execution`` (e.g. ``{"progress": False, "eval_workers": 2}``) goes to every run's
       training function but not into its identity.
     """
-    from hr.agents import AGENTS, agent_config
+    from hr.methods import AGENTS, agent_config
 
     for name, values in (("agents", agents), ("tasks", tasks), ("num_shards", num_shards),
                          ("seeds", seeds)):

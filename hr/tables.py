@@ -36,17 +36,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from hr import methods as methods_table
 from hr import stats as hr_stats
 from hr.stats import Interval
 
 __all__ = [
     "RUN_KEYS",
-    "METHOD_LABELS",
-    "FLAT_METHODS",
-    "HORIZON_REDUCTION_METHODS",
-    "HORIZON_REDUCTION_TYPE",
     "BOLD_RULE",
-    "method_label",
     "horizon_reduction_type",
     "last_k_average",
     "at_step",
@@ -65,31 +61,14 @@ __all__ = [
 
 RUN_KEYS = ("task", "method", "size", "seed")
 
-# The paper's names of the agents (hr.agents.AGENTS keys), standard methods first.
-METHOD_LABELS = {
-    "fbc": "flow BC", "iql": "IQL", "crl": "CRL", "sacbc": "SAC+BC", "fql": "FQL",
-    "nsacbc": "n-SAC+BC", "hfbc": "HFBC", "hiql": "HIQL", "sharsa": "SHARSA",
-    "dsharsa": "double SHARSA",
-}
-FLAT_METHODS = ("fbc", "iql", "crl", "sacbc", "fql")
-HORIZON_REDUCTION_METHODS = ("nsacbc", "hfbc", "hiql", "sharsa", "dsharsa")
-# Which horizon each method reduces (the paper's "Horizon Reduction Type" row of table singletask):
-# n-step returns shorten the value horizon, a hierarchy the policy horizon; SHARSA does both.
-HORIZON_REDUCTION_TYPE = {"nsacbc": "value", "hfbc": "policy", "hiql": "policy",
-                          "sharsa": "value & policy", "dsharsa": "value & policy"}
 BOLD_RULE = (f"bold: the row's highest mean when it is shown above every other value of the row "
              f"({hr_stats.CLAIM_RULE}); none on a tie or with fewer seeds")
-
-
-def method_label(name: str) -> str:
-    """The paper's name of an agent (``'sacbc' -> 'SAC+BC'``); unknown names unchanged."""
-    return METHOD_LABELS.get(name, name)
 
 
 def horizon_reduction_type(methods: Sequence[str]) -> str:
     """The horizon a column's method(s) reduce: ``'value'``, ``'policy'``, ``'value & policy'``
     or ``'-'`` (a flat method). Several methods in one column must agree."""
-    types = {HORIZON_REDUCTION_TYPE.get(m, "-") for m in methods}
+    types = {methods_table.reduces(m) for m in methods}
     if len(types) != 1:
         raise ValueError(f"methods {list(methods)} reduce different horizons: {sorted(types)}")
     return types.pop()

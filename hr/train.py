@@ -37,9 +37,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from hr import locks
-from hr.agents import AGENTS, agent_config, task_of, task_settings
+from hr.agents import task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
 from hr.config import ConfigError, build, exit_status, parse_override, read_yaml, require, require_seed, to_dict
+from hr.methods import AGENTS, agent_config
 
 # --------------------------------------------------------------------------------------------
 # Config

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from hr import losses
-from hr.agents import AGENTS, OFFLINE_AGENTS, agent_config
 from hr.checkpoints import restore_agent, same_state, save_agent
 from hr.data import from_episodes
+from hr.methods import AGENTS, OFFLINE_AGENTS, agent_config
 from hr.train import make_chunk, make_sampler
 
 TINY = dict(actor_hidden=(32, 32), value_hidden=(32, 32))

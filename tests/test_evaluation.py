@@ -88,7 +88,7 @@ def test_episode_and_step_keys_are_distinct_and_fixed():
 
 
 def test_agent_policy_rows_use_their_own_keys():
-    from hr.agents import AGENTS, agent_config
+    from hr.methods import AGENTS, agent_config
 
     cfg = agent_config("sacbc", actor_hidden=(16,), value_hidden=(16,))
     batch = {"observations": jnp.ones((3, 4)), "actions": jnp.zeros((3, 2)),

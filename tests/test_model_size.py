@@ -3,7 +3,7 @@
 import jax
 import pytest
 
-from hr.agents import AGENTS, agent_config
+from hr.methods import AGENTS, agent_config
 from hr.networks import param_count
 from hr.studies import model_size as ms
 

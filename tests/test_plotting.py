@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hr import plotting, tables
+from hr import methods, plotting
 from hr.envs import combination_lock as cl
 from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask, toy_horizon
 
@@ -86,7 +86,7 @@ def every_figure(seeds: int) -> dict:
 
     pts = points_frame(METHODS, "method", seeds, TASKS, SIZES)
     ev = evals_frame(METHODS, "method", seeds, TASKS, SIZES[:2])
-    figs["flat_data"] = data_scaling.scaling(pts, [m for m in METHODS if m in tables.FLAT_METHODS], TASKS)
+    figs["flat_data"] = data_scaling.scaling(pts, [m for m in METHODS if m in methods.FLAT], TASKS)
     figs["hrl_data"] = data_scaling.scaling(pts, METHODS, TASKS)
     figs["teaser"] = data_scaling.teaser(pts, METHODS)
     figs["hrl_main"] = data_scaling.training_curves(ev, METHODS, TASKS)
@@ -192,7 +192,7 @@ def test_the_palette_is_one_mapping_and_keeps_the_families_apart():
     markers = {st.marker for st in plotting.METHOD_STYLES.values()}
     group_markers = {st.marker for st in plotting.GROUP_STYLES.values()}
     assert not set(plotting.VARIANT_MARKERS) & markers and not group_markers & (markers | set(plotting.VARIANT_MARKERS))
-    for label in tables.METHOD_LABELS.values():
+    for label in (m.label for m in methods.METHODS.values()):
         assert plotting.method_style(label) is not None, label
     for st in plotting.METHOD_STYLES.values():
         r, g, b = matplotlib.colors.to_rgb(st.colour)

@@ -8,9 +8,9 @@ import pytest
 from test_agents import _norm, _perturbed_targets, act, dataset, goals_of, make_agent  # noqa: F401
 
 from hr import losses, sweep
-from hr.agents import agent_config
 from hr.checkpoints import restore_agent, same_state, save_agent
 from hr.config import ConfigError
+from hr.methods import agent_config
 from hr.train import make_chunk
 
 OPTIONS = [

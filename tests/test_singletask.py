@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hr import losses, sampling
-from hr.agents import AGENTS, agent_config
 from hr.data import from_episodes, load_shard, shard_paths, singletask_components
+from hr.methods import AGENTS, agent_config
 from hr.train import make_sampler, reward_sampling_config
 
 NAME = "puzzle-3x3-play-singletask-task1-v0"

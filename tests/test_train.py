@@ -9,10 +9,11 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hr.agents import AGENTS
+from hr import methods
 from hr.agents.fbc import FBC
 from hr.checkpoints import same_state
 from hr.config import ConfigError
+from hr.methods import AGENTS, Method
 from hr.train import (
     NonFiniteLossError,
     TrainConfig,
@@ -112,12 +113,15 @@ class _NaNAfterThree(FBC):
         return loss * bad, {**info, "actor/flow_loss": info["actor/flow_loss"] * bad}
 
 
-def test_non_finite_loss_stops_naming_loss_and_step(data_dir, tmp_path, monkeypatch):
-    monkeypatch.setitem(AGENTS, "nanfbc", _NaNAfterThree)
-    _NaNAfterThree.Config = FBC.Config
-    with pytest.raises(NonFiniteLossError, match=r"step 4: 'actor/flow_loss' = nan"):
-        train(run_cfg(data_dir, tmp_path / "nan", agent="nanfbc", eval_interval=0),
-              dict(actor_hidden=[8]))
+def test_non_finite_loss_stops_naming_loss_and_step(data_dir, tmp_path):
+    methods.register(Method("nanfbc", "NaN flow BC", _NaNAfterThree, methods.STANDARD, "-",
+                            "#000000", "x", task_actor_goals=False))
+    try:
+        with pytest.raises(NonFiniteLossError, match=r"step 4: 'actor/flow_loss' = nan"):
+            train(run_cfg(data_dir, tmp_path / "nan", agent="nanfbc", eval_interval=0),
+                  dict(actor_hidden=[8]))
+    finally:
+        methods.unregister("nanfbc")
 
 
 def test_chunks_end_on_every_event():
@@ -136,7 +140,7 @@ def test_chunks_end_on_every_event():
 
 
 def test_sampling_config_maps_paper_ratios():
-    from hr.agents import agent_config
+    from hr.methods import agent_config
 
     s = sampling_config(agent_config("sharsa", "puzzle-4x5"))
     assert (s.value_p_curgoal, s.value_p_trajgoal, s.value_p_randomgoal) == (0.2, 0.5, 0.3)
@@ -155,7 +159,7 @@ def test_hiql_actor_next_observations_match_the_sampler():
     term = np.zeros(120)
     term[39::40] = 1
     data = from_episodes(obs, term, goal_reps=obs[:, :2])
-    from hr.agents import agent_config
+    from hr.methods import agent_config
 
     cfg = agent_config("hiql", "puzzle-4x5", subgoal_steps=7)
     sample = make_sampler(AGENTS["hiql"], cfg, 64)

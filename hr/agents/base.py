@@ -127,6 +127,8 @@ class Agent(flax.struct.PyTreeNode):
     config: Any = flax.struct.field(pytree_node=False)
     dims: FrozenDict = flax.struct.field(pytree_node=False)
 
+    # The agent's typed config (each agent file sets its own; defaults are the paper's).
+    Config: ClassVar[type] = AgentConfig
     # Names of the networks that have Polyak-averaged targets (subclasses override).
     TARGETS: ClassVar[tuple[str, ...]] = ()
     # Does the agent train on hierarchical (n-step) batches?

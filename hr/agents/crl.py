@@ -39,6 +39,8 @@ class CRLConfig(AgentConfig):
 class CRL(Agent):
     """CRL. Networks: ``critic`` (two bilinear critics), ``actor``. No target networks."""
 
+    Config = CRLConfig
+
     @classmethod
     def create(cls, key, example_batch, config: CRLConfig) -> CRL:
         obs, act, goal = (example_batch[k] for k in ("observations", "actions", "actor_goals"))

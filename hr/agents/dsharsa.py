@@ -41,6 +41,8 @@ class DSHARSA(SHARSA):
     """Double SHARSA. Networks: SHARSA's, plus ``low_value`` V^l(s, w) and ``low_critic``
     [Q^l_1, Q^l_2](s, a, w) (+ target)."""
 
+    Config = DSHARSAConfig
+
     TARGETS = ("high_critic", "low_critic")
 
     @classmethod

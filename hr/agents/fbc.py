@@ -35,6 +35,8 @@ class FBCConfig(AgentConfig):
 class FBC(Agent):
     """Flow BC. Networks: ``actor`` (the BC vector field)."""
 
+    Config = FBCConfig
+
     @classmethod
     def create(cls, key, example_batch, config: FBCConfig) -> FBC:
         obs, act, goal = (example_batch[k] for k in ("observations", "actions", "actor_goals"))

@@ -37,6 +37,8 @@ class FQLConfig(CriticConfig):
 class FQL(Agent):
     """FQL. Networks: ``critic`` (+ target), ``actor_flow`` (BC flow), ``actor_onestep``."""
 
+    Config = FQLConfig
+
     TARGETS = ("critic",)
 
     @classmethod

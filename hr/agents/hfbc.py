@@ -40,6 +40,8 @@ class HFBCConfig(HierarchicalConfig):
 class HFBC(Agent):
     """Hierarchical flow BC. Networks: ``high_actor`` (subgoal flow), ``low_actor``."""
 
+    Config = HFBCConfig
+
     HIERARCHICAL = True
 
     @classmethod

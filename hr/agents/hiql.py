@@ -51,6 +51,8 @@ class HIQLConfig(HierarchicalConfig):
 class HIQL(Agent):
     """HIQL. Networks: ``value`` (psi + two heads, + target), ``high_actor``, ``low_actor``."""
 
+    Config = HIQLConfig
+
     TARGETS = ("value",)
     HIERARCHICAL = True
     NEEDS_ACTOR_NEXT_OBSERVATIONS = True  # s_{h+n} itself, for V(s_{h+n}, g)

@@ -40,6 +40,8 @@ class IQLConfig(AgentConfig):
 class IQL(Agent):
     """IQL. Networks: ``value`` V(s, g), ``critic`` [Q_1, Q_2](s, a, g) (+ target), ``actor``."""
 
+    Config = IQLConfig
+
     TARGETS = ("critic",)
 
     @classmethod

@@ -24,6 +24,8 @@ class NSACBCConfig(SACBCConfig, HierarchicalConfig):
 class NSACBC(SACBC):
     """n-step SAC+BC on hierarchical batches."""
 
+    Config = NSACBCConfig
+
     HIERARCHICAL = True
     CRITIC_KEYS = dict(goals="high_value_goals", next_observations="high_value_next_observations",
                        rewards="high_value_rewards", masks="high_value_masks",

@@ -42,6 +42,8 @@ class SACBCConfig(CriticConfig):
 class SACBC(Agent):
     """SAC+BC. Networks: ``critic`` (``num_qs`` Q logits, + target), ``actor``, ``lam``."""
 
+    Config = SACBCConfig
+
     TARGETS = ("critic",)
     # Batch keys of the critic's bootstrap (overridden by n-step SAC+BC).
     CRITIC_KEYS = dict(goals="value_goals", next_observations="next_observations",

@@ -96,6 +96,8 @@ class SHARSA(HFBC):
     ``high_critic`` [Q^h_1, Q^h_2](s, w, g) (+ target); plus ``high_gaussian`` (DDPG+BC) or
     ``high_onestep`` (FQL) when ``high_extraction`` asks for it."""
 
+    Config = SHARSAConfig
+
     TARGETS = ("high_critic",)
 
     @classmethod

@@ -15,6 +15,7 @@ from collections.abc import Mapping
 
 import pandas as pd
 
+from hr import methods as method_table
 from hr import plotting, readings, tables
 from hr.sweep import Run, expand
 
@@ -88,8 +89,8 @@ class DataScalingConfig:
     results_root: str = "results"
 
     def validate(self) -> None:
-        from hr.agents import AGENTS
         from hr.config import require
+        from hr.methods import AGENTS
 
         for name in ("tasks", "methods", "sizes"):
             require(len(getattr(self, name)) > 0, name, "must not be empty")
@@ -247,7 +248,7 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
                     * cfg.task_data.get(t, {}).get("episode_length", cfg.episode_length)
                     for t in tasks for n in cfg.task_sizes.get(t, cfg.sizes)})
     what = (f"{len(cfg.variants)} variants ({_listed(cfg.variants)})" if cfg.variants
-            else f"methods {_listed(tables.method_label(m) for m in cfg.methods)}")
+            else f"methods {_listed(method_table.label(m) for m in cfg.methods)}")
     if cfg.steps is not None:
         steps = f"{short(cfg.steps)} steps"
         evals = [s for s in range(cfg.eval_interval, cfg.steps + 1, cfg.eval_interval)
@@ -336,7 +337,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
     the claim rule of :mod:`hr.stats`), SHARSA's mean as a multiple of SAC+BC's and in points
     above flow BC's; then, per method, whether it is shown to improve from the smallest to the
     largest dataset."""
-    label = tables.method_label
+    label = method_table.label
     lines = []
     for task in cfg.tasks:
         sub = points[points.task == task]

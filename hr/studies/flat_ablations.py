@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from hr import plotting, readings, tables
+from hr import methods, plotting, readings
 from hr.studies.data_scaling import (
     StudyConfig,
     episodes_text,
@@ -31,8 +31,7 @@ def roles(cfg: StudyConfig, runs) -> tuple[str, list[str], list[str]]:
     """``(default, ablations, reference)`` variant labels: the first variant, the others, and
     those whose runs are all horizon-reduction methods (n-SAC+BC, SHARSA)."""
     order = variant_order(cfg, runs)
-    reduced = set(tables.HORIZON_REDUCTION_METHODS)
-    reference = [v for v in order if {r.agent for r in runs if r.variant == v} <= reduced]
+    reference = [v for v in order if all(methods.is_reduced(r.agent) for r in runs if r.variant == v)]
     baseline = order[0]
     return baseline, [v for v in order if v != baseline and v not in reference], reference
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import pandas as pd
 
-from hr import plotting, readings
+from hr import methods, plotting, readings
 from hr.studies.data_scaling import (
     StudyConfig,
     episodes_text,
@@ -119,8 +119,8 @@ def example_batch(agent: str, config, dims: tuple[int, int, int], batch_size: in
     import jax
     import numpy as np
 
-    from hr.agents import AGENTS
     from hr.data import from_episodes
+    from hr.methods import AGENTS
     from hr.train import make_sampler
 
     obs_dim, act_dim, goal_dim = dims
@@ -147,7 +147,7 @@ def param_counts(agent: str, task: str, overrides: Mapping[str, Any] | None = No
     """
     import jax
 
-    from hr.agents import AGENTS, agent_config
+    from hr.methods import AGENTS, agent_config
     from hr.networks import param_count
 
     cfg = agent_config(agent, task, **dict(overrides or {}))
@@ -179,9 +179,7 @@ FAMILIES = {"mlp": "MLP", "resmlp": "ResMLP", "transformer": "Transformer"}
 def family_of(agent: str, agent_config: Mapping[str, Any]) -> str:
     """``'MLP'``, ``'ResMLP'`` or ``'Transformer'`` for SAC+BC (and any flat method) runs;
     ``'horizon reduction'`` for the reference methods (n-SAC+BC, SHARSA, ...)."""
-    from hr.tables import HORIZON_REDUCTION_METHODS
-
-    if agent in HORIZON_REDUCTION_METHODS:
+    if methods.is_reduced(agent):
         return "horizon reduction"
     return FAMILIES[agent_config.get("network", "mlp")]
 

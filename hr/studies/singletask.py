@@ -11,7 +11,7 @@ import dataclasses
 
 import pandas as pd
 
-from hr import plotting, readings, tables
+from hr import methods, plotting, readings, tables
 from hr.studies.data_scaling import StudyConfig, episodes_text, footnote, points_label, points_what, scope, study_runs
 from hr.sweep import Run
 
@@ -110,7 +110,7 @@ def methods_table(cfg: StudyConfig) -> str:
 def method_groups(cfg: StudyConfig) -> tuple[list[str], list[str]]:
     """``(standard, horizon reduction)``: the variant labels whose methods are all flat, and
     the others (a label with a horizon-reduction method)."""
-    flat = [v for v in cfg.variants if not any(m in tables.HORIZON_REDUCTION_METHODS
+    flat = [v for v in cfg.variants if not any(methods.is_reduced(m)
                                               for m in cfg.variants[v].get("methods", cfg.methods))]
     return flat, [v for v in cfg.variants if v not in flat]
 
