@@ -61,7 +61,7 @@ FLAT_KEYS = (
 HIERARCHICAL_KEYS = FLAT_KEYS + (
     "high_value_goals", "high_value_subgoals", "high_value_next_observations",
     "high_value_steps", "high_value_rewards", "high_value_masks", "high_actor_goals",
-    "high_actor_targets", "low_actor_goals", "low_value_goals", "low_value_rewards",
+    "high_actor_targets", "high_actor_next_observations", "low_actor_goals", "low_value_goals", "low_value_rewards",
     "low_value_masks",
 )
 
@@ -300,7 +300,9 @@ def sample_hierarchical(
       goal rep of ``next`` (the subgoal "action" of SHARSA's high-level value).
     - ``high_actor_goals``: the actor goal (the same draw as ``actor_goals``);
       ``high_actor_targets``: the goal rep of ``i + steps`` for that goal with ``n_a``, the
-      same clipping as the value's (so ``min(i + n_a, g)`` for a goal later in the episode).
+      same clipping as the value's (so ``min(i + n_a, g)`` for a goal later in the episode);
+      ``high_actor_next_observations``: that row's observation (HIQL's ``V(s_{h+n}, g)``; a
+      gather no other agent reads, so the jitted update drops it).
     - ``low_actor_goals``: the goal rep of ``min(i + n_a, final(i))``, never clipped to the goal.
       (``n_a = n`` unless ``actor_subgoal_steps`` is set: the low level follows the targets the
       high-level actor is trained to emit.)
@@ -333,6 +335,7 @@ def sample_hierarchical(
         high_value_masks=h_mask,
         high_actor_goals=batch["actor_goals"],
         high_actor_targets=data.goal_reps[actor_next],
+        high_actor_next_observations=data.observations[actor_next],
         low_actor_goals=data.goal_reps[jnp.minimum(idx + n_a, final)],
         low_value_goals=data.goal_reps[low_goal],
         low_value_rewards=low_rew,
@@ -506,6 +509,7 @@ def sample_reward_hierarchical(
         high_value_masks=h_mask,
         high_actor_goals=goals,
         high_actor_targets=data.goal_reps[actor_next],
+        high_actor_next_observations=data.observations[actor_next],
         low_actor_goals=data.goal_reps[low_next],
         low_value_goals=goals,
         low_value_rewards=batch["rewards"],

@@ -218,38 +218,7 @@ def make_sampler(agent_cls, cfg: AgentConfig, batch_size: int, reward=None) -> C
         return lambda key, data: fn(key, data, reward, batch_size)
     scfg = sampling_config(cfg)
     fn = sampling.sample_hierarchical if agent_cls.HIERARCHICAL else sampling.sample_flat
-    needs_actor_next = getattr(agent_cls, "NEEDS_ACTOR_NEXT_OBSERVATIONS", False)
-
-    def sample(key, data):
-        batch = fn(key, data, scfg, batch_size)
-        if needs_actor_next and "high_actor_next_observations" not in batch:
-            batch["high_actor_next_observations"] = _actor_next_observations(key, data, scfg,
-                                                                             batch_size)
-        return batch
-
-    return sample
-
-
-def _actor_next_observations(key, data, scfg, batch_size):
-    """``s_{h+n_a}`` of the high-level actor target (HIQL's ``V(s_{h+n}, g)``).
-
-    ``hr.sampling.sample_hierarchical`` returns only the goal rep of that row
-    (``high_actor_targets``); this redraws the same rows and actor goals with the sampler's
-    own public functions and key order to get the observation. Checked against
-    ``high_actor_targets`` in tests/test_train.py; goes away once the sampler returns the key.
-    """
-    from hr import sampling
-
-    k_flat, _ = jax.random.split(key)
-    k_idx, _, k_actor = jax.random.split(k_flat, 3)
-    idx = sampling.sample_rows(k_idx, data, batch_size)
-    goal = sampling.sample_goal_indices(
-        k_actor, data, idx, scfg.actor_p_curgoal, scfg.actor_p_trajgoal,
-        scfg.actor_p_randomgoal, scfg.discount, scfg.actor_geom_sample)
-    _, nxt, _, _ = sampling.n_step_targets(idx, goal, data.final_idx[idx], scfg.actor_steps,
-                                           scfg.discount, scfg.gc_negative,
-                                           scfg.bootstrap_at_episode_end)
-    return data.observations[nxt]
+    return lambda key, data: fn(key, data, scfg, batch_size)
 
 
 def without_goals(policy: Callable, width: int) -> Callable:

@@ -243,6 +243,7 @@ def test_hierarchical_batch_matches_the_rules(bootstrap, negative):
     np.testing.assert_array_equal(b["high_actor_goals"], b["actor_goals"])
     actor_next = [_ref_n_step(ii, aa, final[ii], n_a, 0.9, negative)[1] for ii, aa in zip(i, a)]
     np.testing.assert_array_equal(rows("high_actor_targets"), actor_next)
+    np.testing.assert_array_equal(rows("high_actor_next_observations"), actor_next)
     later = (a > i) & (a <= final[i])
     np.testing.assert_array_equal(rows("high_actor_targets")[later],
                                   np.minimum(i + n_a, a)[later])  # OGBench's HIQL target

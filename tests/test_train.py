@@ -13,15 +13,13 @@ from hr import methods
 from hr.agents.fbc import FBC
 from hr.checkpoints import same_state
 from hr.config import ConfigError
-from hr.methods import AGENTS, Method
+from hr.methods import Method
 from hr.train import (
     NonFiniteLossError,
     TrainConfig,
-    _actor_next_observations,
     _events,
     _next_stop,
     main,
-    make_sampler,
     resolve,
     sampling_config,
     train,
@@ -149,25 +147,6 @@ def test_sampling_config_maps_paper_ratios():
     c = sampling_config(agent_config("crl", "cube-octuple"))
     assert c.value_geom_sample and c.value_p_trajgoal == 1.0 and c.discount == 0.999
     assert sampling_config(agent_config("iql")).gc_negative
-
-
-def test_hiql_actor_next_observations_match_the_sampler():
-    from hr.data import from_episodes
-
-    rng = np.random.default_rng(1)
-    obs = rng.normal(size=(120, 5)).astype(np.float32)
-    term = np.zeros(120)
-    term[39::40] = 1
-    data = from_episodes(obs, term, goal_reps=obs[:, :2])
-    from hr.methods import agent_config
-
-    cfg = agent_config("hiql", "puzzle-4x5", subgoal_steps=7)
-    sample = make_sampler(AGENTS["hiql"], cfg, 64)
-    key = jax.random.PRNGKey(4)
-    batch = sample(key, data)
-    nxt = _actor_next_observations(key, data, sampling_config(cfg), 64)
-    np.testing.assert_array_equal(np.asarray(nxt)[:, :2], batch["high_actor_targets"])
-    np.testing.assert_array_equal(nxt, batch["high_actor_next_observations"])
 
 
 @pytest.mark.parametrize("overrides, message", [

@@ -131,7 +131,8 @@ class Agent(flax.struct.PyTreeNode):
     Config: ClassVar[type] = AgentConfig
     # Names of the networks that have Polyak-averaged targets (subclasses override).
     TARGETS: ClassVar[tuple[str, ...]] = ()
-    # Does the agent train on hierarchical (n-step) batches?
+    # What the agent needs from the sampler: flat batches, or hierarchical (n-step / subgoal)
+    # ones (hr.sampling.sample_hierarchical: every key any hierarchical agent reads).
     HIERARCHICAL: ClassVar[bool] = False
 
     # ---- construction -------------------------------------------------------------------

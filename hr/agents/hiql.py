@@ -55,7 +55,6 @@ class HIQL(Agent):
 
     TARGETS = ("value",)
     HIERARCHICAL = True
-    NEEDS_ACTOR_NEXT_OBSERVATIONS = True  # s_{h+n} itself, for V(s_{h+n}, g)
 
     @classmethod
     def create(cls, key, example_batch, config: HIQLConfig) -> HIQL:
