@@ -7,7 +7,7 @@ import re
 import pytest
 import yaml
 
-from hr import costs, workbook
+from hr import costs, parameters, workbook
 
 ROOT = workbook.ROOT
 PRESETS = sorted((ROOT / "papermill_params").glob("*/cpu.yaml"))
@@ -60,5 +60,6 @@ def test_cpu_preset_comment_states_what_the_preset_does(path):
     nb = path.parent.name
     by_nb = {c.notebook: c for c in costs.study_costs()}
     cost = by_nb[nb].core_hours if nb in by_nb and nb != "toy_horizon" else None
-    preset = yaml.safe_load(path.read_text())
+    preset = (parameters.preset_values(nb) if nb in parameters.CONFIGS
+              else yaml.safe_load(path.read_text()))
     assert stated_mismatches(_comment(path), preset, cost) == []

@@ -18,6 +18,7 @@ import pandas as pd
 from hr import methods as method_table
 from hr import plotting, readings, tables
 from hr.sweep import Run, expand
+from hr.train import TrainConfig
 
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
@@ -50,43 +51,81 @@ class DataScalingConfig:
     """
 
     preset: str = "cpu"
+    """papermill_params/<notebook>/<preset>.yaml, and the results folder's name"""
     tasks: tuple[str, ...] = ("puzzle-3x3",)
+    """the grid's tasks (or singletasks, ``<task>-singletask[-taskN]``)"""
     methods: tuple[str, ...] = ("fbc", "sacbc", "nsacbc", "sharsa")
+    """hr.methods keys; also those of a variant that names none"""
     easy_tasks: tuple[str, ...] = ()
+    """the tasks of figure flat_easy (the short-horizon contrast)"""
     easy_methods: tuple[str, ...] = ("fbc", "iql", "crl", "sacbc")
+    """the methods of figure flat_easy"""
     sizes: tuple[int, ...] = (1, 10)
+    """dataset sizes, in shards of episodes_per_shard episodes"""
     task_sizes: dict = dataclasses.field(default_factory=dict)
+    """{task: [shards, ...]}"""
     seeds: int = 3
+    """seeds per point (a variant may set its own)"""
     steps: int | None = 30_000
+    """gradient steps per run; None: the task's paper value (5M / 2.5M)"""
     eval_interval: int = 10_000
+    """steps between evaluations"""
     early_step: int = 10_000
+    """the evaluation of table results_1"""
     eval_episodes: int = 15
+    """episodes per evaluation goal"""
     last_k: int = 1
+    """evaluations a run's point averages"""
     eval_max_steps: int | None = None
-    batch_size: int = 256
+    """episode step limit; None: the registered episode length"""
+    batch_size: int | None = 256
+    """None: the trainer's (hr.train.TrainConfig), the paper's 1024"""
     hidden: tuple[int, ...] | None = (256, 256, 256, 256)
+    """every network's MLP; None: the paper's [1024] * 4"""
     common_overrides: dict = dataclasses.field(default_factory=dict)
+    """agent settings for every method"""
     agent_overrides: dict = dataclasses.field(default_factory=dict)
+    """{method: {setting: value}}"""
     train_overrides: dict = dataclasses.field(default_factory=lambda: {"eval_from": 10_000})
+    """hr.train.TrainConfig settings (eval_from: no step-1 evaluation)"""
     variants: dict = dataclasses.field(default_factory=dict)
+    """{label: {"methods", "agent", "train", "seeds"}}; the first is the default"""
     episodes_per_shard: int = 100
+    """play episodes per shard (1000: ~1M transitions)"""
     episode_length: int = 1001
+    """rows per play episode (OGBench: 1001)"""
     data_seed: int = 0
+    """seed of the generated data"""
     task_data: dict = dataclasses.field(default_factory=dict)
+    """{task: {episodes_per_shard, episode_length}}"""
     data_folders: dict = dataclasses.field(default_factory=dict)
+    """{task: folder of user-provided OGBench shards}"""
     dataset_root: str = "cache/datasets"
+    """where generated datasets are kept"""
     runs_root: str = "cache/runs"
+    """where runs train (checkpoints, CSVs)"""
     runs_archive: str | None = "results/runs"
+    """finished runs' CSVs, kept in git and reused (None: off)"""
     backend: str = "local"
+    """local (worker processes) or ray"""
     workers: int = 2
+    """local worker processes (runs at a time)"""
     threads_per_run: int | None = 1
+    """XLA / BLAS thread hint per run (None: no limit)"""
     generate_workers: int = 2
+    """processes generating dataset shards"""
     ray_address: str | None = None
+    """None: RAY_ADDRESS, else a local Ray instance"""
     ray_resources: dict = dataclasses.field(default_factory=lambda: {"num_cpus": 1})
+    """Ray resources per run"""
     eval_workers: int = 1
+    """environment-stepping processes per run"""
     max_runs: int | None = None
+    """start at most this many unfinished runs now"""
     require_complete: bool = True
+    """stop before writing results unless every run finished"""
     results_root: str = "results"
+    """where results/<notebook>/<preset>/ is written"""
 
     def validate(self) -> None:
         from hr.config import require
@@ -115,7 +154,7 @@ class DataScalingConfig:
             require(self.early_step <= self.steps, "early_step",
                     f"must be at most steps ({self.steps}), got {self.early_step}")
         require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
-        require(self.batch_size >= 1, "batch_size", "must be >= 1")
+        require(self.batch_size is None or self.batch_size >= 1, "batch_size", "must be >= 1 (or None: the paper's)")
         require(self.hidden is None or (len(self.hidden) > 0 and all(w > 0 for w in self.hidden)),
                 "hidden", f"must be positive widths, got {self.hidden}")
         require(self.backend in ("local", "ray"), "backend", f"must be 'local' or 'ray', got {self.backend!r}")
@@ -151,6 +190,11 @@ class DataScalingConfig:
     def resources(self) -> dict:
         return dict(self.ray_resources)
 
+    @property
+    def batch(self) -> int:
+        """The batch size the runs train with (``batch_size``, or the trainer's default)."""
+        return self.batch_size if self.batch_size is not None else TrainConfig.batch_size
+
 
 # The same parameters serve every sweep notebook (data scaling, and the ablations through
 # ``variants``).
@@ -162,7 +206,7 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
     train = {"eval_interval": cfg.eval_interval, "save_interval": cfg.eval_interval,
              "log_interval": max(1, min(cfg.eval_interval // 4, 10_000)),
              "eval_episodes": cfg.eval_episodes, "eval_max_steps": cfg.eval_max_steps,
-             "batch_size": cfg.batch_size, **cfg.train_overrides}
+             **({} if cfg.batch_size is None else {"batch_size": cfg.batch_size}), **cfg.train_overrides}
     if cfg.steps is not None:
         train["steps"] = cfg.steps
     common = dict(cfg.common_overrides)
@@ -264,7 +308,7 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
     count = f"; {len(runs)} runs" if runs is not None else ""
     size_text = _listed(dict.fromkeys(tables.size_label(s) for s in sizes))
     return (f"- **`{cfg.preset}`**: {_listed(tasks)} at {size_text} transitions; "
-            f"{what}; {net} networks, batch {cfg.batch_size}, {steps}, {ev} with {cfg.eval_episodes} episodes per "
+            f"{what}; {net} networks, batch {cfg.batch}, {steps}, {ev} with {cfg.eval_episodes} episodes per "
             f"goal; {seeds_text(cfg)}{count}. A run's point is {points_label(cfg)}; a table at one step reads "
             f"step {short(cfg.early_step)}.")
 
@@ -374,8 +418,8 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                          + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
                          f"(of {len(more)} methods).")
             if cfg.steps is not None:
-                seen = cfg.steps * cfg.batch_size
-                lines.append(f"  - every size trains the same {cfg.steps:,} steps of batch {cfg.batch_size} "
+                seen = cfg.steps * cfg.batch
+                lines.append(f"  - every size trains the same {cfg.steps:,} steps of batch {cfg.batch} "
                              f"({seen / 1e6:.1f}M sampled transitions): "
                              + ", ".join(f"{seen / s:.1f} passes over {tables.size_label(s)}" for s in sizes)
                              + "; a comparison across sizes is at this fixed update budget.")

@@ -14,24 +14,3 @@
 # resumes from its last checkpoint on the same machine); `python -m hr.workbook data_scaling`
 # then draws from the finished runs.
 preset: cpu
-tasks: [puzzle-3x3]
-methods: [fbc, sacbc, nsacbc, sharsa]
-easy_tasks: []
-sizes: [1, 10]
-seeds: 3
-steps: 30000
-eval_interval: 10000
-early_step: 10000
-eval_episodes: 15
-last_k: 1
-batch_size: 256
-hidden: [256, 256, 256, 256]
-train_overrides: {eval_from: 10000}
-episodes_per_shard: 100
-episode_length: 1001
-data_seed: 0
-backend: local
-workers: 2
-threads_per_run: 1
-generate_workers: 2
-eval_workers: 1

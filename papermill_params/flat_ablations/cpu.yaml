@@ -16,19 +16,9 @@
 # 14 new runs. Spread it over sessions (`python -m hr.sweep --notebook flat_ablations
 # --max-runs N`; finished runs are archived in results/runs/).
 preset: cpu
-tasks: [puzzle-3x3]
 methods: [sacbc]
-easy_tasks: []
 sizes: [1]
 seeds: 2
-steps: 30000
-eval_interval: 10000
-early_step: 10000
-eval_episodes: 15
-last_k: 1
-batch_size: 256
-hidden: [256, 256, 256, 256]
-train_overrides: {eval_from: 10000}
 variants:
   SAC+BC (default): {methods: [sacbc], seeds: 3}
   FQL: {methods: [fql]}
@@ -40,11 +30,3 @@ variants:
   3x steps (90K): {methods: [sacbc], train: {steps: 90000, eval_interval: 30000, save_interval: 30000, eval_from: 30000}}
   n-SAC+BC: {methods: [nsacbc], seeds: 3}
   SHARSA: {methods: [sharsa], seeds: 3}
-episodes_per_shard: 100
-episode_length: 1001
-data_seed: 0
-backend: local
-workers: 2
-threads_per_run: 1
-generate_workers: 2
-eval_workers: 1

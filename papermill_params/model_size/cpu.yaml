@@ -21,19 +21,9 @@
 # it over sessions (`python -m hr.sweep --notebook model_size --max-runs N`; finished runs are
 # archived in results/runs/).
 preset: cpu
-tasks: [puzzle-3x3]
 methods: [sacbc]
-easy_tasks: []
 sizes: [1]
 seeds: 2
-steps: 30000
-eval_interval: 10000
-early_step: 10000
-eval_episodes: 15
-last_k: 1
-batch_size: 256
-hidden: [256, 256, 256, 256]
-train_overrides: {eval_from: 10000}
 variants:
   MLP [128]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [128, 128, 128, 128], value_hidden: [128, 128, 128, 128]}}
   MLP [256]x4: {methods: [sacbc], agent: {network: mlp, actor_hidden: [256, 256, 256, 256], value_hidden: [256, 256, 256, 256]}, seeds: 3}
@@ -45,11 +35,3 @@ variants:
   Transformer (256, 8, 32, 2, 64): {methods: [sacbc], agent: {network: transformer, transformer_dims: [256, 8, 32, 2, 64]}}
   n-SAC+BC: {methods: [nsacbc], seeds: 3}
   SHARSA: {methods: [sharsa], seeds: 3}
-episodes_per_shard: 100
-episode_length: 1001
-data_seed: 0
-backend: local
-workers: 2
-threads_per_run: 1
-generate_workers: 2
-eval_workers: 1

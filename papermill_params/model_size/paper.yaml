@@ -20,7 +20,7 @@ early_step: 1000000
 eval_episodes: 15
 last_k: 3
 eval_max_steps: null
-batch_size: 1024
+batch_size: null                # the trainer's default, the paper's 1024
 hidden: null
 train_overrides: {}
 variants:

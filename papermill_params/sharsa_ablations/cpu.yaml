@@ -11,19 +11,9 @@
 # sessions with `python -m hr.sweep --notebook sharsa_ablations --max-runs N`; finished runs
 # are archived and an interrupted run resumes from its last checkpoint.
 preset: cpu
-tasks: [puzzle-3x3]
 methods: [sharsa]
-easy_tasks: []
 sizes: [1]
 seeds: 2
-steps: 30000
-eval_interval: 10000
-early_step: 10000
-eval_episodes: 15
-last_k: 1
-batch_size: 256
-hidden: [256, 256, 256, 256]
-train_overrides: {eval_from: 10000}
 variants:
   SARSA: {methods: [sharsa], seeds: 3}
   IQL κ=0.7: {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.7}}
@@ -33,11 +23,3 @@ variants:
   FQL (flow): {methods: [sharsa], agent: {high_extraction: fql}}
   BCE: {methods: [sharsa], seeds: 3}
   regression: {methods: [sharsa], agent: {value_loss: squared}}
-episodes_per_shard: 100
-episode_length: 1001
-data_seed: 0
-backend: local
-workers: 2
-threads_per_run: 1
-generate_workers: 2
-eval_workers: 1

@@ -25,20 +25,14 @@ preset: cpu
 tasks: [puzzle-3x3-singletask-task1]
 methods: [iql]
 sizes: [1]
-seeds: 3
-steps: 30000
-eval_interval: 10000
 early_step: 30000
-eval_episodes: 15
-last_k: 1
-batch_size: 256
-hidden: [256, 256, 256, 256]
-train_overrides: {eval_from: 10000}
-episodes_per_shard: 100
-episode_length: 1001
-data_seed: 0
-backend: local
-workers: 2
-threads_per_run: 1
-generate_workers: 2
-eval_workers: 1
+easy_methods: []
+# table singletask's columns: SARSA = IQL with expectile 0.5; SHARSA (κ 0.7) = IQL value
+# learning inside SHARSA
+variants:
+  SARSA: {methods: [iql], agent: {expectile: 0.5, actor_loss: awr, alpha: 10.0}}
+  IQL: {methods: [iql], agent: {expectile: 0.7, actor_loss: awr, alpha: 10.0}}
+  SAC+BC: {methods: [sacbc]}
+  n-SAC+BC: {methods: [nsacbc]}
+  SHARSA (κ 0.5): {methods: [sharsa]}
+  SHARSA (κ 0.7): {methods: [sharsa], agent: {value_learning: iql, value_expectile: 0.7}}
