@@ -1,7 +1,7 @@
 """Cost per gradient step of every setting of a sweep notebook's preset, as a ratio to one
 baseline setting timed in the same process, alternating with it.
 
-The settings are the notebook's own runs (``hr.studies.cli.notebook_runs``: the preset's
+The settings are the notebook's own runs (``hr.studies.registry.notebook_runs``: the preset's
 variants, seed 0), so the record prices exactly what the sweep will train: each run's agent
 config, batch size and steps. Each setting's fused training loop (``hr.train.make_chunk``,
 what ``hr.train`` runs) is compiled and warmed up on a synthetic dataset with the task's
@@ -36,8 +36,8 @@ from bench_sampling import make_arrays  # noqa: E402
 from hr import data, provenance  # noqa: E402
 from hr.agents import task_of  # noqa: E402
 from hr.methods import AGENTS, agent_config  # noqa: E402
-from hr.studies.cli import notebook_runs  # noqa: E402
 from hr.studies.model_size import task_dims  # noqa: E402
+from hr.studies.registry import notebook_runs  # noqa: E402
 from hr.sweep import Run, dataset_name_for_task, load_evals, load_train  # noqa: E402
 from hr.train import make_chunk, make_sampler  # noqa: E402
 

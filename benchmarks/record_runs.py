@@ -180,7 +180,7 @@ def summary_table(runs: list[dict]) -> list[str]:
 def preset_folders(spec: str) -> list[Path]:
     """The folders of the finished or started runs of ``NOTEBOOK:PRESET`` (``--runs-of``)."""
     from hr import workbook
-    from hr.studies.cli import notebook_runs
+    from hr.studies.registry import notebook_runs
     from hr.sweep import finished_dir, run_dir
 
     notebook, _, preset = spec.partition(":")

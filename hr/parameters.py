@@ -25,9 +25,9 @@ import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
-from hr.studies.cli import SWEEP_NOTEBOOKS
+from hr.presets import ROOT, load_preset
 from hr.studies.data_scaling import StudyConfig
-from hr.workbook import ROOT, load_preset
+from hr.studies.registry import SWEEP_NOTEBOOKS
 
 __all__ = ["CONFIGS", "field_docs", "literal", "cell_source", "expected_cell", "write", "main"]
 
@@ -36,6 +36,7 @@ CONFIGS: dict[str, type] = {nb: StudyConfig for nb in SWEEP_NOTEBOOKS}
 HEADER = ("# Parameters (papermill overrides these): the `cpu` preset, written by `python -m hr.parameters`\n"
           "# from {cls} (a docstring per field) and papermill_params/{nb}/cpu.yaml.\n")
 COMMENT_COLUMN = 39
+WIDTH = 110  # ruff's line length (120), with room
 SHORT = 48  # a paper value longer than this is left to paper.yaml
 
 
@@ -74,13 +75,33 @@ def literal(value) -> str:
     raise TypeError(f"no literal for {value!r}")
 
 
+def _pretty(value, indent: int, lead: int = 0) -> str:
+    """``literal(value)``, broken over lines (a mapping or list an item a line, recursively,
+    each level 4 spaces in) where one line would pass :data:`WIDTH`: ``indent`` is the line's
+    indent, ``lead`` what stands before the value on its first line."""
+    one = literal(value)
+    if lead + len(one) + 1 <= WIDTH or not isinstance(value, Mapping | list | tuple) or not value:
+        return one
+    pad = " " * (indent + 4)
+    if isinstance(value, Mapping):
+        items = [f"{pad}{literal(str(k))}: " for k in value]
+        items = [f"{head}{_pretty(v, indent + 4, len(head))}," for head, v in zip(items, value.values())]
+    else:
+        items = [f"{pad}{_pretty(v, indent + 4, len(pad))}," for v in value]
+    close = "}" if isinstance(value, Mapping) else "]"
+    return ("{" if close == "}" else "[") + "\n" + "\n".join(items) + "\n" + " " * indent + close
+
+
 def _line(name: str, value, comment: str) -> str:
-    if isinstance(value, Mapping) and len(literal(value)) > 60:
-        head = f"{name} = {{"
-        items = [f"    {literal(str(k))}: {literal(v)}," for k, v in value.items()]
-        return "\n".join([f"{head:<{COMMENT_COLUMN}}# {comment}", *items, "}"])
-    code = f"{name} = {literal(value)}"
-    return f"{code:<{COMMENT_COLUMN}}# {comment}" if len(code) < COMMENT_COLUMN else f"{code}  # {comment}"
+    """``name = value  # comment``, the comments in one column; a line too long for that puts
+    its comment above it."""
+    code = f"{name} = {_pretty(value, 0, len(name) + 3)}"
+    first = code.split("\n")[0]
+    if "\n" not in code and len(f"{code:<{COMMENT_COLUMN}}# {comment}") <= WIDTH:
+        return f"{code:<{COMMENT_COLUMN}}# {comment}"
+    if "\n" in code and len(f"{first:<{COMMENT_COLUMN}}# {comment}") <= WIDTH:
+        return f"{first:<{COMMENT_COLUMN}}# {comment}" + code[len(first):]
+    return f"# {name}: {comment}\n{code}"
 
 
 def _plain(value):

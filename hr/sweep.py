@@ -289,7 +289,7 @@ def dataset_for_task(task: str, dataset_root: str | os.PathLike = "cache/dataset
         except GenerationError as e:
             raise ConfigError(f"task '{task}': {e}") from e
     if folder is None:
-        from hr.workbook import resolve
+        from hr.presets import resolve
 
         suffix = ""
         if (episodes_per_shard, episode_length, seed) != (1000, 1001, 0):

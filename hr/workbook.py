@@ -40,9 +40,8 @@ from pathlib import Path
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, build, exit_status, os_error, read_yaml, require_name
-
-ROOT = provenance.repo_root()
+from hr.config import ConfigError, build, exit_status, os_error, require_name
+from hr.presets import ROOT, load_preset, notebook_defaults, notebook_parameters, preset_path, resolve
 
 # Settings that say where or how a notebook runs, never what it computes: a run that differs
 # from its preset only in these still writes the preset's results folder.
@@ -61,40 +60,6 @@ USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "Gene
 # A run whose projected training time on this machine is longer than this needs --allow-slow
 # when no accelerator is visible.
 SLOW_S = 24 * 3600
-
-
-def preset_path(notebook: str, preset: str) -> Path:
-    return ROOT / "papermill_params" / notebook / f"{preset}.yaml"
-
-
-def load_preset(notebook: str, preset: str) -> dict:
-    require_name(notebook, "notebook")
-    require_name(preset, "preset")
-    path = preset_path(notebook, preset)
-    if not path.exists():
-        known = sorted(p.stem for p in path.parent.glob("*.yaml"))
-        raise ConfigError(f"no preset '{preset}' for {notebook} (known: {', '.join(known)})")
-    values = read_yaml(path, what="parameter")
-    values.setdefault("preset", preset)
-    return values
-
-
-def notebook_parameters(nb_path: Path) -> set[str]:
-    import papermill
-
-    return set(papermill.inspect_notebook(str(nb_path)))
-
-
-def notebook_defaults(notebook: str) -> dict:
-    """The values of a notebook's parameters cell (our own notebooks' Python literals and
-    simple expressions such as ``[128] * 3``, over as many lines as they take)."""
-    nb = json.loads((ROOT / "notebooks" / f"{notebook}.ipynb").read_text())
-    cells = [c for c in nb["cells"] if "parameters" in c.get("metadata", {}).get("tags", [])]
-    if len(cells) != 1:
-        raise ConfigError(f"{notebook}.ipynb must have one cell tagged 'parameters'")
-    namespace: dict = {}
-    exec("".join(cells[0]["source"]), {"__builtins__": {}}, namespace)  # noqa: S102 (our notebooks)
-    return namespace
 
 
 def check_keys(nb_path: Path, params: dict) -> None:
@@ -267,7 +232,7 @@ def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int
         cpu_steps = _toy_groups(prov["parameters"]) * int(prov["parameters"]["steps"])
         rate = cpu_steps / float(prov["training_wall_time_s"])
         return groups * int(params["steps"]), rate, provenance.shown_path(source)
-    from hr.studies.cli import SWEEP_NOTEBOOKS, notebook_runs
+    from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
     from hr.sweep import run_status
 
     if notebook not in SWEEP_NOTEBOOKS:
@@ -357,12 +322,6 @@ def summary_line(notebook: str, out_dir: Path, seconds: float) -> str:
     shown = provenance.shown_path(out_dir, root=Path.cwd())
     return (f"{notebook} ({out_dir.name}) finished in {hr_progress.format_seconds(seconds)}: "
             + ", ".join(parts + ["the executed notebook and provenance.json"]) + f" in {shown}")
-
-
-def resolve(path: str | Path) -> Path:
-    """A path from a parameter: absolute as given, relative to the repository otherwise."""
-    path = Path(path)
-    return path if path.is_absolute() else ROOT / path
 
 
 def results_dir(notebook: str, preset: str, root: str | Path = "results") -> Path:

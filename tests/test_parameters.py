@@ -5,7 +5,7 @@ import dataclasses
 
 import pytest
 
-from hr import parameters, workbook
+from hr import parameters, presets, workbook
 from hr.config import build
 from hr.studies.data_scaling import StudyConfig
 
@@ -37,7 +37,7 @@ def test_a_stale_cell_is_found_and_rewritten(tmp_path, monkeypatch):
     copy.write_text(nb.read_text().replace('seeds = 3 ', 'seeds = 9 ', 1))
     (tmp_path / "papermill_params").symlink_to(workbook.ROOT / "papermill_params")
     monkeypatch.setattr(parameters, "ROOT", tmp_path)
-    monkeypatch.setattr(workbook, "ROOT", tmp_path)
+    monkeypatch.setattr(presets, "ROOT", tmp_path)
     assert parameters.main(["singletask", "--check"]) == 1
     assert parameters.main(["singletask"]) == 0
     assert parameters.main(["singletask", "--check"]) == 0

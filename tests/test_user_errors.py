@@ -219,7 +219,7 @@ def test_sweep_status_names_a_damaged_run(tmp_path):
     runs_root = tmp_path / "runs"
     archive = workbook.ROOT / "results" / "runs"
     # One committed run of data_scaling's cpu preset, copied into an empty cache.
-    from hr.studies.cli import notebook_runs
+    from hr.studies.registry import notebook_runs
 
     _, runs = notebook_runs("data_scaling", "cpu")
     run = next(r for r in runs if (archive / r.id / "done.json").is_file())

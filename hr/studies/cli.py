@@ -8,36 +8,16 @@ it is started as a program; the engine itself knows no study.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+import argparse
+import sys
+from collections.abc import Sequence
 
-from hr.config import ConfigError
-from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask
-from hr.studies.data_scaling import StudyConfig
+from hr import workbook
+from hr.config import ConfigError, exit_status, parse_override
+from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
 from hr.sweep import damage, run_status, run_sweep
 
-__all__ = ["SWEEP_NOTEBOOKS", "notebook_runs", "main"]
-
-# The notebooks whose runs `python -m hr.sweep` can advance, and how each builds its runs.
-SWEEP_NOTEBOOKS = {"data_scaling": data_scaling.study_runs, "flat_ablations": flat_ablations.study_runs,
-                   "model_size": model_size.study_runs, "sharsa_ablations": sharsa_ablations.study_runs,
-                   "singletask": singletask.singletask_runs}
-
-
-def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, Any] | None = None):
-    """``(cfg, runs)`` of a sweep notebook's preset (plus ``key=value`` overrides) on top of
-    its parameters cell's defaults, as the notebook itself builds them."""
-    from hr import workbook
-    from hr.config import build
-
-    if notebook not in SWEEP_NOTEBOOKS:
-        raise ConfigError(f"notebook '{notebook}' has no sweep; choose from {sorted(SWEEP_NOTEBOOKS)}")
-    params = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset),
-              **(overrides or {})}
-    params.pop("results_root", None)
-    cfg = build(StudyConfig, params)
-    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
-
+__all__ = ["main"]
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
@@ -45,12 +25,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
     are run once. Each notebook run afterwards reuses every finished run. Execution settings
     (workers, backend, threads, archive) are the first notebook's."""
-    import argparse
-    import sys
-
-    from hr import workbook
-    from hr.config import exit_status, parse_override
-
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
     ap.add_argument("--notebook", action="append", default=None,
                     help=f"notebook whose runs to advance, repeatable (default: data_scaling; "

@@ -318,7 +318,7 @@ def scope(notebook: str, cfg: DataScalingConfig, runs=None) -> str:
     preset (:func:`preset_scope`, with ``runs`` for the count), then the ``paper`` preset's (the
     notebook's defaults under ``papermill_params/<notebook>/paper.yaml``) when this is not it."""
     from hr.config import build
-    from hr.workbook import load_preset, notebook_defaults
+    from hr.presets import load_preset, notebook_defaults
 
     lines = [preset_scope(cfg, runs)]
     if cfg.preset != "paper":
