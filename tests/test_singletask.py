@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hr import losses, sampling
-from hr.agents import AGENTS, agent_config
 from hr.data import from_episodes, load_shard, shard_paths
+from hr.methods import AGENTS, agent_config
 from hr.tasks import Task
 from hr.train import make_sampler, reward_sampling_config
 

@@ -119,10 +119,10 @@ def test_per_task_settings_of_the_paper():
     assert Task.parse("pointmaze-medium").tuned_stand_ins == ("pointmaze-medium", "humanoidmaze-giant")
 
 
-def test_the_paper_tasks_are_those_the_alpha_table_tunes():
-    from hr.agents import _ALPHA, agent_config
+def test_the_paper_tasks_are_those_the_method_table_tunes():
+    from hr.methods import METHODS, agent_config
 
-    assert set(PAPER_TASKS) == set(_ALPHA)
+    assert set(PAPER_TASKS) == {t for m in METHODS.values() for t in m.alphas}
     assert agent_config("sacbc", "puzzle-3x3").alpha == 0.3  # puzzle-4x4's
     assert agent_config("fql", "puzzle-3x3").alpha == 3  # puzzle-4x5's (4x4 has none)
     assert agent_config("iql", Task.parse("cube-double-play-oraclerep-v0")).alpha == 3
@@ -133,7 +133,7 @@ def test_the_paper_tasks_are_those_the_alpha_table_tunes():
 def test_run_ids_of_the_cpu_presets_are_the_archived_ones(notebook):
     """The sweep builds its runs from parsed tasks; the runs of each cpu preset must keep the
     ids (and the settings) of the runs archived under results/runs/."""
-    from hr.studies.cli import notebook_runs
+    from hr.studies.registry import notebook_runs
     from hr.sweep import Run
 
     _, runs = notebook_runs(notebook, "cpu")
