@@ -18,6 +18,7 @@ import os
 import shutil
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import jax
@@ -46,10 +47,22 @@ class _Held:
     discard = False
 
 
+# File descriptor 2 is the process's: threads saving at once (the toy study's training groups)
+# take turns, or one would restore the other's temporary file as stderr.
+_STDERR_LOCK = threading.RLock()
+
+
 @contextlib.contextmanager
 def _held_stderr():
     """Hold what is written to file descriptor 2 (by Python, absl or C++ threads) for the
     block, and write it out afterwards unless the block set ``discard``."""
+    with _STDERR_LOCK:
+        with _hold_stderr() as held:
+            yield held
+
+
+@contextlib.contextmanager
+def _hold_stderr():
     held = _Held()
     try:
         buf = tempfile.TemporaryFile()

@@ -14,6 +14,10 @@
   ``quiet`` is the same except that the side channel, when there is one, still gets the
   counts (training runs inside a sweep's workers report their steps this way).
 
+Several threads may feed one bar (its methods hold a lock): :meth:`Bar.running` names each
+piece of work while it runs (the toy study's training groups), and the postfix then says how many
+pieces are done and which run now (``2/6 groups done; training: a; b``).
+
 The bar counts only the work done now: ``initial`` (work already done, e.g. resumed from a
 checkpoint) is shown as done but does not count towards the speed, so the remaining time is
 estimated from this session's rate.
@@ -21,9 +25,11 @@ estimated from this session's rate.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import sys
+import threading
 import time
 
 ENV = "HR_PROGRESS_FILE"
@@ -95,8 +101,12 @@ class Bar:
     """See the module docstring; made by :func:`bar`."""
 
     def __init__(self, total: int | None, desc: str = "", unit: str = "it", initial: int = 0,
-                 disable: bool = False, quiet: bool = False, interval: float = INTERVAL, **tqdm_kw):
+                 disable: bool = False, quiet: bool = False, interval: float = INTERVAL,
+                 parts: int | None = None, parts_unit: str = "parts", doing: str = "running", **tqdm_kw):
         self.total, self.desc, self.unit = total, desc, unit
+        self.parts, self.parts_unit, self.doing = parts, parts_unit, doing
+        self.parts_done, self.now = 0, []  # pieces of work finished, and those running (names)
+        self._lock = threading.RLock()
         self.n = self.initial = int(initial)
         self.current = ""
         self.t0 = time.time()
@@ -137,18 +147,39 @@ class Bar:
             _append(self.path, self._record())
 
     def update(self, n: int = 1) -> None:
-        self.n += n
-        if self._tqdm is not None:
-            self._tqdm.update(n)
-        self._emit()
+        with self._lock:
+            self.n += n
+            if self._tqdm is not None:
+                self._tqdm.update(n)
+            self._emit()
 
     def set_postfix_str(self, s: str = "", refresh: bool = True, _force: bool = True) -> None:
         """What is being done now (shown after the counts); a change is reported at once."""
-        changed = s != self.current
-        self.current = s
-        if self._tqdm is not None:
-            self._tqdm.set_postfix_str(s, refresh=refresh)
-        self._emit(force=changed and _force)
+        with self._lock:
+            changed = s != self.current
+            self.current = s
+            if self._tqdm is not None:
+                self._tqdm.set_postfix_str(s, refresh=refresh)
+            self._emit(force=changed and _force)
+
+    @contextlib.contextmanager
+    def running(self, name: str):
+        """Name one piece of the bar's work (e.g. a training group) while the block runs; on
+        exit it counts as done (of ``parts``). Threads may run pieces at once."""
+        with self._lock:
+            self.now.append(name)
+            self._show_parts()
+        try:
+            yield self
+        finally:
+            with self._lock:
+                self.now.remove(name)
+                self.parts_done += 1
+                self._show_parts()
+
+    def _show_parts(self) -> None:
+        of = f"/{self.parts}" if self.parts is not None else ""
+        self.set_postfix_str(f"{self.parts_done}{of} {self.parts_unit} done; {self.doing}: " + "; ".join(self.now))
 
     def set_postfix(self, **kw) -> None:
         """Figures that change at every update (e.g. a speed): shown, not reported at once."""
@@ -164,17 +195,20 @@ class Bar:
             _append(self.path, {"desc": self.desc, "note": s, "t": time.time()})
 
     def close(self) -> None:
-        if self._closed:
-            return
-        self._closed = True
-        if self._tqdm is not None:
-            self._tqdm.close()
-        elif self.path is not None:
-            _append(self.path, self._record(final=True))
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            if self._tqdm is not None:
+                self._tqdm.close()
+            elif self.path is not None:
+                _append(self.path, self._record(final=True))
 
 
 def bar(total: int | None, desc: str = "", unit: str = "it", initial: int = 0, disable: bool = False,
-        quiet: bool = False, interval: float = INTERVAL, **tqdm_kw) -> Bar:
-    """A progress bar for a long loop (see the module docstring)."""
+        quiet: bool = False, interval: float = INTERVAL, parts: int | None = None, parts_unit: str = "parts",
+        doing: str = "running", **tqdm_kw) -> Bar:
+    """A progress bar for a long loop (see the module docstring); ``parts``, ``parts_unit`` and
+    ``doing`` word the postfix of :meth:`Bar.running` (``2/6 groups done; training: ...``)."""
     return Bar(total, desc=desc, unit=unit, initial=initial, disable=disable, quiet=quiet,
-               interval=interval, **tqdm_kw)
+               interval=interval, parts=parts, parts_unit=parts_unit, doing=doing, **tqdm_kw)

@@ -78,6 +78,8 @@ __all__ = [
     "finished_dir",
     "archive_run",
     "DamagedRunError",
+    "digest",
+    "files_record",
     "verify_run",
     "damage",
     "NEUTRAL_SETTINGS",
@@ -175,7 +177,9 @@ def _without_neutral(section: str, settings: Mapping[str, Any]) -> dict:
     return {k: v for k, v in _jsonable(settings).items() if not (k in neutral and v == neutral[k])}
 
 
-def _digest(obj) -> str:
+def digest(obj) -> str:
+    """The identity of a run: 16 hex digits of the SHA-256 of its resolved settings (JSON with
+    sorted keys). Also names the toy study's training groups (:mod:`hr.studies.toy_horizon`)."""
     text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -204,7 +208,7 @@ class Run:
 
     @property
     def id(self) -> str:
-        return _digest(self.identity())
+        return digest(self.identity())
 
     @property
     def size(self) -> int:
@@ -459,10 +463,10 @@ def _csv_record(path: Path) -> dict:
             "sha256": hashlib.sha256(data).hexdigest()}
 
 
-def files_record(d: Path) -> dict:
+def files_record(d: Path, names: Sequence[str] = VERIFIED_FILES) -> dict:
     """What ``done.json`` records of a finished run's logs: ``{name: {rows, last_step,
-    sha256}}`` for each of :data:`VERIFIED_FILES` that exists."""
-    return {name: _csv_record(d / name) for name in VERIFIED_FILES if (d / name).is_file()}
+    sha256}}`` for each of ``names`` (CSV files with a header) that exists."""
+    return {name: _csv_record(d / name) for name in names if (d / name).is_file()}
 
 
 def _steps_of(path: Path) -> list[int] | None:
@@ -650,12 +654,16 @@ def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
 
 
 def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = None,
-                env: Mapping[str, str] | None = None) -> RunResult:
+                env: Mapping[str, str] | None = None,
+                verified: Sequence[str] = VERIFIED_FILES) -> RunResult:
     """Train (or resume) one run in its folder and mark it finished; never raises for a
     failure of the run itself: it is returned (and written to ``error.txt``).
 
     ``run_fn(run, run_dir)`` does the work: it writes ``train.csv`` / ``eval.csv`` and keeps
     checkpoints in ``run_dir``, resuming from them, and returns a small dict of summary values.
+    ``done.json`` then vouches for the CSV logs named in ``verified`` (:func:`verify_run`).
+    ``run`` may be any object with ``id``, ``label`` and ``to_json()`` whose folder's logs are
+    listed in ``verified`` (the toy study's training groups are).
     """
     for k, v in (env or {}).items():
         os.environ.setdefault(k, v)
@@ -686,7 +694,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "changed_during_run": provenance.code_changed(started, ended),
                 **({"at_finish": ended} if ended != started else {})})
-            files = files_record(d)
+            files = files_record(d, verified)
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
                                    "wall_time_s": round(seconds, 2),
                                    "last_step": max((f["last_step"] or 0 for f in files.values()),

@@ -92,6 +92,15 @@ class DQNState(flax.struct.PyTreeNode):
             step=jnp.zeros((), jnp.int32), cfg=cfg,
         )
 
+    def state(self) -> dict:
+        """The leaves as a plain dict (what a checkpoint stores, as :meth:`hr.agents.base.Agent.state`)."""
+        return {"params": self.params, "target_params": self.target_params, "opt_state": self.opt_state,
+                "lr": self.lr, "tau": self.tau, "step": self.step}
+
+    def with_state(self, state: dict) -> DQNState:
+        """This state with its leaves replaced by ``state`` (from :meth:`state`)."""
+        return self.replace(**state)
+
     def q_values(self, obs, params=None):
         return q_network(self.cfg).apply(self.params if params is None else params, obs)
 

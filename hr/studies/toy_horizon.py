@@ -16,12 +16,8 @@ kept per position.
 
 from __future__ import annotations
 
-import contextlib
-import hashlib
 import json
-import os
-import pickle
-import threading
+import shutil
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -34,10 +30,12 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from hr import plotting, provenance, stats
+from hr import checkpoints, plotting, provenance, stats, sweep
+from hr import progress as hr_progress
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
+from hr.locks import LockedError
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
 # name: (fraction of the steps the cosine decay lasts, fraction of lr it ends at and then holds);
@@ -170,15 +168,80 @@ def expand_runs(cfg: ToyStudyConfig) -> list[Run]:
     return [Run(**{**asdict(r), "studies": tuple(sorted(s))}) for r, s in runs.items()]
 
 
-def _group_id(cfg: ToyStudyConfig, key, members) -> str:
-    blob = json.dumps({
-        "key": list(key), "members": [(r.lr, r.tau, r.seed) for r in members],
-        "batch_size": cfg.batch_size, "steps": cfg.steps, "eval_interval": cfg.eval_interval,
-        "lock_seed": cfg.lock_seed, "n_data": cfg.n_step, "version": 1,
-        # Only an annealed schedule enters the id, so constant-lr groups keep their earlier ids.
-        **({"lr_schedule": cfg.lr_schedule} if cfg.lr_schedule != "constant" else {}),
-    }, sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+def _group_key_error(members) -> None:
+    keys = {r.group_key for r in members}
+    if len(keys) != 1:
+        raise ValueError(f"a group's runs share one group key, got {sorted(keys)}")
+
+
+# --------------------------------------------------------------------------------------------
+# Training groups: a group is a run folder of hr.sweep (identity, done.json, lock) with orbax
+# checkpoints (hr.checkpoints); what is the study's own is the fused loop and its metrics.
+# --------------------------------------------------------------------------------------------
+
+GROUP_VERSION = 2  # bump when what a group's folder holds changes meaning (1: the pickled groups)
+# A finished group's logs, vouched for by its done.json (hr.sweep.verify_run). Floats are written
+# as float64, the exact values of the float32 metrics, so reading them back is bit-exact.
+GROUP_FILES = ("curves.csv", "q_error_per_position.csv")
+
+
+@dataclass(frozen=True)
+class Group:
+    """Runs that share every shape-determining setting (:attr:`Run.group_key`) and train as one
+    program; the unit of the cache. Its folder ``<cache_dir>/<id>/`` is a sweep run folder
+    (:func:`hr.sweep.execute_run`): ``run.json``, the logs :data:`GROUP_FILES`, ``done.json``
+    vouching for them, ``provenance.json``, and ``checkpoints/`` while it trains. ``id`` is
+    :func:`hr.sweep.digest` of :meth:`identity`, the resolved settings."""
+
+    members: tuple[Run, ...]
+    dqn: DQNConfig  # the runs' network and update; ``lr`` and ``tau`` are each run's own
+    lock_seed: int
+    n_data: int  # n of the n-step dataset
+    steps: int
+    eval_interval: int
+    lr_schedule: str = field(default="constant", compare=False)  # the name; its decay is in ``dqn``
+
+    @property
+    def key(self) -> tuple:
+        return self.members[0].group_key
+
+    def identity(self) -> dict:
+        method, _, horizon, dataset, _, _ = self.key
+        # The config's lr and tau are only the defaults: each run trains with its own.
+        dqn = {k: v for k, v in asdict(self.dqn).items() if k not in ("lr", "tau")}
+        return {"study": "toy_horizon", "group_version": GROUP_VERSION, "method": method,
+                "horizon": horizon, "dataset": dataset, "n_data": self.n_data, "lock_seed": self.lock_seed,
+                "steps": self.steps, "eval_interval": self.eval_interval, "dqn": dqn,
+                "runs": [{"lr": r.lr, "tau": r.tau, "seed": r.seed} for r in self.members]}
+
+    @property
+    def id(self) -> str:
+        return sweep.digest(self.identity())
+
+    @property
+    def label(self) -> str:
+        method, _, horizon, dataset, width, _ = self.key
+        return f"{method} H={horizon} {dataset} w={width} x{len(self.members)} runs"
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "label": self.label, "lr_schedule": self.lr_schedule, **self.identity()}
+
+
+def group_of(cfg: ToyStudyConfig, members) -> Group:
+    """The group of ``members`` (runs of one :attr:`Run.group_key`) under ``cfg``'s settings."""
+    _group_key_error(members)
+    _, n_step, _, _, width, depth = members[0].group_key
+    dqn = DQNConfig(n_step=n_step, width=width, depth=depth, batch_size=cfg.batch_size,
+                    lr=cfg.lr, tau=cfg.tau, **cfg.lr_decay)
+    return Group(tuple(members), dqn, cfg.lock_seed, cfg.n_step, cfg.steps, cfg.eval_interval, cfg.lr_schedule)
+
+
+def groups_of(cfg: ToyStudyConfig) -> list[Group]:
+    """Every group of the study, in the order of :func:`expand_runs`."""
+    groups: dict[tuple, list[Run]] = {}
+    for r in expand_runs(cfg):
+        groups.setdefault(r.group_key, []).append(r)
+    return [group_of(cfg, members) for members in groups.values()]
 
 
 def make_chunk_fn(lock: cl.Lock, dqn: DQNConfig, dataset: str, n_data: int, chunk: int):
@@ -210,80 +273,166 @@ def init_states(lock, dqn: DQNConfig, members):
     return jax.jit(jax.vmap(init))(keys, lrs, taus)
 
 
-class _Unpickler(pickle.Unpickler):
-    """Reads the groups cached when this study was the module ``hr.toy_study``."""
+@dataclass(frozen=True)
+class _Progress:
+    """What a group's checkpoint holds (:class:`hr.checkpoints.Manager` saves ``state()`` and
+    restores into a template with ``with_state``): the runs' DQN states, vmapped, and the
+    metrics of every chunk so far: TD losses ``[chunks, runs]``, Q values ``[chunks, runs, H, 2]``
+    (zeros from the chunk reached on)."""
 
-    def find_class(self, module, name):
-        return super().find_class(__name__ if module == "hr.toy_study" else module, name)
+    dqn: DQNState
+    loss: jnp.ndarray
+    q: jnp.ndarray
+
+    def state(self) -> dict:
+        return {"dqn": self.dqn.state(), "loss": self.loss, "q": self.q}
+
+    def with_state(self, state: dict) -> _Progress:
+        return _Progress(self.dqn.with_state(state["dqn"]), state["loss"], state["q"])
 
 
-def _load_pickle(path: Path):
-    with open(path, "rb") as f:
-        return _Unpickler(f).load()
+def _train(group: Group, folder: Path | None, checkpoint_every: int, progress=None):
+    """Train ``group``, resuming from ``folder/checkpoints`` and checkpointing there every
+    ``checkpoint_every`` chunks (no folder: neither). Returns its metrics
+    (:func:`summarize_group`) and the training seconds, those before a resume included."""
+    method, n_step, horizon, dataset, width, depth = group.key
+    lock = cl.make_lock(horizon, group.lock_seed)
+    n_chunks = group.steps // group.eval_interval
+    chunk_fn = make_chunk_fn(lock, group.dqn, dataset, group.n_data, group.eval_interval)
+    runs = len(group.members)
+    saved = _Progress(init_states(lock, group.dqn, group.members), jnp.zeros((n_chunks, runs), jnp.float32),
+                      jnp.zeros((n_chunks, runs, lock.horizon, 2), jnp.float32))
+    start, seconds = 0, 0.0
+    mgr = checkpoints.Manager(folder / "checkpoints") if folder is not None else None
+    try:
+        step = mgr.latest_step() if mgr is not None else None
+        if step is not None:
+            saved, loop = mgr.restore(step, saved)
+            start, seconds = int(loop["chunk"]), float(loop["train_seconds"])
+            if progress is not None:
+                progress.update(start * group.eval_interval)
+        t0 = time.time() - seconds
+        states, loss_hist, q_hist = saved.dqn, np.array(saved.loss), np.array(saved.q)
+        train_keys = jnp.stack([jax.random.key_data(jax.random.fold_in(jax.random.key(r.seed), 1))
+                                for r in group.members])
+        fold = jax.jit(jax.vmap(lambda k, c: jax.random.fold_in(jax.random.wrap_key_data(k), c), in_axes=(0, None)))
+        for c in range(start, n_chunks):
+            states, loss, q = chunk_fn(states, fold(train_keys, c))
+            loss_hist[c], q_hist[c] = np.asarray(loss), np.asarray(q)
+            if not np.all(np.isfinite(loss_hist[c])):
+                raise FloatingPointError(f"non-finite TD loss in group {group.key} at step "
+                                         f"{(c + 1) * group.eval_interval}")
+            if progress is not None:
+                progress.update(group.eval_interval)
+            if mgr is not None and (c + 1) % checkpoint_every == 0 and c + 1 < n_chunks:
+                mgr.save((c + 1) * group.eval_interval, _Progress(states, loss_hist, q_hist),
+                         {"chunk": c + 1, "train_seconds": time.time() - t0})
+    finally:
+        if mgr is not None:
+            mgr.close()
+    # One [runs] / [runs, H, 2] array per chunk, stacked as they come from the loop.
+    metrics = summarize_group(lock, group.eval_interval, np.stack(list(loss_hist), 1), np.stack(list(q_hist), 1))
+    return metrics, time.time() - t0
 
 
-def _atomic_pickle(obj, path: Path):
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as f:
-        pickle.dump(obj, f)
-    os.replace(tmp, path)
+def summarize_group(lock: cl.Lock, eval_interval: int, losses, qs) -> dict:
+    """Per run, from per-chunk losses ``[R, C]`` and Q values ``[R, C, H, 2]``: the curves
+    (step, success of the greedy policy, chunk loss, Q error at the correct actions averaged
+    over positions) and the final Q error per position before the goal."""
+    qstar = np.asarray(cl.q_star(lock))
+    answers = np.asarray(lock.answers)
+    pos = np.arange(lock.horizon - 1)
+    eval_steps = eval_interval * np.arange(1, losses.shape[1] + 1)
+    per_pos, curves = [], []
+    for r in range(losses.shape[0]):
+        succ = np.array([float(cl.greedy_success(lock, jnp.asarray(q))) for q in qs[r]])
+        q_at = qs[r][:, pos, answers[:-1]]                       # [C, H-1]
+        err = np.abs(q_at - qstar[pos, answers[:-1]][None])      # [C, H-1]
+        per_pos.append(err[-1])
+        curves.append({"step": eval_steps, "success": succ, "loss": losses[r], "q_error": err.mean(axis=1)})
+    return {"per_position": per_pos, "curves": curves}
 
 
-def train_group(cfg: ToyStudyConfig, key, members: list[Run], cache_dir: Path | None = None,
+def run_rows(metrics: dict, steps: int) -> list[dict]:
+    """Each run's summary: success averaged over evaluations and at the last one, TD error (mean
+    chunk loss over the last 20% of steps), Q error (at the end, averaged over positions)."""
+    rows = []
+    for cur, err in zip(metrics["curves"], metrics["per_position"]):
+        late = cur["step"] > 0.8 * steps
+        rows.append({"success": float(cur["success"].mean()), "final_success": float(cur["success"][-1]),
+                     "td_error": float(cur["loss"][late].mean()), "q_error": float(err.mean())})
+    return rows
+
+
+def _write_logs(folder: Path, group: Group, metrics: dict) -> None:
+    curves, per_pos = [], []
+    for i, (run, cur, err) in enumerate(zip(group.members, metrics["curves"], metrics["per_position"])):
+        ids = {"run": i, "seed": run.seed, "lr": run.lr, "tau": run.tau}
+        curves.append(pd.DataFrame({**ids, "step": cur["step"], "success": cur["success"].astype(np.float64),
+                                    "td_loss": cur["loss"].astype(np.float64),
+                                    "q_error": cur["q_error"].astype(np.float64)}))
+        per_pos.append(pd.DataFrame({**ids, "step": group.steps, "position": np.arange(len(err)),
+                                     "q_error": err.astype(np.float64)}))
+    pd.concat(curves).to_csv(folder / GROUP_FILES[0], index=False)
+    pd.concat(per_pos).to_csv(folder / GROUP_FILES[1], index=False)
+
+
+def load_group(folder: str | Path) -> dict:
+    """A finished group's folder read back: ``group`` (its ``run.json``), per run ``rows``
+    (:func:`run_rows`), ``curves`` and ``per_position`` (the float32 metrics, exactly as
+    trained), ``train_seconds`` and ``trained_at`` (the commit it trained at)."""
+    folder = Path(folder)
+    spec = json.loads((folder / sweep.SPEC).read_text())
+    done = json.loads((folder / sweep.DONE).read_text())
+    commit = json.loads((folder / "provenance.json").read_text()).get("commit", "unknown")
+    curves = pd.read_csv(folder / GROUP_FILES[0], float_precision="round_trip")
+    per_pos = pd.read_csv(folder / GROUP_FILES[1], float_precision="round_trip")
+    metrics = {"curves": [], "per_position": []}
+    for i in range(len(spec["runs"])):
+        c = curves[curves.run == i].sort_values("step")
+        metrics["curves"].append({"step": c.step.to_numpy(), "success": c.success.to_numpy(np.float64),
+                                  "loss": c.td_loss.to_numpy(np.float32), "q_error": c.q_error.to_numpy(np.float32)})
+        p = per_pos[per_pos.run == i].sort_values("position")
+        metrics["per_position"].append(p.q_error.to_numpy(np.float32))
+    return {"group": spec, "rows": run_rows(metrics, spec["steps"]), **metrics,
+            "train_seconds": float(done["summary"]["train_seconds"]), "trained_at": commit}
+
+
+def train_group(cfg: ToyStudyConfig, members: list[Run], cache_dir: str | Path | None = None,
                 progress=None) -> dict:
-    """Train one group; returns per-run curves (loss, success, Q error per evaluation) and
-    the final Q values. Resumes from ``cache_dir`` if a checkpoint of this group is there."""
-    method, n_step, horizon, dataset, width, depth = key
-    lock = cl.make_lock(horizon, cfg.lock_seed)
-    dqn = DQNConfig(n_step=n_step, width=width, depth=depth, batch_size=cfg.batch_size,
-                    lr=cfg.lr, tau=cfg.tau, **cfg.lr_decay)
-    gid = _group_id(cfg, key, members)
-    done_path = ckpt_path = None
-    if cache_dir is not None:
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        done_path, ckpt_path = cache_dir / f"{gid}.done.pkl", cache_dir / f"{gid}.ckpt.pkl"
-        if done_path.exists():
-            # This config's runs (the cached copy may come from another study with the same
-            # group, e.g. the calibration script, whose runs belong to no figure).
-            return {**_load_pickle(done_path), "members": members, "from_cache": True}
+    """Train the group of ``members`` and return, for them, ``rows``, ``curves`` and
+    ``per_position`` (see :func:`load_group`), ``train_seconds``, ``trained_at`` and
+    ``from_cache``. With ``cache_dir``, the group is read back from its folder there when it
+    has finished (:func:`hr.sweep.finished_dir`: its done.json verified; possibly trained
+    for runs of another study or script with the same settings), else trained into it by
+    :func:`hr.sweep.execute_run` (one writer, a damaged folder set aside), resuming from its
+    checkpoints. ``progress``: a bar of :mod:`hr.progress` the steps are added to."""
+    group = group_of(cfg, members)
+    if cache_dir is None:
+        metrics, seconds = _train(group, None, cfg.checkpoint_every, progress)
+        return {"rows": run_rows(metrics, group.steps), **metrics, "members": members, "train_seconds": seconds,
+                "trained_at": provenance.git_commit()["commit"], "from_cache": False}
+    root = Path(cache_dir)
+    cached = sweep.finished_dir(root, group) is not None
+    if not cached:
+        raised = []
 
-    t0 = time.time()
-    n_chunks = cfg.steps // cfg.eval_interval
-    chunk_fn = make_chunk_fn(lock, dqn, dataset, cfg.n_step, cfg.eval_interval)
-    states = init_states(lock, dqn, members)
-    hist = {"loss": [], "q": []}
-    start = 0
-    if ckpt_path is not None and ckpt_path.exists():
-        saved = _load_pickle(ckpt_path)
-        states = jax.tree_util.tree_map(jnp.asarray, saved["states"])
-        hist, start = saved["hist"], saved["chunk"]
-        t0 -= saved.get("train_seconds", 0.0)
-        if progress is not None:
-            progress.update(start * cfg.eval_interval)
+        def work(g: Group, folder: Path) -> dict:
+            try:
+                metrics, seconds = _train(g, folder, cfg.checkpoint_every, progress)
+                _write_logs(folder, g, metrics)
+            except Exception as e:
+                raised.append(e)
+                raise
+            return {"train_seconds": seconds, "runs": len(g.members)}
 
-    train_keys = jnp.stack([jax.random.key_data(jax.random.fold_in(jax.random.key(r.seed), 1))
-                            for r in members])
-    fold = jax.jit(jax.vmap(lambda k, c: jax.random.fold_in(jax.random.wrap_key_data(k), c), in_axes=(0, None)))
-    for c in range(start, n_chunks):
-        states, loss, q = chunk_fn(states, fold(train_keys, c))
-        hist["loss"].append(np.asarray(loss))
-        hist["q"].append(np.asarray(q))
-        if not np.all(np.isfinite(hist["loss"][-1])):
-            raise FloatingPointError(f"non-finite TD loss in group {key} at step {(c + 1) * cfg.eval_interval}")
-        if progress is not None:
-            progress.update(cfg.eval_interval)
-        if ckpt_path is not None and ((c + 1) % cfg.checkpoint_every == 0) and c + 1 < n_chunks:
-            _atomic_pickle({"states": jax.device_get(states), "hist": hist, "chunk": c + 1,
-                            "train_seconds": time.time() - t0}, ckpt_path)
-
-    out = summarize_group(cfg, lock, members, np.stack(hist["loss"], 1), np.stack(hist["q"], 1))
-    out["train_seconds"] = time.time() - t0
-    out["lr_schedule"] = cfg.lr_schedule
-    out["trained_at"] = provenance.git_commit()["commit"]
-    if done_path is not None:
-        _atomic_pickle(out, done_path)
-        ckpt_path.unlink(missing_ok=True)
-    return out
+        res = sweep.execute_run(group, root, work, verified=GROUP_FILES)
+        if res.status == "failed":
+            raise raised[0] if raised else RuntimeError(f"training group {group.label} failed: {res.error}")
+        if res.status == "busy":
+            raise LockedError(f"training group {group.label}: {res.error}")
+        shutil.rmtree(sweep.run_dir(root, group) / "checkpoints", ignore_errors=True)
+    return {**load_group(sweep.run_dir(root, group)), "members": members, "from_cache": cached}
 
 
 CONVERGED_TD_CHANGE = 0.20  # levelled off: the TD loss moved by less than a fifth over the last fifth
@@ -333,96 +482,35 @@ def q_change(q_error, step, steps: int, windows=Q_WINDOWS) -> float:
     return _windows_change(q_error, step, steps, windows)
 
 
-def summarize_group(cfg: ToyStudyConfig, lock: cl.Lock, members, losses, qs) -> dict:
-    """Metrics from per-chunk losses ``[R, C]`` and Q values ``[R, C, H, 2]``."""
-    qstar = np.asarray(cl.q_star(lock))
-    answers = np.asarray(lock.answers)
-    H = lock.horizon
-    pos = np.arange(H - 1)
-    eval_steps = cfg.eval_interval * np.arange(1, losses.shape[1] + 1)
-    late = eval_steps > 0.8 * cfg.steps
-    rows, per_pos, curves = [], [], []
-    for r in range(len(members)):
-        succ = np.array([float(cl.greedy_success(lock, jnp.asarray(q))) for q in qs[r]])
-        q_at = qs[r][:, pos, answers[:-1]]                       # [C, H-1]
-        err = np.abs(q_at - qstar[pos, answers[:-1]][None])      # [C, H-1]
-        rows.append({
-            "success": float(succ.mean()), "final_success": float(succ[-1]),
-            "td_error": float(losses[r][late].mean()), "q_error": float(err[-1].mean()),
-        })
-        per_pos.append(err[-1])
-        curves.append({"step": eval_steps, "success": succ, "loss": losses[r],
-                       "q_error": err.mean(axis=1)})
-    return {"members": members, "rows": rows, "per_position": per_pos, "curves": curves}
-
-
-class _SharedBar:
-    """One progress bar fed by the groups training at once: steps add up, the postfix names
-    the groups running and how many are done."""
-
-    def __init__(self, bar, todo: int):
-        self.bar, self.todo, self.done, self.now = bar, todo, 0, []
-        self.lock = threading.Lock()
-
-    def update(self, n):
-        with self.lock:
-            self.bar.update(n)
-
-    @contextlib.contextmanager
-    def running(self, name: str):
-        with self.lock:
-            self.now.append(name)
-            self._show()
-        try:
-            yield
-        finally:
-            with self.lock:
-                self.now.remove(name)
-                self.done += 1
-                self._show()
-
-    def _show(self):
-        self.bar.set_postfix_str(f"{self.done}/{self.todo} groups done; training: " + "; ".join(self.now))
-
-
 def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress: bool = True):
-    """Train every run of the study (``cfg.workers`` groups at a time) and return three tables:
+    """Train every group of the study (``cfg.workers`` at a time) and return three tables:
     ``summary`` (one row per run and study), ``positions`` (Q error per position),
     ``curves`` (per evaluation)."""
-    from hr import progress as hr_progress
-
-    runs = expand_runs(cfg)
-    groups: dict[tuple, list[Run]] = {}
-    for r in runs:
-        groups.setdefault(r.group_key, []).append(r)
+    groups = groups_of(cfg)
     cache = Path(cache_dir) if cache_dir is not None else None
-    cached = [k for k, m in groups.items()
-              if cache is not None and (cache / f"{_group_id(cfg, k, m)}.done.pkl").exists()]
+    cached = {g.id for g in groups if cache is not None and sweep.finished_dir(cache, g) is not None}
     if cached and progress:  # cached work is one line, not a bar that never moves
         hr_progress.note(f"{len(cached)} of {len(groups)} training groups read back from the cache",
                          desc="toy_horizon")
     todo = len(groups) - len(cached)
     bar = hr_progress.bar(total=cfg.steps * todo, unit="steps", desc=f"toy_horizon: {todo} groups to train",
-                          disable=not progress or todo == 0, smoothing=0.05)
-    summary, positions, curves = [], [], []
-    train_seconds, from_cache, trained_at = 0.0, 0, set()
-    shared = _SharedBar(bar, todo)
+                          disable=not progress or todo == 0, smoothing=0.05, parts=todo, parts_unit="groups",
+                          doing="training")
 
-    def one(key, members):
-        if key in cached:
-            return train_group(cfg, key, members, cache, progress=None)
-        with shared.running(f"{key[0]} H={key[2]} {key[3]} w={key[4]} x{len(members)} runs"):
-            return train_group(cfg, key, members, cache, progress=shared)
+    def one(group: Group):
+        if group.id in cached:
+            return train_group(cfg, list(group.members), cache, progress=None)
+        with bar.running(group.label):
+            return train_group(cfg, list(group.members), cache, progress=bar)
 
     # Groups are independent programs: ``workers`` of them train at once in threads (jitted
     # calls release the GIL), the results are read back in the groups' order.
     with ThreadPoolExecutor(max_workers=max(1, min(cfg.workers, todo or 1))) as pool:
-        outs = [pool.submit(one, key, members) for key, members in groups.items()]
+        outs = [pool.submit(one, g) for g in groups]
         outs = [f.result() for f in outs]
+    bar.close()
+    summary, positions, curves = [], [], []
     for out in outs:
-        train_seconds += out.get("train_seconds", float("nan"))
-        from_cache += bool(out.get("from_cache"))
-        trained_at.add(out.get("trained_at", "unknown (cached before commits were recorded)"))
         for run, row, err, cur in zip(out["members"], out["rows"], out["per_position"], out["curves"]):
             base = {"method": run.method, "n_step": run.n_step, "horizon": run.horizon,
                     "seed": run.seed, "width": run.width, "depth": run.depth, "lr": run.lr,
@@ -435,14 +523,13 @@ def run_study(cfg: ToyStudyConfig, cache_dir: str | Path | None = None, progress
                                            "q_error": err}))
             curves.append(pd.DataFrame({**base, "step": cur["step"], "success": cur["success"],
                                         "td_loss": cur["loss"], "q_error": cur["q_error"]}))
-    bar.close()
     summary = pd.DataFrame(summary)
     summary["variant"] = summary.apply(lambda r: variant_label(cfg, r), axis=1)
     # Training time of every group, also when it was read back from the cache.
-    summary.attrs["train_seconds"] = train_seconds
+    summary.attrs["train_seconds"] = sum(out["train_seconds"] for out in outs)
     summary.attrs["groups"] = len(groups)
-    summary.attrs["groups_from_cache"] = from_cache
-    summary.attrs["trained_at_commits"] = sorted(trained_at)
+    summary.attrs["groups_from_cache"] = sum(bool(out["from_cache"]) for out in outs)
+    summary.attrs["trained_at_commits"] = sorted({out["trained_at"] for out in outs})
     return summary, pd.concat(positions, ignore_index=True), pd.concat(curves, ignore_index=True)
 
 
