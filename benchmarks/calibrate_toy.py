@@ -23,7 +23,7 @@ from pathlib import Path
 import _record
 import numpy as np
 
-from hr import provenance
+from hr import provenance, sweep
 from hr.studies import toy_horizon as toy
 
 CACHE = provenance.repo_root() / "cache" / "toy_calibration"
@@ -45,7 +45,7 @@ def calibrate(args) -> None:
             members = [toy.Run(method, ns, h, data, args.width, args.depth, args.lr, args.tau, s)
                        for s in range(args.seeds)]
             t0 = time.time()
-            out = toy.train_group(cfg, members[0].group_key, members, provenance.repo_root() / args.cache)
+            out = toy.train_group(cfg, members, provenance.repo_root() / args.cache)
             wall = time.time() - t0
             with open(ROWS, "a") as f:
                 for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
@@ -74,12 +74,15 @@ def report() -> None:
     # The TD change and final success as the notebook computes them now, from the cached groups.
     fresh = {}
     for folder in {CACHE / "groups", provenance.repo_root() / "cache" / "toy_horizon"}:
-        for f in folder.glob("*.done.pkl"):
-            out = toy._load_pickle(f)
-            for run, row, cur in zip(out["members"], out["rows"], out["curves"]):
+        for done in folder.glob(f"*/{sweep.DONE}"):
+            if sweep.verify_run(done.parent) is not None:
+                continue  # a damaged group: the next run of it trains it again
+            out = toy.load_group(done.parent)
+            spec = out["group"]
+            for run, row, cur in zip(spec["runs"], out["rows"], out["curves"]):
                 steps = int(cur["step"][-1])
-                key = (run.method, run.horizon, run.width, round(run.lr, 9), round(run.tau, 9), run.seed, steps,
-                       out.get("lr_schedule", "constant"))
+                key = (spec["method"], spec["horizon"], spec["dqn"]["width"], round(run["lr"], 9),
+                       round(run["tau"], 9), run["seed"], steps, spec["lr_schedule"])
                 fresh[key] = (toy.td_change(cur["loss"], cur["step"], steps), row["final_success"])
     keys_run = ["method", "horizon", "width", "lr", "tau", "seed", "steps", "lr_schedule"]
     df["lr_schedule"] = df.get("lr_schedule", pd.Series("constant", index=df.index)).fillna("constant")

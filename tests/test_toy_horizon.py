@@ -1,13 +1,13 @@
-"""The combination-lock study's own code: a short run solves a short lock, groups cached by the
-study's earlier module are read back."""
+"""The combination-lock study's own code: a short run solves a short lock; its training groups
+are run folders of the sweep (identity, verified done.json) with orbax checkpoints, and an
+interrupted group resumes to the same numbers."""
 
 import dataclasses
-import pickle
-import sys
-import types
 
+import numpy as np
 import pytest
 
+from hr import checkpoints, sweep
 from hr.config import build
 from hr.studies import toy_horizon as toy
 from hr.studies.toy_horizon import ToyStudyConfig, run_study
@@ -24,25 +24,79 @@ def test_short_run_solves_h8():
     assert len(positions) == 2 * 7  # one Q error per position before the goal, per run
 
 
-def test_groups_cached_when_the_study_was_hr_toy_study_are_read_back(tmp_path, monkeypatch):
-    cfg = build(ToyStudyConfig, dict(horizons=[8], n_step=4, seeds=1, steps=100, eval_interval=50,
-                                     ablation_horizons=[], dataset_horizons=[]))
-    (run,) = [r for r in toy.expand_runs(cfg) if r.method == "1-step DQN"]
-    # A finished group as the earlier module pickled it: its runs are hr.toy_study.Run.
-    old = types.ModuleType("hr.toy_study")
-    old.Run = type("Run", (toy.Run,), {"__module__": "hr.toy_study", "__qualname__": "Run"})
-    monkeypatch.setitem(sys.modules, "hr.toy_study", old)
-    blob = pickle.dumps({"members": [old.Run(**dataclasses.asdict(run))], "rows": [{"success": 0.25}],
-                         "per_position": [], "curves": [], "train_seconds": 3.0})
-    monkeypatch.setitem(sys.modules, "hr.toy_study", None)  # the module is gone
-    with pytest.raises(ModuleNotFoundError):
-        pickle.loads(blob)  # what a plain unpickler makes of it now
-    gid = toy._group_id(cfg, run.group_key, [run])
-    (tmp_path / f"{gid}.done.pkl").write_bytes(blob)
-    out = toy.train_group(cfg, run.group_key, [run], cache_dir=tmp_path)
-    assert out["from_cache"] and out["rows"] == [{"success": 0.25}]
-    assert type(out["members"][0]) is toy.Run and out["members"][0] == run
+def _small(**kw):
+    cfg = build(ToyStudyConfig, {**dict(horizons=[8], n_step=4, width=16, depth=1, batch_size=16, steps=400,
+                                        eval_interval=100, seeds=2, ablation_horizons=[], dataset_horizons=[],
+                                        checkpoint_every=1), **kw})
+    members = [r for r in toy.expand_runs(cfg) if r.method == "1-step DQN"]
+    return cfg, members
 
+
+def _same(a: dict, b: dict) -> bool:
+    """Bitwise equal rows, curves and Q errors per position."""
+    same = a["rows"] == b["rows"]
+    for x, y in zip(a["per_position"] + a["curves"], b["per_position"] + b["curves"]):
+        for u, v in (zip(x.values(), y.values()) if isinstance(x, dict) else [(x, y)]):
+            same &= u.dtype == v.dtype and np.array_equal(u, v)
+    return bool(same)
+
+
+class _Steps:
+    """A progress bar that records its updates and stops training (as Ctrl-C would) at ``stop``."""
+
+    def __init__(self, stop=None):
+        self.seen, self.stop = [], stop
+
+    def update(self, n):
+        self.seen.append(n)
+        if self.stop is not None and sum(self.seen) >= self.stop:
+            raise KeyboardInterrupt
+
+
+def test_interrupted_group_resumes_to_the_same_numbers(tmp_path):
+    cfg, members = _small()
+    whole = toy.train_group(cfg, members, cache_dir=tmp_path / "whole")
+    in_memory = toy.train_group(cfg, members, cache_dir=None)
+    assert _same(whole, in_memory)  # the folder's logs read back exactly what was trained
+    with pytest.raises(KeyboardInterrupt):  # stopped in the third chunk: checkpoints at steps 100, 200
+        toy.train_group(cfg, members, cache_dir=tmp_path / "cut", progress=_Steps(stop=300))
+    folder = sweep.run_dir(tmp_path / "cut", toy.group_of(cfg, members))
+    assert not (folder / sweep.DONE).exists()
+    assert checkpoints.Manager(folder / "checkpoints").latest_step() == 200
+    steps = _Steps()
+    resumed = toy.train_group(cfg, members, cache_dir=tmp_path / "cut", progress=steps)
+    assert steps.seen == [200, 100, 100]  # the resumed steps first, then the two chunks left
+    assert not resumed["from_cache"] and _same(whole, resumed)
+    assert sweep.verify_run(folder) is None and not (folder / "checkpoints").exists()
+    again = toy.train_group(cfg, members, cache_dir=tmp_path / "cut", progress=_Steps(stop=1))
+    assert again["from_cache"] and _same(whole, again)
+
+
+def test_damaged_group_is_set_aside_and_trained_again(tmp_path):
+    cfg, members = _small(steps=200)
+    first = toy.train_group(cfg, members, cache_dir=tmp_path)
+    group = toy.group_of(cfg, members)
+    folder = sweep.run_dir(tmp_path, group)
+    with open(folder / toy.GROUP_FILES[0], "a") as f:
+        f.write("0,0,0.0003,0.005,300,1.0,0.0,0.0\n")
+    assert "curves.csv has" in sweep.verify_run(folder)
+    again = toy.train_group(cfg, members, cache_dir=tmp_path)
+    assert not again["from_cache"] and _same(first, again)
+    assert [p.name.startswith(f"{group.id}.damaged-") for p in tmp_path.iterdir()].count(True) == 1
+
+
+def test_group_identity_is_the_resolved_settings():
+    cfg, members = _small()
+    group = toy.group_of(cfg, members)
+    assert group.id == sweep.digest(group.identity()) == toy.group_of(cfg, members).id
+    assert group.identity()["dqn"]["lr_decay_steps"] == cfg.lr_decay["lr_decay_steps"]
+    # What decides the numbers changes the id; how the group runs does not.
+    assert toy.group_of(dataclasses.replace(cfg, batch_size=32), members).id != group.id
+    assert toy.group_of(dataclasses.replace(cfg, lock_seed=1), members).id != group.id
+    assert toy.group_of(dataclasses.replace(cfg, workers=1, checkpoint_every=3, preset="x"), members).id == group.id
+    assert toy.group_of(cfg, members[:1]).id != group.id
+    with pytest.raises(ValueError, match="group key"):
+        toy.group_of(cfg, [r for r in toy.expand_runs(cfg)])
 
 
 def _frames(td_late_1step: float, q_late_1step: float | None = None):
@@ -122,7 +176,7 @@ def test_lr_schedules_give_the_dqn_decay_and_their_own_groups():
     (run,) = [r for r in toy.expand_runs(dataclasses.replace(const, horizons=(20,), ablation_horizons=(),
                                                              dataset_horizons=(), seeds=1))
               if r.method == "1-step DQN"]
-    ids = {toy._group_id(c, run.group_key, [run]) for c in (const, hold)}
+    ids = {toy.group_of(c, [run]).id for c in (const, hold)}
     assert len(ids) == 2  # an annealed group never reads a constant-lr group's cache
     assert "constant lr" in toy.lr_label(const) and "held there" in toy.lr_label(hold)
     # With the rate held over the last fifth, the Q-levelling check uses that fifth's windows.

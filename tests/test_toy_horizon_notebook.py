@@ -109,7 +109,7 @@ def test_ci_preset_runs_and_writes_everything(tmp_path):
     # A second run reuses the cached groups.
     workbook.run("toy_horizon", "ci", {"results_root": str(tmp_path / "results"),
                                        "cache_dir": str(tmp_path / "cache")}, progress=False)
-    assert len(list((tmp_path / "cache").glob("*.done.pkl"))) >= 2 * len(cfg.horizons)
+    assert len(list((tmp_path / "cache").glob("*/done.json"))) >= 2 * len(cfg.horizons)
 
 
 def test_cli_overrides_after_the_preset(monkeypatch):
@@ -128,9 +128,9 @@ def test_cached_group_reports_this_configs_runs(tmp_path):
     cfg = ToyStudyConfig(horizons=(8,), n_step=2, width=8, depth=1, batch_size=8, steps=20,
                          eval_interval=10, seeds=1, ablation_horizons=(), dataset_horizons=())
     bare = [Run("1-step DQN", 1, 8, "1step", 8, 1, cfg.lr, cfg.tau, 0)]
-    train_group(cfg, bare[0].group_key, bare, tmp_path)
+    train_group(cfg, bare, tmp_path)
     mine = [Run("1-step DQN", 1, 8, "1step", 8, 1, cfg.lr, cfg.tau, 0, studies=("horizon",))]
-    out = train_group(cfg, mine[0].group_key, mine, tmp_path)
+    out = train_group(cfg, mine, tmp_path)
     assert out["from_cache"] and out["members"][0].studies == ("horizon",)
 
 

@@ -385,8 +385,8 @@ def load_group(folder: str | Path) -> dict:
     spec = json.loads((folder / sweep.SPEC).read_text())
     done = json.loads((folder / sweep.DONE).read_text())
     commit = json.loads((folder / "provenance.json").read_text()).get("commit", "unknown")
-    curves = pd.read_csv(folder / GROUP_FILES[0], float_precision="round_trip")
-    per_pos = pd.read_csv(folder / GROUP_FILES[1], float_precision="round_trip")
+    # pandas' default float parser reads back exactly what to_csv wrote (round trip)
+    curves, per_pos = (pd.read_csv(folder / name) for name in GROUP_FILES)
     metrics = {"curves": [], "per_position": []}
     for i in range(len(spec["runs"])):
         c = curves[curves.run == i].sort_values("step")
