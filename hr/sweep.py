@@ -84,6 +84,7 @@ __all__ = [
     "damage",
     "NEUTRAL_SETTINGS",
     "execute_run",
+    "finish_run",
     "train_run",
     "default_train_config",
     "ensure_datasets",
@@ -711,6 +712,32 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             (d / ERROR).write_text(tb)
         return RunResult(run.id, run.label, "failed", time.time() - t0,
                          error=f"{type(e).__name__}: {e}", traceback=tb)
+
+
+def finish_run(run: Run, root: str | os.PathLike, run_fn: RunFn,
+               verified: Sequence[str] = VERIFIED_FILES) -> tuple[Path, bool]:
+    """The folder of ``run`` under ``root``, finished, and whether it was already (``True``:
+    a verified ``done.json``, :func:`finished_dir`); else trained now, in this process, by
+    :func:`execute_run`. For callers that train in-process (the toy study's groups): a failure
+    of the run raises its own exception, a folder held by another process :class:`LockedError`."""
+    root = Path(root)
+    if finished_dir(root, run) is not None:
+        return run_dir(root, run), True
+    raised: list[Exception] = []
+
+    def fn(r, d):
+        try:
+            return run_fn(r, d)
+        except Exception as e:
+            raised.append(e)
+            raise
+
+    res = execute_run(run, root, fn, verified=verified)
+    if res.status == "failed":
+        raise raised[0] if raised else RuntimeError(f"{run.label}: {res.error}")
+    if res.status == "busy":
+        raise _Busy(f"{run.label}: {res.error}")
+    return run_dir(root, run), res.status == "skipped"
 
 
 # --------------------------------------------------------------------------------------------

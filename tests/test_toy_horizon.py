@@ -183,3 +183,15 @@ def test_lr_schedules_give_the_dqn_decay_and_their_own_groups():
     assert const.q_windows == toy.Q_WINDOWS and hold.q_windows == toy.TD_WINDOWS
     assert dataclasses.replace(const, lr_schedule="cosine").q_windows == toy.Q_WINDOWS  # no held phase
     assert toy.windows_label(toy.TD_WINDOWS) == "80-85% to 95-100%"
+
+
+def test_redraw_reproduces_the_committed_tables(tmp_path):
+    import shutil
+
+    committed = toy.provenance.repo_root() / "results" / "toy_horizon" / "cpu"
+    folder = tmp_path / "cpu"
+    shutil.copytree(committed, folder)
+    written = toy.redraw(folder)
+    assert {"toy_horizon.png", "toy_abl.pdf", "horizons.csv", "convergence.csv", "reading.md"} <= set(written)
+    for name in ("horizons.csv", "convergence.csv", "summary.csv", "curves.csv"):
+        assert (folder / name).read_bytes() == (committed / name).read_bytes(), name

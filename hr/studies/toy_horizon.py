@@ -6,7 +6,11 @@ One *run* is (method, horizon, dataset, width, depth, lr, tau, seed). Runs that 
 shape-determining setting (method, horizon, dataset, width, depth) form a *group* that trains
 as one program: ``jax.lax.scan`` over steps inside ``jax.jit``, ``jax.vmap`` over the runs'
 (lr, tau, seed). The host only collects metrics between chunks of ``eval_interval`` steps,
-checkpoints the group, and resumes it from the checkpoint when started again.
+checkpoints the group, and resumes it from the checkpoint when started again. The group is
+the unit of the cache, on the sweep's machinery: its folder ``<cache_dir>/<id>/`` is a run
+folder (:func:`hr.sweep.finish_run`: identity :func:`hr.sweep.digest` of its resolved settings,
+a verified ``done.json``, one writer at a time), checkpointed by :class:`hr.checkpoints.Manager`
+(orbax), its steps on an :mod:`hr.progress` bar.
 
 Metrics (appendix E.1): success of the greedy policy averaged over evaluations; TD error
 (the critic loss averaged over the last 20% of steps); Q error ``|Q(s, a*) - Q*(s, a*)|`` at
@@ -35,7 +39,6 @@ from hr import progress as hr_progress
 from hr.agents.dqn import DQNConfig, DQNState
 from hr.config import ConfigError, require
 from hr.envs import combination_lock as cl
-from hr.locks import LockedError
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
 # name: (fraction of the steps the cosine decay lasts, fraction of lr it ends at and then holds);
@@ -168,12 +171,6 @@ def expand_runs(cfg: ToyStudyConfig) -> list[Run]:
     return [Run(**{**asdict(r), "studies": tuple(sorted(s))}) for r, s in runs.items()]
 
 
-def _group_key_error(members) -> None:
-    keys = {r.group_key for r in members}
-    if len(keys) != 1:
-        raise ValueError(f"a group's runs share one group key, got {sorted(keys)}")
-
-
 # --------------------------------------------------------------------------------------------
 # Training groups: a group is a run folder of hr.sweep (identity, done.json, lock) with orbax
 # checkpoints (hr.checkpoints); what is the study's own is the fused loop and its metrics.
@@ -229,7 +226,8 @@ class Group:
 
 def group_of(cfg: ToyStudyConfig, members) -> Group:
     """The group of ``members`` (runs of one :attr:`Run.group_key`) under ``cfg``'s settings."""
-    _group_key_error(members)
+    if len({r.group_key for r in members}) != 1:
+        raise ValueError(f"a group's runs share one group key, got {sorted({r.group_key for r in members})}")
     _, n_step, _, _, width, depth = members[0].group_key
     dqn = DQNConfig(n_step=n_step, width=width, depth=depth, batch_size=cfg.batch_size,
                     lr=cfg.lr, tau=cfg.tau, **cfg.lr_decay)
@@ -403,36 +401,24 @@ def train_group(cfg: ToyStudyConfig, members: list[Run], cache_dir: str | Path |
     """Train the group of ``members`` and return, for them, ``rows``, ``curves`` and
     ``per_position`` (see :func:`load_group`), ``train_seconds``, ``trained_at`` and
     ``from_cache``. With ``cache_dir``, the group is read back from its folder there when it
-    has finished (:func:`hr.sweep.finished_dir`: its done.json verified; possibly trained
-    for runs of another study or script with the same settings), else trained into it by
-    :func:`hr.sweep.execute_run` (one writer, a damaged folder set aside), resuming from its
-    checkpoints. ``progress``: a bar of :mod:`hr.progress` the steps are added to."""
+    has finished (its done.json verified; possibly trained for runs of another study or script
+    with the same settings), else trained into it (:func:`hr.sweep.finish_run`: one writer, a
+    damaged folder set aside), resuming from its checkpoints. ``progress``: a bar of
+    :mod:`hr.progress` the steps are added to."""
     group = group_of(cfg, members)
     if cache_dir is None:
         metrics, seconds = _train(group, None, cfg.checkpoint_every, progress)
         return {"rows": run_rows(metrics, group.steps), **metrics, "members": members, "train_seconds": seconds,
                 "trained_at": provenance.git_commit()["commit"], "from_cache": False}
-    root = Path(cache_dir)
-    cached = sweep.finished_dir(root, group) is not None
-    if not cached:
-        raised = []
 
-        def work(g: Group, folder: Path) -> dict:
-            try:
-                metrics, seconds = _train(g, folder, cfg.checkpoint_every, progress)
-                _write_logs(folder, g, metrics)
-            except Exception as e:
-                raised.append(e)
-                raise
-            return {"train_seconds": seconds, "runs": len(g.members)}
+    def work(g: Group, folder: Path) -> dict:
+        metrics, seconds = _train(g, folder, cfg.checkpoint_every, progress)
+        _write_logs(folder, g, metrics)
+        shutil.rmtree(folder / "checkpoints", ignore_errors=True)  # a finished group keeps its logs only
+        return {"train_seconds": seconds, "runs": len(g.members)}
 
-        res = sweep.execute_run(group, root, work, verified=GROUP_FILES)
-        if res.status == "failed":
-            raise raised[0] if raised else RuntimeError(f"training group {group.label} failed: {res.error}")
-        if res.status == "busy":
-            raise LockedError(f"training group {group.label}: {res.error}")
-        shutil.rmtree(sweep.run_dir(root, group) / "checkpoints", ignore_errors=True)
-    return {**load_group(sweep.run_dir(root, group)), "members": members, "from_cache": cached}
+    folder, cached = sweep.finish_run(group, cache_dir, work, verified=GROUP_FILES)
+    return {**load_group(folder), "members": members, "from_cache": cached}
 
 
 CONVERGED_TD_CHANGE = 0.20  # levelled off: the TD loss moved by less than a fifth over the last fifth
@@ -902,7 +888,8 @@ def redraw(folder: str | Path) -> list[str]:
     cfg = build(ToyStudyConfig, prov["parameters"])
     summary = pd.read_csv(folder / "summary.csv")
     positions = pd.read_csv(folder / "q_error_per_position.csv")
-    curves = pd.read_csv(folder / "curves.csv")
+    # The notebook's curves are float32 (as trained): read back as such, the derived tables are its own.
+    curves = pd.read_csv(folder / "curves.csv").astype({"td_loss": np.float32, "q_error": np.float32})
     plotting.style()
     figs = {"toy_env": toy_env(cl.make_lock(cfg.env_horizon, cfg.lock_seed)), "toy_horizon": toy_horizon(summary),
             "toy_accumulation": toy_accumulation(positions, summary, cfg.horizons), "toy_abl": toy_abl(summary),
