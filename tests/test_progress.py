@@ -38,6 +38,34 @@ def test_side_channel_records_counts_current_work_and_remaining_time(tmp_path, m
     assert progress.format_line(recs[2]).endswith("| elapsed 30s | done")
 
 
+def test_threads_feed_one_bar_and_name_what_runs(tmp_path, monkeypatch):
+    import threading
+
+    path = tmp_path / "p.jsonl"
+    monkeypatch.setenv(progress.ENV, str(path))
+    bar = progress.bar(total=400, desc="toy", unit="steps", interval=0.0, parts=2, parts_unit="groups",
+                       doing="training")
+    both = threading.Barrier(2)
+
+    def work(name):
+        with bar.running(name):
+            both.wait()  # both are running now
+            for _ in range(200):
+                bar.update(1)
+            both.wait()
+
+    threads = [threading.Thread(target=work, args=(n,)) for n in ("a", "b")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    bar.close()
+    assert bar.n == 400 and bar.parts_done == 2 and bar.now == []
+    currents = [r["current"] for r in records(path)]
+    assert any(c in ("0/2 groups done; training: a; b", "0/2 groups done; training: b; a") for c in currents)
+    assert currents[-1] == "2/2 groups done; training: "
+
+
 def test_quiet_and_disabled_bars(tmp_path, monkeypatch, capsys):
     path = tmp_path / "p.jsonl"
     monkeypatch.setenv(progress.ENV, str(path))
