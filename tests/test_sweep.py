@@ -195,6 +195,22 @@ def test_a_failed_run_is_reported_and_the_sweep_goes_on(tmp_path):
     assert set(sweep.load_evals([bad, good], root).run) == {good.id}
 
 
+def test_finish_run_trains_in_process_once_and_raises_a_runs_own_failure(tmp_path):
+    root = tmp_path / "runs"
+    good, bad = toy_runs(tmp_path, agents=("fbc",)) + toy_runs(tmp_path, agents=("sacbc",), fail=True)
+    d, cached = sweep.finish_run(good, root, toy_train)
+    assert d == sweep.run_dir(root, good) and not cached and sweep.verify_run(d) is None
+    assert set(json.loads((d / sweep.DONE).read_text())["files"]) == {"train.csv", "eval.csv"}
+    assert sweep.finish_run(good, root, toy_train) == (d, True)
+    with pytest.raises(RuntimeError, match="planned failure of sacbc"):  # its own exception
+        sweep.finish_run(bad, root, toy_train)
+    assert "planned failure" in (sweep.run_dir(root, bad) / sweep.ERROR).read_text()
+    # done.json vouches for the files named in ``verified``
+    (other,) = toy_runs(tmp_path, agents=("iql",))
+    d, _ = sweep.finish_run(other, root, toy_train, verified=("eval.csv",))
+    assert set(json.loads((d / sweep.DONE).read_text())["files"]) == {"eval.csv"}
+
+
 def test_missing_dataset_fails_its_runs_only(tmp_path):
     runs = toy_runs(tmp_path, agents=("fbc",))
     missing = sweep.Run(**{**runs[0].__dict__, "task": "humanoidmaze-giant", "data": sweep.DataSpec(
