@@ -28,11 +28,12 @@ from pathlib import Path
 from hr.presets import ROOT, load_preset
 from hr.studies.data_scaling import StudyConfig
 from hr.studies.registry import SWEEP_NOTEBOOKS
+from hr.studies.toy_horizon import ToyStudyConfig
 
 __all__ = ["CONFIGS", "field_docs", "literal", "cell_source", "expected_cell", "write", "main"]
 
 # Each parameterised notebook's config class.
-CONFIGS: dict[str, type] = {nb: StudyConfig for nb in SWEEP_NOTEBOOKS}
+CONFIGS: dict[str, type] = {"toy_horizon": ToyStudyConfig, **{nb: StudyConfig for nb in SWEEP_NOTEBOOKS}}
 HEADER = ("# Parameters (papermill overrides these): the `cpu` preset, written by `python -m hr.parameters`\n"
           "# from {cls} (a docstring per field) and papermill_params/{nb}/cpu.yaml.\n")
 COMMENT_COLUMN = 39

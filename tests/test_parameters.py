@@ -10,12 +10,20 @@ from hr.config import build
 from hr.studies.data_scaling import StudyConfig
 
 
-@pytest.mark.parametrize("notebook", sorted(parameters.CONFIGS))
+@pytest.mark.parametrize("notebook", sorted(set(parameters.CONFIGS) - {"toy_horizon"}))
 def test_the_committed_cell_follows_the_config_and_the_cpu_preset(notebook):
     assert parameters.current_cell(notebook) == parameters.expected_cell(notebook), (
         "run python -m hr.parameters")
     cfg = build(StudyConfig, workbook.notebook_defaults(notebook))
     assert cfg == build(StudyConfig, parameters.preset_values(notebook))
+
+
+def test_the_toy_cell_follows_its_config_and_cpu_preset():
+    from hr.studies.toy_horizon import ToyStudyConfig
+
+    assert parameters.current_cell("toy_horizon") == parameters.expected_cell("toy_horizon")
+    assert (build(ToyStudyConfig, workbook.notebook_defaults("toy_horizon"))
+            == build(ToyStudyConfig, parameters.preset_values("toy_horizon")) == ToyStudyConfig())
 
 
 def test_every_field_has_a_docstring_and_the_cell_names_the_papers_value():

@@ -37,8 +37,9 @@ import pandas as pd
 from hr import checkpoints, plotting, provenance, stats, sweep
 from hr import progress as hr_progress
 from hr.agents.dqn import DQNConfig, DQNState
-from hr.config import ConfigError, require
+from hr.config import ConfigError, build, require
 from hr.envs import combination_lock as cl
+from hr.presets import load_preset, notebook_defaults
 
 METHODS = {"1-step DQN": 1, "n-step DQN": None}  # None: the study's n
 # name: (fraction of the steps the cosine decay lasts, fraction of lr it ends at and then holds);
@@ -52,31 +53,51 @@ class ToyStudyConfig:
     """Parameters of ``notebooks/toy_horizon.ipynb``. Defaults are the ``cpu`` preset."""
 
     preset: str = "cpu"
+    """papermill_params/toy_horizon/<preset>.yaml, and the results folder's name"""
     horizons: tuple[int, ...] = (20, 40, 80, 160, 320)
+    """H of the main study (figure toy_horizon)"""
     n_step: int = 16
+    """n of n-step DQN and of the n-step dataset"""
     width: int = 64
+    """MLP width"""
     depth: int = 3
+    """MLP hidden layers"""
     batch_size: int = 128
+    """transitions per gradient step"""
     lr: float = 3e-4
+    """Adam's learning rate"""
     tau: float = 0.005
-    lr_schedule: str = "cosine-hold"  # LR_SCHEDULES; the paper's is "constant" (its `paper` preset)
+    """target network update rate"""
+    lr_schedule: str = "cosine-hold"
+    """LR_SCHEDULES: cosine-hold anneals to 1% of lr by 80% of the steps, then holds"""
     steps: int = 150_000
+    """gradient steps per run"""
     eval_interval: int = 1_000
+    """steps between Q-error evaluations"""
     seeds: int = 3
+    """seeds per point"""
     lock_seed: int = 0
-    # Figure toy_abl: 1-step DQN with larger models, smaller lr, smaller tau (+ n-step default).
+    """fixes the layout of every lock"""
     ablation_horizons: tuple[int, ...] = (320,)
+    """figure toy_abl: 1-step DQN with larger models, smaller lr, smaller tau"""
     ablation_widths: tuple[int, ...] = (128,)
+    """figure toy_abl's larger models"""
     ablation_lrs: tuple[float, ...] = (1e-4,)
+    """figure toy_abl's smaller learning rates"""
     ablation_taus: tuple[float, ...] = (0.001,)
-    # Figure toy_data_abl: 1-step DQN on the 1-step vs the n-step dataset.
+    """figure toy_abl's smaller target update rates"""
     dataset_horizons: tuple[int, ...] = (320,)
-    # Figure toy_env: the drawing of the lock.
+    """figure toy_data_abl: 1-step DQN on the 1-step vs the n-step dataset"""
     env_horizon: int = 512
+    """figure toy_env (a drawing of the lock)"""
     cache_dir: str = "cache/toy_horizon"
+    """finished groups and checkpoints (relative to the repository)"""
     results_root: str = "results"
+    """where results/toy_horizon/<preset>/ is written"""
     checkpoint_every: int = 10
-    workers: int = 2  # training groups at once (threads; a group's fused loop keeps about one core busy)
+    """evaluations between checkpoints of a group"""
+    workers: int = 2
+    """training groups at once (threads; a group's fused loop keeps about one core busy)"""
 
     def validate(self):
         every_h = [("horizons", h) for h in self.horizons]
@@ -612,9 +633,6 @@ def preset_scope(cfg: ToyStudyConfig) -> str:
 def scope(cfg: ToyStudyConfig) -> str:
     """This run's preset and, when it is not the ``paper`` preset, the paper's (the notebook's
     defaults under ``papermill_params/toy_horizon/paper.yaml``), from their parameters."""
-    from hr.config import build
-    from hr.workbook import load_preset, notebook_defaults
-
     lines = [preset_scope(cfg)]
     if cfg.preset != "paper":
         lines.append(preset_scope(build(ToyStudyConfig, {**notebook_defaults("toy_horizon"),

@@ -9,22 +9,3 @@
 # settle (|change| < 20% over the last fifth, calibration tags F-G), so the study compares fitted
 # learners, as the paper's claim needs. The `paper` preset keeps the paper's constant lr.
 preset: cpu
-horizons: [20, 40, 80, 160, 320]
-n_step: 16
-width: 64
-depth: 3
-batch_size: 128
-lr: 3.0e-4
-tau: 0.005
-lr_schedule: cosine-hold
-steps: 150000
-eval_interval: 1000
-seeds: 3
-lock_seed: 0
-ablation_horizons: [320]
-ablation_widths: [128]
-ablation_lrs: [1.0e-4]
-ablation_taus: [0.001]
-dataset_horizons: [320]
-env_horizon: 512
-workers: 2
