@@ -349,7 +349,7 @@ def load_shard(
             if k in raw:
                 out[k] = raw[k]
     if task is not None and task.singletask:
-        from ogbench.relabel_utils import relabel_dataset
+        from ogbench.relabel_utils import relabel_dataset  # seconds to import: single-task shards only
 
         info = {k: raw[k] for k in ("qpos", "button_states") if k in raw}
         if env is not None:

@@ -17,6 +17,7 @@ same episodes, which the tests check.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import multiprocessing as mp
 import time
@@ -24,9 +25,11 @@ from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 
 from hr.envs.ogbench_envs import episode_length, eval_task_ids, make_env
+from hr.locks import describe_exit
 from hr.tasks import Task
 
 # policy(observations [E, obs], goals [E, goal], keys [E, 2] uint32) -> actions [E, act]
@@ -117,10 +120,6 @@ def clone_env(env):
     random generators, spaces). tests/test_evaluation.py checks that clones and fresh envs
     give the same episodes.
     """
-    import copy
-
-    import mujoco
-
     if getattr(env.unwrapped, "_never_compiled", False):
         env.reset(seed=0)  # OGBench compiles the model on the first reset: share that one
     memo: dict = {}
@@ -260,8 +259,6 @@ class VecEnv:
 
     def _deaths(self) -> str:
         """Which environment worker processes died, and how (a pipe error says neither)."""
-        from hr.locks import describe_exit
-
         for proc in self._procs:
             proc.join(timeout=1.0)
         dead = [f"process {p.pid} by {describe_exit(p.exitcode)}" for p in self._procs

@@ -24,6 +24,7 @@ import contextlib
 import datetime as _dt
 import json
 import os
+import signal
 import socket
 import threading
 import time
@@ -64,8 +65,6 @@ def pid_alive(pid: int) -> bool:
 def describe_exit(code: int | None) -> str:
     """How a child process ended, from its ``exitcode`` (:mod:`multiprocessing`): ``signal
     SIGKILL`` for -9, ``exit status 3`` for 3."""
-    import signal
-
     if code is None or code >= 0:
         return f"exit status {code}"
     try:
@@ -115,7 +114,7 @@ def holder(folder: str | os.PathLike, name: str = LOCK) -> dict | None:
 @contextlib.contextmanager
 def _folder_flock(folder: Path) -> Iterator[None]:
     try:
-        import fcntl
+        import fcntl  # POSIX only: elsewhere the folder lock is skipped (ImportError below)
 
         fd = os.open(folder, os.O_RDONLY)
     except (ImportError, OSError):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import flax.linen as nn
+import jax
 import jax.numpy as jnp
 
 default_init = nn.initializers.variance_scaling(1.0, "fan_avg", "uniform")
@@ -40,8 +41,6 @@ class MLP(nn.Module):
 
 
 def param_count(params) -> int:
-    import jax
-
     return int(sum(x.size for x in jax.tree_util.tree_leaves(params)))
 
 

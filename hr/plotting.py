@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Mapping, Sequence
 
 import matplotlib
@@ -110,8 +111,6 @@ def method_of(label: str) -> str | None:
     """The method a figure's label names: the method itself (``'SAC+BC'``), or its default
     under another name (``'SAC+BC (default)'``, ``'SHARSA default (SARSA, ...)'``, ``'SARSA
     (SHARSA default)'``); None for a label that is no method (a variant, a network)."""
-    import re
-
     if method_style(label) is not None:
         return METHOD_ALIASES.get(label, label)
     m = re.fullmatch(r"(.+) \(default\)", label) or re.search(r"(?:^|\()([^()]+?) default\b", label)

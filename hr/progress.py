@@ -116,7 +116,7 @@ class Bar:
         self.path = None if disable else os.environ.get(ENV) or None
         self._tqdm = None
         if not (disable or quiet) and self.path is None:
-            from tqdm.std import tqdm
+            from tqdm.std import tqdm  # only for a bar drawn on this terminal
 
             self._tqdm = tqdm(total=total, desc=desc, unit=unit, initial=initial, file=sys.stderr,
                               **tqdm_kw)

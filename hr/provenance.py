@@ -118,7 +118,7 @@ def cpu_model() -> str:
 
 
 def device_info() -> dict:
-    import jax
+    import jax  # the provenance of a run that uses JAX: the figures' own provenance needs none
 
     devs = jax.devices()
     return {

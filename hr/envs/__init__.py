@@ -24,7 +24,7 @@ def headless_gl_backend() -> str | None:
     if os.environ.get("MUJOCO_GL") or not sys.platform.startswith("linux") or os.environ.get("DISPLAY") \
             or os.environ.get("WAYLAND_DISPLAY"):
         return None
-    import ctypes.util
+    import ctypes.util  # only on a headless Linux machine
 
     for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
         if ctypes.util.find_library(lib):

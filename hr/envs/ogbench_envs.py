@@ -40,7 +40,7 @@ def make_env(task: Task, **env_kwargs):
 
     Extra keyword arguments go to ``gymnasium.make`` (OGBench passes them through).
     """
-    import ogbench
+    import ogbench  # seconds to import (MuJoCo, every environment): only when an env is made
 
     return ogbench.make_env_and_datasets(task.dataset_name, env_only=True, **env_kwargs)
 
@@ -78,7 +78,7 @@ def task_goals(task: Task, env=None, seed: int = 0) -> dict[int, np.ndarray]:
 
 def episode_length(task: Task) -> int:
     """Evaluation episode length: ``max_episode_steps`` as the environment registers it."""
-    import gymnasium
+    import gymnasium  # with ogbench, only when an environment is asked about
     import ogbench  # noqa: F401  (registers the environments)
 
     return int(gymnasium.spec(task.eval_env_name).max_episode_steps)
@@ -88,8 +88,8 @@ def episode_length(task: Task) -> int:
 def env_dims(task: Task) -> tuple[int, int]:
     """``(observation dim, action dim)`` of the task's registered environment
     (:attr:`hr.tasks.Task.env_name`; cached: it builds one)."""
-    import gymnasium
-    import ogbench  # noqa: F401
+    import gymnasium  # with ogbench, only when an environment is asked about
+    import ogbench  # noqa: F401  (registers the environments)
 
     env = gymnasium.make(task.env_name)
     try:

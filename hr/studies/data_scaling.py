@@ -17,6 +17,9 @@ import pandas as pd
 
 from hr import methods as method_table
 from hr import plotting, readings, tables
+from hr.config import build, require
+from hr.methods import AGENTS
+from hr.presets import load_preset, notebook_defaults
 from hr.sweep import Run, expand
 from hr.tasks import Task
 from hr.train import TrainConfig
@@ -129,9 +132,6 @@ class DataScalingConfig:
     """where results/<notebook>/<preset>/ is written"""
 
     def validate(self) -> None:
-        from hr.config import require
-        from hr.methods import AGENTS
-
         for name in ("tasks", "methods", "sizes"):
             require(len(getattr(self, name)) > 0, name, "must not be empty")
         for name in ("methods", "easy_methods"):
@@ -316,9 +316,6 @@ def scope(notebook: str, cfg: DataScalingConfig, runs=None) -> str:
     """The notebook's presets in Markdown, every number from their parameters: this run's
     preset (:func:`preset_scope`, with ``runs`` for the count), then the ``paper`` preset's (the
     notebook's defaults under ``papermill_params/<notebook>/paper.yaml``) when this is not it."""
-    from hr.config import build
-    from hr.presets import load_preset, notebook_defaults
-
     lines = [preset_scope(cfg, runs)]
     if cfg.preset != "paper":
         paper = build(type(cfg), {**notebook_defaults(notebook), **load_preset(notebook, "paper")})

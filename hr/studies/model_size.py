@@ -23,9 +23,15 @@ import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import jax
+import numpy as np
 import pandas as pd
 
 from hr import methods, plotting, readings
+from hr.data import from_episodes
+from hr.envs.ogbench_envs import make_env
+from hr.methods import AGENTS, agent_config
+from hr.networks import param_count
 from hr.studies.data_scaling import (
     StudyConfig,
     episodes_text,
@@ -36,7 +42,9 @@ from hr.studies.data_scaling import (
     study_runs,
     variant_order,
 )
+from hr.tables import tex_escape
 from hr.tasks import Task
+from hr.train import make_sampler
 
 __all__ = ["StudyConfig", "scope", "points_what", "episodes_text",
            "study_runs", "points_label", "variant_order", "PAPER_TRANSFORMERS", "LARGEST_LR", "ladder",
@@ -102,8 +110,6 @@ def ladder_variants(rungs: Mapping[str, Mapping[str, Any]], methods: Sequence[st
 def task_dims(task: str) -> tuple[int, int, int]:
     """``(observation, action, goal)`` dims of a task's ``oraclerep`` environment (``'puzzle-3x3'``
     or a dataset name), from OGBench's environment and its task goals."""
-    from hr.envs.ogbench_envs import make_env
-
     env = make_env(Task.parse(task))
     try:
         obs, info = env.reset(options=dict(task_id=1))
@@ -115,13 +121,6 @@ def task_dims(task: str) -> tuple[int, int, int]:
 def example_batch(agent: str, config, dims: tuple[int, int, int], batch_size: int = 2):
     """A batch of the agent's own sampler (flat or hierarchical) from a small synthetic dataset
     with the given ``(observation, action, goal)`` dims: what ``Agent.create`` is shown."""
-    import jax
-    import numpy as np
-
-    from hr.data import from_episodes
-    from hr.methods import AGENTS
-    from hr.train import make_sampler
-
     obs_dim, act_dim, goal_dim = dims
     episodes, length = 2, 128
     rng = np.random.default_rng(0)
@@ -144,11 +143,6 @@ def param_counts(agent: str, task: str, overrides: Mapping[str, Any] | None = No
     ``{"target/<network>": count}`` for the target copies, ``trainable`` (the sum of the former)
     and ``total`` (trainable + targets: what the paper's sizes count).
     """
-    import jax
-
-    from hr.methods import AGENTS, agent_config
-    from hr.networks import param_count
-
     cfg = agent_config(agent, task, **dict(overrides or {}))
     batch = example_batch(agent, cfg, dims or task_dims(task))
 
@@ -196,8 +190,6 @@ def architecture(agent_config: Mapping[str, Any]) -> str:
 def count_frame(runs):
     """One row per ``(task, variant)`` of the runs: method, family, architecture, learning rate,
     and the parameter counts of :func:`param_counts` (``params`` = the total with targets)."""
-    import pandas as pd
-
     rows, seen = [], set()
     for r in runs:
         if (r.task, r.variant) in seen:
@@ -216,8 +208,6 @@ def count_frame(runs):
 
 def count_tables(counts) -> tuple[str, str]:
     """The parameter counts as Markdown and LaTeX tables (exact numbers and rounded)."""
-    from hr.tables import tex_escape
-
     cols = ["task", "variant", "method", "architecture", "lr", "batch_size", "params", "trainable"]
     head = ["task", "variant", "method", "network", "lr", "batch", "parameters (with targets)",
             "trainable"]

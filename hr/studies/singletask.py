@@ -69,8 +69,6 @@ def paper_table():
     """``(means, stds, bold)``: the paper's table :data:`PAPER_TABLE` as three frames (tasks x
     methods, success as a fraction, so they print with this workbook's table writers; ``bold``
     the paper's own, passed to them instead of this workbook's rule)."""
-    import pandas as pd
-
     frame = lambda k, f: pd.DataFrame({t: {m: f(v[k]) for m, v in row.items()}  # noqa: E731
                                        for t, row in PAPER_TABLE.items()}).T
     means, stds, bold = frame(0, lambda x: x / 100), frame(1, lambda x: x / 100), frame(2, bool)

@@ -899,8 +899,6 @@ def redraw(folder: str | Path) -> list[str]:
     training: the figures' style changes reach the committed results in seconds, where the
     notebook would retrain for lack of a cache. ``provenance.json`` gains a ``redrawn`` entry
     (the commit that drew them). Returns the files written."""
-    from hr.config import build
-
     folder = Path(folder)
     prov = json.loads((folder / "provenance.json").read_text())
     cfg = build(ToyStudyConfig, prov["parameters"])
