@@ -28,6 +28,7 @@ This module is the ground floor: it imports nothing from ``hr`` but :class:`hr.c
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 
 from hr.config import ConfigError
@@ -101,6 +102,12 @@ class Task:
         :class:`ConfigError` saying which part does not fit and which forms are accepted."""
         if isinstance(name, Task):
             return name
+        if isinstance(name, str):
+            return _parse(cls, name)  # once per name and process
+        return cls._parse(name)
+
+    @classmethod
+    def _parse(cls, name) -> Task:
         if not isinstance(name, str) or not name.strip():
             raise ConfigError(f"task {name!r}: a task is named {_FORMS}")
         parts = name.strip().split("-")
@@ -288,6 +295,11 @@ class Task:
         """The per-task settings that are not policy extraction, by name."""
         return {k: getattr(self, k) for k in ("discount", "subgoal_steps", "q_agg", "actor_goals",
                                               "hiql_expectile", "train_steps", "replace_interval")}
+
+
+@functools.lru_cache(maxsize=None)
+def _parse(cls, name: str) -> Task:
+    return cls._parse(name)
 
 
 def parse_task(name: str) -> Task:

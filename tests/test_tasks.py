@@ -161,3 +161,20 @@ def test_every_archived_run_names_the_dataset_its_task_parses_to():
         assert d["data"]["dataset_name"] == t.dataset_name, spec
         assert d["data"]["task"] == t.base and d["data"]["generate"] == t.generatable, spec
         assert Path(d["data"]["folder"]).name.startswith(t.files_name), spec
+
+
+def test_a_task_name_is_parsed_once_however_many_runs_and_layers_read_it(monkeypatch):
+    from hr import tasks
+    from hr.studies.registry import notebook_runs
+    from hr.train import TrainConfig
+
+    seen = []
+    real = tasks.Task._parse.__func__
+    monkeypatch.setattr(tasks.Task, "_parse", classmethod(lambda cls, name: seen.append(name) or real(cls, name)))
+    tasks._parse.cache_clear()
+    _, runs = notebook_runs("data_scaling", "cpu")
+    for run in runs:  # what each run's training reads again: its env name
+        TrainConfig(env=run.data.dataset_name, agent=run.agent).task
+    assert len(runs) == 24 and sorted(seen) == sorted(set(seen))  # each name parsed once
+    assert set(seen) <= {"puzzle-3x3", "puzzle-3x3-play-oraclerep-v0"}
+    tasks._parse.cache_clear()
