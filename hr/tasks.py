@@ -297,7 +297,7 @@ class Task:
                                               "hiql_expectile", "train_steps", "replace_interval")}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _parse(cls, name: str) -> Task:
     return cls._parse(name)
 

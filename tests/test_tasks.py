@@ -174,7 +174,7 @@ def test_a_task_name_is_parsed_once_however_many_runs_and_layers_read_it(monkeyp
     tasks._parse.cache_clear()
     _, runs = notebook_runs("data_scaling", "cpu")
     for run in runs:  # what each run's training reads again: its env name
-        TrainConfig(env=run.data.dataset_name, agent=run.agent).task
+        assert TrainConfig(env=run.data.dataset_name, agent=run.agent).task.base == "puzzle-3x3"
     assert len(runs) == 24 and sorted(seen) == sorted(set(seen))  # each name parsed once
     assert set(seen) <= {"puzzle-3x3", "puzzle-3x3-play-oraclerep-v0"}
     tasks._parse.cache_clear()

@@ -2,7 +2,7 @@
 
 Each named notebook's runs are built exactly as the notebook builds them (its parameters
 cell's defaults, the preset, then ``key=value`` overrides, through its study module), and the
-union is run once in one pool of workers. ``hr/sweep.py`` runs this module's :func:`main` when
+union is run once in one pool of workers. ``hr/sweep/__main__.py`` runs this module's :func:`main` when
 it is started as a program; the engine itself knows no study.
 """
 

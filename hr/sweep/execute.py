@@ -1,49 +1,14 @@
-"""Sweeps: a grid of training runs, cached by identity, run locally or on a Ray cluster.
+"""How runs execute: run folders, their verification and archive, datasets, backends.
 
-A *run* is one (agent, task, number of shards, seed, config variant). :func:`expand` turns a grid
-into runs with their **fully resolved** configs (the agent's paper config for the task with the
-overrides applied, the training-loop settings, the dataset's generation settings); the run's
-identity is a hash of all of it (:attr:`Run.id`), so changing any setting makes a new run and
-nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
+Each run lives in its own folder ``<root>/<id>/`` (the files are listed in :mod:`hr.sweep`).
+:func:`run_sweep` skips finished runs, generates the datasets the others need
+(:func:`ensure_datasets`) and runs what is left on a backend (``local`` processes or Ray),
+reporting each failure and going on (:class:`SweepReport`). :func:`execute_run` /
+:func:`finish_run` run one folder in this process.
 
-``run.json``
-    the run's spec (written before it starts);
-``train.csv``, ``eval.csv``, ``checkpoints/``, ``config.json``
-    written by the training function (:func:`train_run`, which calls :func:`hr.train.train`;
-    ``eval.csv`` has one row per evaluation with ``step`` and the overall success); the
-    training function resumes from ``checkpoints/`` when called again;
-``done.json``, ``provenance.json``
-    written when the run has finished; ``done.json`` records the rows, last step and SHA-256
-    of ``train.csv`` and ``eval.csv`` (:func:`verify_run`). A run is finished only when its
-    files match that record (older ``done.json`` files, without it, are checked against the
-    steps the run's settings log): a finished run is never run again, a cached one that fails
-    the check is moved aside (``<id>.damaged-<time>``, named in the sweep's output) and run
-    again, an archived one that fails it is refused (:class:`DamagedRunError`);
-``error.txt``
-    the traceback of the latest failure (removed when the run finishes).
-
-:func:`run_sweep` (i) skips finished runs, (ii) generates the datasets the other runs need and
-that do not exist yet, once per dataset folder (:func:`ensure_datasets`, through
-:func:`hr.envs.generate.generate`), (iii) runs what is left on a backend:
-
-- ``local``: one run at a time in this process (``workers=1``, the default), or ``workers=N``
-  spawned worker processes;
-- ``ray``: each run is a Ray task with its resource request (``resources``, e.g.
-  ``{"num_cpus": 1, "num_gpus": 1}``), on ``ray.init(address=ray_address)``; with no address,
-  ``RAY_ADDRESS`` or else a local Ray instance. On a multi-node cluster ``root`` and the dataset
-  folders must be on a filesystem every node sees.
-
-A run that raises is reported with its error and the sweep goes on; the returned
-:class:`SweepReport` says which runs failed and why. :func:`load_evals` / :func:`load_train`
-read whatever has finished into one frame for the tables and figures.
-
-This module is the engine only: it knows no study. The studies build their runs with
-:func:`expand` (``hr/studies/``), and ``python -m hr.sweep --notebook NB`` (the command line of
-:mod:`hr.studies.cli`) advances the runs of named notebooks.
-
-This module imports JAX lazily, so spawned workers can set threading flags before JAX starts.
+JAX is imported lazily (the training function, :func:`train_run`, imports :mod:`hr.train`
+when it runs), so that spawned workers can set threading flags before JAX starts.
 """
-
 from __future__ import annotations
 
 import contextlib
@@ -55,348 +20,21 @@ import json
 import os
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from hr import locks, provenance
 from hr.config import ConfigError
 from hr.locks import LockedError as _Busy
+from hr.sweep.runs import ARCHIVED_FILES, DONE, ERROR, LOCK, SPEC, DataSpec, Run, RunFn, _jsonable
 from hr.tasks import Task
 
 __all__ = [
-    "SWEEP_VERSION",
-    "DataSpec",
-    "Run",
-    "RunResult",
-    "SweepReport",
-    "dataset_for_task",
-    "expand",
-    "run_dir",
-    "run_status",
-    "finished_dir",
-    "archive_run",
-    "DamagedRunError",
-    "digest",
-    "files_record",
-    "verify_run",
-    "damage",
-    "NEUTRAL_SETTINGS",
-    "execute_run",
-    "finish_run",
-    "train_run",
-    "default_train_config",
-    "ensure_datasets",
-    "run_sweep",
-    "load_evals",
-    "load_train",
-    "hyperparameter_table",
+    "run_dir", "DamagedRunError", "files_record", "verify_run", "damage", "finished_dir",
+    "run_status", "set_aside", "archive_run", "RunResult", "execute_run", "finish_run", "train_run",
+    "ensure_datasets", "SweepReport", "run_sweep",
 ]
-
-# Bump when the meaning of a run folder changes (what the training function writes): every run
-# then gets a new identity instead of silently reusing folders of the old meaning.
-SWEEP_VERSION = 1
-DONE = "done.json"
-SPEC = "run.json"
-ERROR = "error.txt"
-LOCK = ".lock"
-
-RunFn = Callable[["Run", Path], Any]
-
-# Settings added to the configs after runs were first made, with the value that reproduces the
-# earlier behaviour: at that value a setting is left out of a run's identity, so runs finished
-# (and archived in git) before it existed keep their ids. When you add a config field whose
-# default changes nothing, list it here; never change the default of a field listed here.
-NEUTRAL_SETTINGS: dict[str, dict[str, Any]] = {
-    "agent_config": {
-        # SHARSA options of the ablations (notebooks/sharsa_ablations.ipynb).
-        "value_learning": "sarsa", "value_expectile": 0.7, "high_extraction": "rejection",
-        "high_alpha": 1.0,
-    },
-    "train": {"eval_from": 1},
-}
-# The small files of a finished run that are archived (the checkpoints are not).
-ARCHIVED_FILES = ("run.json", "done.json", "provenance.json", "config.json", "train.csv",
-                  "eval.csv")
-
-
-# --------------------------------------------------------------------------------------------
-# What a run is
-# --------------------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class DataSpec:
-    """Where a run's dataset lives and how it is made.
-
-    ``generate=True``: shards are made by :func:`hr.envs.generate.generate` with these settings
-    (``task`` is the generator's task name, ``cube-double``, ``pointmaze-medium``, ...);
-    ``generate=False``: user-provided OGBench files (e.g. ``humanoidmaze``, whose data needs a
-    learned expert) that must already be in ``folder``. A shard holds
-    ``episodes_per_shard * episode_length`` training transitions.
-    """
-
-    task: str
-    dataset_name: str
-    folder: str
-    episodes_per_shard: int = 1000
-    episode_length: int = 1001
-    seed: int = 0
-    generate: bool = True
-
-    @property
-    def shard_transitions(self) -> int:
-        return int(self.episodes_per_shard) * int(self.episode_length)
-
-    def identity(self) -> dict:
-        """What decides the data's content (not where it is stored)."""
-        if not self.generate:
-            return {"dataset_name": self.dataset_name, "files": Path(self.folder).name}
-        from hr.envs.generate import GENERATOR_VERSION
-
-        return {"dataset_name": self.dataset_name, "task": self.task,
-                "episodes_per_shard": int(self.episodes_per_shard),
-                "episode_length": int(self.episode_length), "seed": int(self.seed),
-                "generator_version": GENERATOR_VERSION}
-
-
-def _jsonable(x):
-    if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return _jsonable(dataclasses.asdict(x))
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "item") and callable(x.item):  # numpy scalars
-        return x.item()
-    return x
-
-
-def _without_neutral(section: str, settings: Mapping[str, Any]) -> dict:
-    neutral = _jsonable(NEUTRAL_SETTINGS.get(section, {}))
-    return {k: v for k, v in _jsonable(settings).items() if not (k in neutral and v == neutral[k])}
-
-
-def digest(obj) -> str:
-    """The identity of a run: 16 hex digits of the SHA-256 of its resolved settings (JSON with
-    sorted keys). Also names the toy study's training groups (:mod:`hr.studies.toy_horizon`)."""
-    text = json.dumps(_jsonable(obj), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-@dataclasses.dataclass(frozen=True)
-class Run:
-    """One training run with its fully resolved settings. ``id`` hashes all of them."""
-
-    agent: str
-    task: str
-    num_shards: int
-    seed: int
-    agent_config: Mapping[str, Any]
-    train: Mapping[str, Any]
-    data: DataSpec
-    variant: str = ""
-    # How to run it, not what it computes (progress bars, evaluation worker processes):
-    # not part of the identity.
-    execution: Mapping[str, Any] = dataclasses.field(default_factory=dict)
-
-    def identity(self) -> dict:
-        return {"sweep_version": SWEEP_VERSION, "agent": self.agent, "task": self.task,
-                "num_shards": int(self.num_shards), "seed": int(self.seed),
-                "agent_config": _without_neutral("agent_config", self.agent_config),
-                "train": _without_neutral("train", self.train), "data": self.data.identity()}
-
-    @property
-    def id(self) -> str:
-        return digest(self.identity())
-
-    @property
-    def size(self) -> int:
-        """Training transitions of the dataset this run trains on."""
-        return int(self.num_shards) * self.data.shard_transitions
-
-    @property
-    def label(self) -> str:
-        v = f" [{self.variant}]" if self.variant else ""
-        return f"{self.agent}{v} {self.task} {self.num_shards} shard(s) seed {self.seed}"
-
-    def to_json(self) -> dict:
-        return {"id": self.id, "label": self.label, "variant": self.variant, "size": self.size,
-                **self.identity(), "data": dataclasses.asdict(self.data),
-                "execution": _jsonable(self.execution)}
-
-    @classmethod
-    def from_json(cls, d: Mapping) -> Run:
-        return cls(agent=d["agent"], task=d["task"], num_shards=int(d["num_shards"]),
-                   seed=int(d["seed"]), agent_config=d["agent_config"], train=d["train"],
-                   data=DataSpec(**d["data"]), variant=d.get("variant", ""),
-                   execution=d.get("execution", {}))
-
-
-# --------------------------------------------------------------------------------------------
-# Grid expansion
-# --------------------------------------------------------------------------------------------
-
-def dataset_for_task(task: Task, dataset_root: str | os.PathLike = "cache/datasets",
-                     episodes_per_shard: int = 1000, episode_length: int = 1001, seed: int = 0,
-                     folder: str | os.PathLike | None = None) -> DataSpec:
-    """The dataset of ``task`` (``Task.parse('puzzle-3x3')``): OGBench's dataset name
-    (:attr:`hr.tasks.Task.dataset_name`), and its folder ``<dataset_root>/<files name>``
-    (``puzzle-3x3-play-v0``; for ``'puzzle-3x3-singletask-task1'``: the single-task name and the
-    *same* folder as ``'puzzle-3x3'``, whose rewards are computed when a shard is loaded) (a
-    suffix names non-default generation settings so that different settings never share a
-    folder). A task whose data cannot be generated here (``humanoidmaze``, ``antmaze``) needs
-    ``folder`` holding OGBench's files."""
-    if not task.generatable and folder is None:
-        from hr.envs.generate import refusal
-
-        raise ConfigError(f"task '{task.base}': {refusal(task)}")
-    if folder is None:
-        from hr.presets import resolve
-
-        suffix = ""
-        if (episodes_per_shard, episode_length, seed) != (1000, 1001, 0):
-            suffix = f"-e{episodes_per_shard}-l{episode_length}-s{seed}"
-        folder = resolve(dataset_root) / f"{task.files_name}{suffix}"
-    # A single-task run reads its base task's shards: the data's task is the base task.
-    return DataSpec(task=task.base, dataset_name=task.dataset_name, folder=str(folder),
-                    episodes_per_shard=int(episodes_per_shard), episode_length=int(episode_length),
-                    seed=int(seed), generate=task.generatable)
-
-
-# TrainConfig fields the sweep sets per run, or that change how a run executes but not its
-# numbers: they are not part of the resolved training settings that make a run's identity.
-PER_RUN_FIELDS = ("env", "data", "agent", "shards", "out", "seed")
-EXECUTION_FIELDS = ("progress", "eval_workers")
-
-
-def default_train_config(task: Task, agent: str, overrides: Mapping[str, Any]) -> dict:
-    """The training-loop settings (:class:`hr.train.TrainConfig`) of ``agent`` on ``task`` with
-    ``overrides``, fully resolved (defaults included, so they are part of the run's identity).
-
-    ``steps`` defaults to the task's paper value (:attr:`hr.tasks.Task.train_steps`) and
-    ``replace_interval`` to the task's shard replace interval.
-    """
-    from hr import train
-    from hr.config import build
-
-    taken = sorted(set(overrides) & set(PER_RUN_FIELDS + EXECUTION_FIELDS))
-    if taken:
-        raise ConfigError(f"training setting(s) {taken} are set by the sweep per run "
-                          f"({', '.join(PER_RUN_FIELDS)}) or are execution options "
-                          f"({', '.join(EXECUTION_FIELDS)}: pass them as 'execution')")
-    values = {"steps": task.train_steps, **overrides}
-    values.update(env=task.dataset_name, agent=agent)
-    try:
-        cfg = build(train.TrainConfig, values)
-    except ConfigError as e:
-        raise ConfigError(f"training settings of {agent} on {task.name}: {e}") from e
-    out = {k: v for k, v in dataclasses.asdict(cfg).items()
-           if k not in PER_RUN_FIELDS + EXECUTION_FIELDS}
-    out["replace_interval"] = cfg.rotation_interval
-    return _jsonable(out)
-
-
-def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
-    """The per-run function of a sweep: :func:`hr.train.train` with the run's settings, its
-    folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
-    ``stop_after`` ends the session early as if killed there (tests); the run is then not
-    finished and this raises."""
-    from hr import train
-    from hr.config import build
-    from hr.methods import AGENTS
-
-    values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
-              "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
-              "out": str(d), "seed": run.seed}
-    cfg = build(train.TrainConfig, values)
-    agent_cfg = build(AGENTS[run.agent].Config, dict(run.agent_config))
-    res = train.train(cfg, agent_cfg, stop_after=stop_after)
-    if res.steps < cfg.steps:
-        raise RuntimeError(f"training stopped at step {res.steps} of {cfg.steps}")
-    last = res.eval_rows[-1] if res.eval_rows else {}
-    return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
-            "final_success": float(last["eval/overall_success"]) if last else None}
-
-
-def expand(
-    agents: Sequence[str],
-    tasks: Sequence[str | Task],
-    num_shards: Sequence[int],
-    seeds: Sequence[int],
-    *,
-    variants: Mapping[str, Mapping[str, Any]] | None = None,
-    agent_overrides: Mapping[str, Mapping[str, Any]] | None = None,
-    common_overrides: Mapping[str, Any] | None = None,
-    train: Mapping[str, Any] | None = None,
-    data: Mapping[str, Any] | None = None,
-    data_folders: Mapping[str, str] | None = None,
-    dataset_root: str | os.PathLike = "cache/datasets",
-    train_config: Callable[[Task, str, Mapping[str, Any]], dict] | None = None,
-    execution: Mapping[str, Any] | None = None,
-) -> list[Run]:
-    """Every combination of ``agents x tasks x num_shards x seeds x variants``, resolved.
-
-    Each task name is parsed here, once (:meth:`hr.tasks.Task.parse`); the run records its
-    short name (:attr:`hr.tasks.Task.name`).
-
-    - the agent config is :func:`hr.agents.agent_config` ``(agent, task, **overrides)``, the
-      overrides being ``common_overrides``, then ``agent_overrides[agent]``, then the variant's
-      (``variants`` maps a label to overrides; default: one unnamed variant with none). A key
-      an agent's config does not have is an error naming it;
-    - the training settings are ``train`` resolved by ``train_config(task, agent, train)``
-      (default: :func:`default_train_config`, the training module's config for the task);
-    - the dataset is :func:`dataset_for_task` with ``data`` (``episodes_per_shard``,
-      ``episode_length``, ``seed``) or the folder ``data_folders[task name]``;
-    - ``execution`` (e.g. ``{"progress": False, "eval_workers": 2}``) goes to every run's
-      training function but not into its identity.
-    """
-    from hr.methods import AGENTS, agent_config
-
-    for name, values in (("agents", agents), ("tasks", tasks), ("num_shards", num_shards),
-                         ("seeds", seeds)):
-        if isinstance(values, str | int) or not len(values):
-            raise ConfigError(f"parameter '{name}' must be a non-empty list, got {values!r}")
-    unknown = [a for a in agents if a not in AGENTS]
-    if unknown:
-        raise ConfigError(f"unknown agent(s) {unknown} in 'agents'; known: {', '.join(AGENTS)}")
-    bad = [k for k in num_shards if int(k) < 1]
-    if bad:
-        raise ConfigError(f"parameter 'num_shards' must be >= 1, got {list(num_shards)}")
-    for a in agent_overrides or {}:
-        if a not in AGENTS:
-            raise ConfigError(f"agent_overrides: unknown agent '{a}'; known: {', '.join(AGENTS)}")
-    data = dict(data or {})
-    unknown = set(data) - {"episodes_per_shard", "episode_length", "seed"}
-    if unknown:
-        raise ConfigError(f"unknown data setting(s) {sorted(unknown)}; "
-                          "known: episodes_per_shard, episode_length, seed")
-    variants = dict(variants) if variants else {"": {}}
-    train_config = train_config or default_train_config
-    runs = []
-    for name in tasks:
-        task = Task.parse(name)
-        folders = data_folders or {}
-        folder = folders.get(name, folders.get(task.name)) if isinstance(name, str) else folders.get(task.name)
-        spec = dataset_for_task(task, dataset_root, folder=folder, **data)
-        for agent in agents:
-            for vname, vover in variants.items():
-                over = {**(common_overrides or {}), **(agent_overrides or {}).get(agent, {}), **vover}
-                try:
-                    cfg = agent_config(agent, task, **over)
-                except ConfigError as e:
-                    raise ConfigError(f"{agent} on {task.name}{f' [{vname}]' if vname else ''}: {e}") from e
-                tcfg = train_config(task, agent, dict(train or {}))
-                for k in num_shards:
-                    for seed in seeds:
-                        runs.append(Run(agent=agent, task=task.name, num_shards=int(k), seed=int(seed),
-                                        agent_config=_jsonable(cfg), train=tcfg, data=spec,
-                                        variant=vname, execution=dict(execution or {})))
-    ids = [r.id for r in runs]
-    if len(set(ids)) != len(ids):
-        raise ConfigError("the grid has duplicate runs (two variants with the same settings?)")
-    return runs
-
 
 # --------------------------------------------------------------------------------------------
 # Run folders
@@ -608,7 +246,7 @@ class RunResult:
 
 def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
     if run_fn is None:
-        run_fn = "hr.sweep:train_run"
+        run_fn = "hr.sweep.execute:train_run"
     if isinstance(run_fn, str):
         module, _, attr = run_fn.partition(":")
         try:
@@ -1030,86 +668,25 @@ def run_sweep(
     return SweepReport(listed, time.time() - t0)
 
 
-# --------------------------------------------------------------------------------------------
-# Reading results back
-# --------------------------------------------------------------------------------------------
 
+def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
+    """The per-run function of a sweep: :func:`hr.train.train` with the run's settings, its
+    folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
+    ``stop_after`` ends the session early as if killed there (tests); the run is then not
+    finished and this raises."""
+    from hr import train
+    from hr.config import build
+    from hr.methods import AGENTS
 
-def _key_columns(run: Run) -> dict:
-    return {"run": run.id, "method": run.agent, "variant": run.variant, "task": run.task,
-            "dataset": run.data.dataset_name, "num_shards": run.num_shards, "size": run.size,
-            "seed": run.seed}
+    values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
+              "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
+              "out": str(d), "seed": run.seed}
+    cfg = build(train.TrainConfig, values)
+    agent_cfg = build(AGENTS[run.agent].Config, dict(run.agent_config))
+    res = train.train(cfg, agent_cfg, stop_after=stop_after)
+    if res.steps < cfg.steps:
+        raise RuntimeError(f"training stopped at step {res.steps} of {cfg.steps}")
+    last = res.eval_rows[-1] if res.eval_rows else {}
+    return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
+            "final_success": float(last["eval/overall_success"]) if last else None}
 
-
-def _load(runs: Iterable[Run], root, name: str, finished_only: bool, archive=None):
-    import pandas as pd
-
-    frames = []
-    for r in runs:
-        d = finished_dir(root, r, archive)
-        if d is None:
-            if finished_only:
-                continue
-            d = run_dir(root, r)
-        path = d / name
-        if not path.is_file():
-            continue
-        df = pd.read_csv(path)
-        if "success" not in df.columns and "eval/overall_success" in df.columns:
-            df["success"] = df["eval/overall_success"]
-        for k, v in _key_columns(r).items():
-            df[k] = v
-        frames.append(df)
-    if not frames:
-        return pd.DataFrame(columns=list(_key_columns(runs[0]) if runs else []))
-    df = pd.concat(frames, ignore_index=True)
-    keys = list(_key_columns(runs[0]))
-    return df[keys + [c for c in df.columns if c not in keys]]
-
-
-def load_evals(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
-               finished_only: bool = True, archive: str | os.PathLike | None = None):
-    """The ``eval.csv`` rows of the runs (finished ones by default), with the run's keys
-    (``run, method, variant, task, dataset, num_shards, size, seed``) as columns, and
-    ``success`` (the overall success, ``eval/overall_success`` of :mod:`hr.train`)."""
-    return _load(runs, root, "eval.csv", finished_only, archive)
-
-
-def load_train(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
-               finished_only: bool = True, archive: str | os.PathLike | None = None):
-    """The ``train.csv`` rows of the runs, with the run's keys as columns."""
-    return _load(runs, root, "train.csv", finished_only, archive)
-
-
-def hyperparameter_table(runs: Sequence[Run]):
-    """The settings of the runs as the paper's tables show them, from the resolved configs:
-    ``(common, per_method)`` frames; ``common`` holds the settings with one value across every
-    run (one column), ``per_method`` those that differ, one column per ``(task, method)``."""
-    import pandas as pd
-
-    cols = {}
-    for r in runs:
-        name = f"{r.task} / {r.agent}{f' [{r.variant}]' if r.variant else ''}"
-        flat = {**{f"agent.{k}": v for k, v in r.agent_config.items()},
-                **{f"train.{k}": v for k, v in r.train.items()},
-                "data.episodes_per_shard": r.data.episodes_per_shard,
-                "data.episode_length": r.data.episode_length}
-        cols.setdefault(name, {k: str(v) if isinstance(v, list | tuple) else v for k, v in flat.items()})
-    df = pd.DataFrame(cols)
-    sizes = sorted({r.size for r in runs})
-    one = df.apply(lambda row: row.dropna().astype(str).nunique() <= 1 and row.notna().all(), axis=1)
-    common = df[one].iloc[:, :1].rename(columns={df.columns[0]: "value"}) if len(df.columns) else df
-    per = df[~one].fillna("-")
-    common = pd.concat([common, pd.DataFrame({"value": [", ".join(str(s) for s in sizes),
-                                                        len({r.seed for r in runs})]},
-                                             index=["dataset sizes (transitions)", "seeds"])])
-    return common, per
-
-
-if __name__ == "__main__":
-    # The command line that names notebooks lives with the studies (hr.studies.cli); this
-    # module knows no study. Imported here only when run as a program, so that the runs and
-    # functions sent to worker processes are hr.sweep's own (not __main__'s).
-    from hr.studies.cli import main as _main
-
-    raise SystemExit(_main())
