@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable, Sequence
 
+import pandas as pd
+
 from hr.sweep.execute import finished_dir, run_dir
 from hr.sweep.runs import Run
 
@@ -22,8 +24,6 @@ def _key_columns(run: Run) -> dict:
 
 
 def _load(runs: Iterable[Run], root, name: str, finished_only: bool, archive=None):
-    import pandas as pd
-
     frames = []
     for r in runs:
         d = finished_dir(root, r, archive)
@@ -65,8 +65,6 @@ def hyperparameter_table(runs: Sequence[Run]):
     """The settings of the runs as the paper's tables show them, from the resolved configs:
     ``(common, per_method)`` frames; ``common`` holds the settings with one value across every
     run (one column), ``per_method`` those that differ, one column per ``(task, method)``."""
-    import pandas as pd
-
     cols = {}
     for r in runs:
         name = f"{r.task} / {r.agent}{f' [{r.variant}]' if r.variant else ''}"

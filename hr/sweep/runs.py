@@ -20,7 +20,9 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hr.config import ConfigError
+from hr.config import ConfigError, build
+from hr.envs.generate import GENERATOR_VERSION, refusal
+from hr.presets import resolve
 from hr.tasks import Task
 
 __all__ = [
@@ -88,8 +90,6 @@ class DataSpec:
         """What decides the data's content (not where it is stored)."""
         if not self.generate:
             return {"dataset_name": self.dataset_name, "files": Path(self.folder).name}
-        from hr.envs.generate import GENERATOR_VERSION
-
         return {"dataset_name": self.dataset_name, "task": self.task,
                 "episodes_per_shard": int(self.episodes_per_shard),
                 "episode_length": int(self.episode_length), "seed": int(self.seed),
@@ -184,12 +184,8 @@ def dataset_for_task(task: Task, dataset_root: str | os.PathLike = "cache/datase
     folder). A task whose data cannot be generated here (``humanoidmaze``, ``antmaze``) needs
     ``folder`` holding OGBench's files."""
     if not task.generatable and folder is None:
-        from hr.envs.generate import refusal
-
         raise ConfigError(f"task '{task.base}': {refusal(task)}")
     if folder is None:
-        from hr.presets import resolve
-
         suffix = ""
         if (episodes_per_shard, episode_length, seed) != (1000, 1001, 0):
             suffix = f"-e{episodes_per_shard}-l{episode_length}-s{seed}"
@@ -213,8 +209,7 @@ def default_train_config(task: Task, agent: str, overrides: Mapping[str, Any]) -
     ``steps`` defaults to the task's paper value (:attr:`hr.tasks.Task.train_steps`) and
     ``replace_interval`` to the task's shard replace interval.
     """
-    from hr import train
-    from hr.config import build
+    from hr import train  # JAX: lazily, after a worker's thread flags (module docstring)
 
     taken = sorted(set(overrides) & set(PER_RUN_FIELDS + EXECUTION_FIELDS))
     if taken:
@@ -265,7 +260,7 @@ def expand(
     - ``execution`` (e.g. ``{"progress": False, "eval_workers": 2}``) goes to every run's
       training function but not into its identity.
     """
-    from hr.methods import AGENTS, agent_config
+    from hr.methods import AGENTS, agent_config  # JAX: lazily (module docstring)
 
     for name, values in (("agents", agents), ("tasks", tasks), ("num_shards", num_shards),
                          ("seeds", seeds)):
