@@ -15,7 +15,8 @@
 # evaluations every 20K steps from 20K (6 rounds of 15 episodes per goal, 75 episodes), so the
 # last third (80K, 100K, 120K) is three rounds. The budget of the committed preset, 30K steps,
 # left every method mid-climb.
-# Order: the cheap settings first (compared with the committed runs' 10K/20K/30K curves, same
+# Order: the cheap settings first ([256]x2 batch 64, the cheapest, was added after the [256]x4
+# batch-64 runs), compared with the committed runs' 10K/20K/30K curves, same
 # data and seed), then [256]x4 / batch 256 itself over the long budget. The largest dataset
 # (sizes: [10], 1M transitions, ~70 core-minutes to generate) comes once a setting is chosen:
 #   python -m hr.sweep --notebook data_scaling --preset calibration sizes=[10] --max-runs 2
@@ -36,6 +37,7 @@ hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 20000, save_interval: 10000}
 variants:
   "[256]x4 batch 64": {train: {batch_size: 64}}
+  "[256]x2 batch 64": {train: {batch_size: 64}, agent: {actor_hidden: [256, 256], value_hidden: [256, 256]}}
   "[256]x2 batch 256": {agent: {actor_hidden: [256, 256], value_hidden: [256, 256]}}
   "[256]x4 batch 256": {}
 episodes_per_shard: 100
