@@ -61,6 +61,9 @@ USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "Gene
 # A run whose projected training time on this machine is longer than this needs --allow-slow
 # when no accelerator is visible.
 SLOW_S = 24 * 3600
+# A temporary results folder without a lock (made by a writer of an earlier version, which did
+# not lock it) is removed once nothing was written in it for this long.
+UNLOCKED_STALE_S = 24 * 3600
 
 
 def preset_path(notebook: str, preset: str) -> Path:
@@ -509,29 +512,66 @@ class ResultsWriter:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def remove_stale(folder: Path) -> list[Path]:
-    """Remove what dead writers left in a notebook's results folder ``folder``: ``.tmp-*``
-    folders whose lock names a process that is gone, and ``.old-<name>-<pid>`` copies of a
-    dead process, which are
-    put back as ``<name>`` when that folder is missing (the process died between its two
-    renames). Returns the folders removed or put back."""
-    done = []
+def newest_mtime(folder: Path) -> float:
+    """The latest modification time of ``folder`` and of everything under it (links not
+    followed): when something last wrote there."""
+    newest = folder.lstat().st_mtime
+    for dirpath, dirnames, filenames in os.walk(folder):
+        for name in dirnames + filenames:
+            with contextlib.suppress(OSError):
+                newest = max(newest, os.lstat(os.path.join(dirpath, name)).st_mtime)
+    return newest
+
+
+def remove_stale(folder: Path, now: float | None = None) -> list[Path]:
+    """Remove what dead writers left in a notebook's results folder ``folder``, with one note
+    (:func:`hr.progress.note`) naming what was removed:
+
+    - ``.tmp-*`` folders whose lock names a process that is gone;
+    - ``.tmp-*`` folders without a (readable) lock in which nothing was written for
+      :data:`UNLOCKED_STALE_S` (24 hours): those of a writer of an earlier version, which did
+      not lock its folder. A writer of this version locks its folder a moment after making it,
+      so a fresh folder without a lock is left alone, and so is one written to within the day;
+    - ``.old-<name>-<pid>`` copies of a dead process, which are put back as ``<name>`` when
+      that folder is missing (the process died between its two renames).
+
+    ``now``: the time the ages are measured at (default: now). Returns the folders removed or
+    put back."""
+    now = time.time() if now is None else now
+    done, why = [], []
     for d in sorted(folder.glob(".tmp-*")):
+        if not d.is_dir() or d.is_symlink():
+            continue
         info = locks.holder(d)
-        # Without a lock (a writer of an earlier version, or one between making the folder and
-        # locking it) nothing tells whether its process lives: it is left alone.
-        if info is not None and locks.is_stale(info):
-            shutil.rmtree(d, ignore_errors=True)
-            done.append(d)
+        if info is not None:
+            if not locks.is_stale(info):
+                continue
+            reason = f"its process {info.get('pid')} is gone"
+        else:
+            try:
+                idle = now - newest_mtime(d)
+            except OSError:
+                continue
+            if idle <= UNLOCKED_STALE_S:
+                continue
+            reason = f"no lock, nothing written for {hr_progress.format_seconds(idle)}"
+        shutil.rmtree(d, ignore_errors=True)
+        done.append(d)
+        why.append(f"{d.name} ({reason})")
     for d in sorted(folder.glob(".old-*-*")):
         name, _, pid = d.name[len(".old-"):].rpartition("-")
         if not pid.isdigit() or locks.pid_alive(int(pid)) or not name:
             continue
         if not (folder / name).exists():
             os.replace(d, folder / name)
+            why.append(f"{d.name} (put back as {name})")
         else:
             shutil.rmtree(d, ignore_errors=True)
+            why.append(f"{d.name} (its process {pid} is gone)")
         done.append(d)
+    if why:
+        hr_progress.note(f"removed what stopped runs left in {provenance.shown_path(folder)}: "
+                         + "; ".join(why), desc="results")
     return done
 
 

@@ -114,9 +114,9 @@ def test_a_later_writer_removes_what_dead_writers_left(committed_results):
     alive = parent / ".tmp-cpu-alive"
     alive.mkdir()
     (alive / ".lock").write_text(json.dumps({**locks._me(), "purpose": "x"}))
-    unlocked = parent / ".tmp-cpu-unlocked"  # an earlier version's: nothing says it is dead
+    # A fresh folder without a lock (a writer between making its folder and locking it).
+    unlocked = parent / ".tmp-cpu-unlocked"
     unlocked.mkdir()
-    os.utime(unlocked, (0, 0))
     # A dead process moved the committed folder aside and never put the new one in its place.
     lost = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
@@ -130,6 +130,50 @@ def test_a_later_writer_removes_what_dead_writers_left(committed_results):
     finally:
         writer.abort()
     assert not writer.dir.exists()
+
+
+def _age(folder: Path, seconds: float) -> None:
+    """Every file and folder under ``folder`` (itself included) last written ``seconds`` ago."""
+    when = time.time() - seconds
+    for p in [*folder.rglob("*"), folder]:
+        os.utime(p, (when, when))
+
+
+def test_unlocked_temporary_folders_of_an_earlier_version_are_removed_after_a_day(
+        committed_results, capsys):
+    """An earlier version's writer did not lock its ``.tmp-*`` folder: one in which nothing
+    was written for more than 24 hours is removed, with a note; a younger one is left."""
+    parent = committed_results / "toy_horizon"
+    old = parent / ".tmp-cpu-old"
+    (old / "figures").mkdir(parents=True)
+    (old / "figures" / "a.png").write_bytes(b"png")
+    (old / "half.csv").write_text("partial\n")
+    _age(old, 3 * 86400)
+    recent_file = parent / ".tmp-cpu-recentfile"  # an old folder, one file written an hour ago
+    (recent_file / "sub").mkdir(parents=True)
+    (recent_file / "sub" / "new.csv").write_text("x\n")
+    _age(recent_file, 3 * 86400)
+    os.utime(recent_file / "sub" / "new.csv", (time.time() - 3600,) * 2)
+    young = parent / ".tmp-cpu-young"  # just under a day
+    young.mkdir()
+    (young / "x.csv").write_text("x\n")
+    _age(young, workbook.UNLOCKED_STALE_S - 600)
+    before = tree(parent / "cpu")
+    capsys.readouterr()
+    writer = workbook.ResultsWriter("toy_horizon", "mine", {}, root=committed_results)
+    try:
+        assert not old.exists()
+        assert recent_file.is_dir() and young.is_dir()
+        assert tree(parent / "cpu") == before
+    finally:
+        writer.abort()
+    note = [line for line in capsys.readouterr().err.splitlines() if ".tmp-cpu-old" in line]
+    assert len(note) == 1, note
+    assert "removed" in note[0] and "no lock, nothing written for 72h00m" in note[0]
+    assert "recentfile" not in note[0] and "young" not in note[0]
+    # Nothing to remove: no note.
+    workbook.ResultsWriter("toy_horizon", "mine", {}, root=committed_results).abort()
+    assert "removed" not in capsys.readouterr().err
 
 
 # --------------------------------------------------------------------------------------------
