@@ -52,6 +52,59 @@ def exit_status(e: BaseException, doing: str, interrupted: str, known: tuple = (
     return code
 
 
+class Interrupts:
+    """Ctrl-C for a command line, never lost: ``with Interrupts() as ctrl_c:`` around its work,
+    then ``ctrl_c.seen`` says whether a SIGINT came, whatever the exception it ended as.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when SIGINT arrives, and
+    two places lose it: a garbage-collector callback (JAX registers one, which runs at every
+    collection) or a ``__del__`` method, where Python prints "Exception ignored" and goes on;
+    and the import of a compiled extension, which turns it into an ``ImportError``. The first
+    is delivered again (:data:`sys.unraisablehook`: the main thread is interrupted once more,
+    a moment later, out of that callback), the second is recognised by ``seen``. Where SIGINT is ignored (a
+    background job of a non-interactive shell: the shell's choice), it stays ignored."""
+
+    def __init__(self):
+        self.seen = False
+        self._saved = None
+
+    def __enter__(self):
+        import signal
+        import sys
+
+        self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
+        if self._saved[0] is signal.default_int_handler:
+            signal.signal(signal.SIGINT, self._on_sigint)
+            sys.unraisablehook = self._on_unraisable
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+        import sys
+
+        handler, hook = self._saved
+        if signal.getsignal(signal.SIGINT) is self._on_sigint:
+            signal.signal(signal.SIGINT, handler)
+        if sys.unraisablehook == self._on_unraisable:
+            sys.unraisablehook = hook
+        return False
+
+    def _on_sigint(self, signum, frame):
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def _on_unraisable(self, unraisable) -> None:
+        if unraisable.exc_type is KeyboardInterrupt:
+            import _thread
+            import threading
+
+            # Raised again in the main thread in a moment, out of this hook and the callback
+            # (raised in the hook, it would be lost the same way).
+            threading.Timer(0.05, _thread.interrupt_main).start()
+            return
+        self._saved[1](unraisable)
+
+
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_+-.")
 
 

@@ -780,26 +780,54 @@ _WATCHDOG_S = 1.0  # how often a local worker checks that its sweep process is a
 
 
 def _run_local(runs, root, run_fn, workers, env, on_result):
+    """Run ``runs`` here, ``workers`` at a time (each in its own process when more than one),
+    calling ``on_result`` with each run's :class:`RunResult` as it ends. A worker that dies
+    (killed, out of memory) breaks the pool: its run and the pool's other unfinished runs are
+    reported as failed, naming the dead worker, its signal and its run (:func:`_worker_death`)."""
     if workers <= 1:
         for r in runs:
             on_result(execute_run(r, root, run_fn))
         return
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     ctx = mp.get_context("spawn")  # JAX and MuJoCo must not be forked
     with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx,
                              initializer=_init_worker, initargs=(dict(env), os.getpid())) as pool:
         futures = {pool.submit(execute_run, r, str(root), run_fn): r for r in runs}
-        deaths = None
-        for f in as_completed(futures):
-            r = futures[f]
-            try:
-                on_result(f.result())
-            except Exception as e:  # noqa: BLE001 - a worker died (killed, out of memory)
-                deaths = deaths if deaths is not None else _pool_deaths(pool)
-                on_result(RunResult(r.id, r.label, "failed", error=_worker_death(deaths, root, r, e),
-                                    traceback=traceback.format_exc()))
+        order = {f: i for i, f in enumerate(futures)}
+        pending, deaths, woken = set(futures), None, False
+        while pending:
+            done, pending = wait(pending, timeout=_POOL_POLL_S, return_when=FIRST_COMPLETED)
+            if not done and not woken and _a_worker_exited(pool):
+                # The pool's manager thread learns of a death from the workers' sentinels, but
+                # it can have started waiting before it knew of the worker it started last
+                # (CPython starts a worker on demand just after waking that thread, and with
+                # no run left to submit nothing wakes it again): it would not see that
+                # worker's death until another run ends, hours later. A submission wakes it,
+                # it looks at every worker, finds the dead one and fails the unfinished runs.
+                with contextlib.suppress(BrokenProcessPool, RuntimeError):
+                    pool.submit(int)  # a no-op
+                woken = True
+            for f in sorted(done, key=order.get):
+                r = futures[f]
+                try:
+                    on_result(f.result())
+                except Exception as e:  # noqa: BLE001 - a worker died (killed, out of memory)
+                    deaths = deaths if deaths is not None else _pool_deaths(pool)
+                    on_result(RunResult(r.id, r.label, "failed",
+                                        error=_worker_death(deaths, root, r, e),
+                                        traceback=traceback.format_exc()))
+
+
+_POOL_POLL_S = 1.0  # how often a local sweep checks that its workers are alive
+
+
+def _a_worker_exited(pool) -> bool:
+    """Whether a worker process of ``pool`` has ended (they only end when the pool shuts down
+    or when they die)."""
+    return any(p.exitcode is not None for p in list((getattr(pool, "_processes", None) or {}).values()))
 
 
 def _pool_deaths(pool, wait: float = 10.0) -> dict[int, int]:

@@ -40,7 +40,7 @@ from pathlib import Path
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, build, exit_status, os_error, read_yaml, require_name
+from hr.config import ConfigError, Interrupts, build, exit_status, os_error, read_yaml, require_name
 
 ROOT = provenance.repo_root()
 
@@ -213,6 +213,11 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
                                     progress_bar=progress, cwd=str(ROOT / "notebooks"))
         except BaseException:
             _remove_unfinished(_read_receipt(receipt))
+            # A kernel stopped between making its temporary folder and announcing it: the
+            # folder's lock names the kernel, which is gone by now.
+            with contextlib.suppress(Exception):
+                root = {**notebook_defaults(notebook), **params}.get("results_root", "results")
+                remove_stale(resolve(root) / notebook, note=False)
             raise
         finally:
             for k, v in saved.items():
@@ -523,7 +528,7 @@ def newest_mtime(folder: Path) -> float:
     return newest
 
 
-def remove_stale(folder: Path, now: float | None = None) -> list[Path]:
+def remove_stale(folder: Path, now: float | None = None, note: bool = True) -> list[Path]:
     """Remove what dead writers left in a notebook's results folder ``folder``, with one note
     (:func:`hr.progress.note`) naming what was removed:
 
@@ -535,8 +540,8 @@ def remove_stale(folder: Path, now: float | None = None) -> list[Path]:
     - ``.old-<name>-<pid>`` copies of a dead process, which are put back as ``<name>`` when
       that folder is missing (the process died between its two renames).
 
-    ``now``: the time the ages are measured at (default: now). Returns the folders removed or
-    put back."""
+    ``now``: the time the ages are measured at (default: now); ``note``: whether to say what
+    was removed. Returns the folders removed or put back."""
     now = time.time() if now is None else now
     done, why = [], []
     for d in sorted(folder.glob(".tmp-*")):
@@ -569,7 +574,7 @@ def remove_stale(folder: Path, now: float | None = None) -> list[Path]:
             shutil.rmtree(d, ignore_errors=True)
             why.append(f"{d.name} (its process {pid} is gone)")
         done.append(d)
-    if why:
+    if why and note:
         hr_progress.note(f"removed what stopped runs left in {provenance.shown_path(folder)}: "
                          + "; ".join(why), desc="results")
     return done
@@ -591,14 +596,7 @@ def notebook_error(e) -> tuple[str, int] | None:
     return None
 
 
-def main(argv=None) -> int:
-    """The command line. Every error a user can cause (a setting, a preset, a folder, the
-    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C as
-    one line and exit status 130, with the temporary results folder removed."""
-    from papermill.exceptions import PapermillExecutionError
-
-    from hr.config import parse_override
-
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m hr.workbook", description=__doc__.split("\n")[0])
     ap.add_argument("notebook", help="notebook name in notebooks/ (e.g. toy_horizon)")
     ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
@@ -606,10 +604,40 @@ def main(argv=None) -> int:
     ap.add_argument("--allow-slow", action="store_true",
                     help="start a run projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
-    args = ap.parse_intermixed_args(argv)
+    return ap
+
+
+def _interrupted_line(where: str) -> str:
+    return f"{where} interrupted; its results folder is left as it was"
+
+
+def main(argv=None) -> int:
+    """The command line. Every error a user can cause (a setting, a preset, a folder, the
+    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C, at any
+    moment (:class:`hr.config.Interrupts`: also one that a library would lose or turn into
+    another error), as one line and exit status 130, with the temporary results folder
+    removed."""
+    with Interrupts() as ctrl_c:
+        where = "hr.workbook"
+        try:
+            args = _parser().parse_intermixed_args(argv)
+            where = f"{args.notebook} ({args.preset})"
+            return _command(args, where)
+        except BaseException as e:
+            if not ctrl_c.seen or isinstance(e, SystemExit):
+                raise
+            # The interrupt, or what it became (the ImportError of an extension it stopped).
+            print(f"error: {_interrupted_line(where)}", file=sys.stderr)
+            return 130
+
+
+def _command(args, where: str) -> int:
+    from papermill.exceptions import PapermillExecutionError
+
+    from hr.config import parse_override
+
     t0 = time.time()
-    where = f"{args.notebook} ({args.preset})"
-    interrupted = f"{where} interrupted; its results folder is left as it was"
+    interrupted = _interrupted_line(where)
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel,

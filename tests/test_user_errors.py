@@ -280,29 +280,97 @@ def test_sweep_status_names_a_damaged_run(tmp_path):
 # A killed worker
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="flaky on 2 busy cores (KeyError 'report' in one run of four): "
-                   "an open part of issue 29, see the session note")
-def test_a_killed_worker_is_named_with_its_signal_and_run(tmp_path):
+def _sweep_in_a_thread(runs, root):
     import threading
 
-    runs = toy_runs(tmp_path, agents=("fbc", "sacbc"), sleep=0.05, steps=4000)
-    root = tmp_path / "runs"
     out = {}
-    thread = threading.Thread(target=lambda: out.setdefault("report", sweep.run_sweep(
-        runs, root, workers=2, run_fn=toy_train, progress=False)))
+
+    def target():
+        try:
+            out["report"] = sweep.run_sweep(runs, root, workers=2, run_fn=toy_train, progress=False)
+        except BaseException as e:  # noqa: BLE001 - shown by the test
+            out["error"] = e
+
+    thread = threading.Thread(target=target, daemon=True)
     thread.start()
-    pid_file = sweep.run_dir(root, runs[0]) / "pid.txt"
-    deadline = time.time() + 120
-    while time.time() < deadline and not pid_file.exists():
+    return thread, out
+
+
+def _wait_for(pred, timeout=180):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        got = pred()
+        if got:
+            return got
         time.sleep(0.05)
-    os.kill(int(pid_file.read_text()), signal.SIGKILL)
-    thread.join(timeout=120)
-    errors = {r.run_id: r.error for r in out["report"].results}
-    assert errors[runs[0].id] == (f"worker process {pid_file.read_text()} running run {runs[0].id} "
+    raise AssertionError("timed out waiting")
+
+
+def _pid_in(path: Path) -> int | None:
+    try:
+        return int(path.read_text())
+    except (OSError, ValueError):
+        return None  # not there yet, or being written
+
+
+def _report(thread, out, within=60):
+    thread.join(timeout=within)
+    assert not thread.is_alive(), f"the sweep did not report the killed worker within {within} s"
+    assert "error" not in out, repr(out.get("error"))
+    return out["report"]
+
+
+@pytest.mark.slow
+def test_a_killed_worker_is_named_with_its_signal_and_run(tmp_path):
+    runs = toy_runs(tmp_path, agents=("fbc", "sacbc"), sleep=0.05, steps=4000)  # 200 s a run
+    root = tmp_path / "runs"
+    thread, out = _sweep_in_a_thread(runs, root)
+    pid_file = sweep.run_dir(root, runs[0]) / "pid.txt"
+    pid = _wait_for(lambda: _pid_in(pid_file))
+    os.kill(pid, signal.SIGKILL)
+    report = _report(thread, out)
+    errors = {r.run_id: r.error for r in report.results}
+    assert errors[runs[0].id] == (f"worker process {pid} running run {runs[0].id} "
                                   "was killed by signal SIGKILL; run the sweep again to resume it")
     assert "SIGKILL" in errors[runs[1].id] and runs[0].id in errors[runs[1].id]
-    assert "BrokenProcessPool" not in str(out["report"])
+    assert "BrokenProcessPool" not in str(report)
+
+
+@pytest.mark.slow
+def test_the_death_of_the_worker_started_last_is_seen_at_once(tmp_path, monkeypatch):
+    """The race behind a flaky failure (CPython 3.11): the pool starts its workers on demand,
+    just after waking its manager thread, which can then wait on the workers' sentinels
+    without the one started last; nothing wakes it again, so that worker's death went unseen
+    until the other run ended. Forced here: the last worker is hidden from the manager thread
+    while it re-enters its wait."""
+    from concurrent.futures import process as cfp
+
+    spawn = getattr(cfp.ProcessPoolExecutor, "_spawn_process", None)
+    if spawn is None:
+        pytest.skip("this Python's process pool starts its workers otherwise")
+    last = []
+
+    def spawn_unseen(self):
+        spawn(self)
+        if len(self._processes) == self._max_workers and self._executor_manager_thread is not None:
+            pid, proc = self._processes.popitem()
+            self._executor_manager_thread_wakeup.wakeup()
+            time.sleep(0.5)  # the manager thread waits again, without this worker
+            self._processes[pid] = proc
+            last.append(pid)
+
+    monkeypatch.setattr(cfp.ProcessPoolExecutor, "_spawn_process", spawn_unseen)
+    runs = toy_runs(tmp_path, agents=("fbc", "sacbc"), sleep=0.05, steps=4000)
+    root = tmp_path / "runs"
+    thread, out = _sweep_in_a_thread(runs, root)
+    pid_files = [sweep.run_dir(root, r) / "pid.txt" for r in runs]
+    _wait_for(lambda: last and last[0] in [_pid_in(f) for f in pid_files])
+    victim = runs[[_pid_in(f) for f in pid_files].index(last[0])]
+    os.kill(last[0], signal.SIGKILL)
+    report = _report(thread, out)
+    errors = {r.run_id: r.error for r in report.results}
+    assert errors[victim.id] == (f"worker process {last[0]} running run {victim.id} "
+                                 "was killed by signal SIGKILL; run the sweep again to resume it")
 
 
 # --------------------------------------------------------------------------------------------
@@ -462,32 +530,94 @@ def test_backend_ray_without_ray_is_one_line(tmp_path):
     assert "backend 'ray' needs Ray" in one_error_line(res.stderr)
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="flaky: a Ctrl-C to the workbook is sometimes swallowed (2 runs of 6): "
-                   "an open part of issue 29, see the session note")
-def test_ctrl_c_stops_the_workbook_cleanly_and_removes_its_temporary_folder(tmp_path):
+def _terminal_sigint() -> None:
+    """In the child before it runs: SIGINT as a terminal's foreground job has it (a pytest
+    started in the background of a non-interactive shell ignores SIGINT, and its children
+    would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start_workbook(tmp_path, *args):
     results = tmp_path / "results"
-    # 20x the ci preset's steps, so that the interrupt lands while the notebook trains.
+    # 20x the ci preset's steps, so that the interrupt lands before the notebook ends.
     proc = subprocess.Popen([sys.executable, "-m", "hr.workbook", "toy_horizon", "--preset", "ci",
-                             f"results_root={results}", f"cache_dir={tmp_path / 'cache'}", "steps=8000"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                             f"results_root={results}", f"cache_dir={tmp_path / 'cache'}", "steps=8000",
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=_terminal_sigint)
+    return proc, results
+
+
+def ctrl_c(proc, timeout=60) -> str:
+    """One SIGINT to the process group (what Ctrl-C in a terminal does); its stderr."""
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        _, err = proc.communicate()
+        pytest.fail(f"one Ctrl-C did not stop the workbook in {timeout} s: {err[-3000:]}")
+    return err
+
+
+INTERRUPTED = "error: toy_horizon (ci) interrupted; its results folder is left as it was"
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_workbook_cleanly_and_removes_its_temporary_folder(tmp_path):
+    proc, results = start_workbook(tmp_path)
     deadline = time.time() + 120
     while time.time() < deadline and not list(results.glob("toy_horizon/.tmp-*")):
         time.sleep(0.1)
     assert list(results.glob("toy_horizon/.tmp-*")), "the notebook never started writing"
     time.sleep(2)
-    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: the whole group
-    try:
-        out, err = proc.communicate(timeout=30)
-    except subprocess.TimeoutExpired:
-        # Seen once in a full slow run: the first Ctrl-C did not stop it (a known open problem,
-        # see the session note); a second one must.
-        os.killpg(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=120)
+    err = ctrl_c(proc)
     assert proc.returncode == 130, err[-3000:]
-    assert one_error_line(err) == "error: toy_horizon (ci) interrupted; its results folder is left as it was"
+    assert one_error_line(err) == INTERRUPTED
     assert list((results / "toy_horizon").iterdir()) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("after", [0.3, 1.5, 4.0, 8.0])
+def test_ctrl_c_while_the_workbook_starts_is_one_line_too(tmp_path, after):
+    """Ctrl-C during the imports (papermill's, JAX's: an interrupted extension import is an
+    ImportError), the projection and the kernel's start: the same line and status."""
+    proc, results = start_workbook(tmp_path)
+    time.sleep(after)
+    err = ctrl_c(proc)
+    assert proc.returncode == 130, err[-3000:]
+    assert one_error_line(err) == INTERRUPTED
+    assert not list(results.rglob(".tmp-*"))
+
+
+def test_an_interrupt_lost_in_a_garbage_collector_callback_is_delivered_again():
+    """JAX's gc callback runs at every collection; a KeyboardInterrupt raised in it is printed
+    as "Exception ignored" and lost (seen: a Ctrl-C to the workbook that did nothing)."""
+    import gc
+
+    from hr.config import Interrupts
+
+    armed = [True]
+
+    def callback(phase, info):
+        if phase == "start" and armed[0]:
+            armed[0] = False
+            signal.raise_signal(signal.SIGINT)
+            for _ in range(1000):  # the handler runs here, inside the callback
+                pass
+
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    gc.callbacks.append(callback)
+    try:
+        with Interrupts() as interrupts:
+            with pytest.raises(KeyboardInterrupt):
+                gc.collect()
+                for _ in range(10**7):  # where the main thread is next
+                    pass
+        assert interrupts.seen
+    finally:
+        gc.callbacks.remove(callback)
+        signal.signal(signal.SIGINT, saved)
+    assert signal.getsignal(signal.SIGINT) is saved
 
 
 def test_the_paper_preset_without_a_gpu_says_how_long_and_asks_for_a_flag(tmp_path):
