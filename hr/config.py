@@ -10,9 +10,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 
@@ -262,6 +263,56 @@ def read_yaml(path, what: str = "setting") -> dict:
     if not isinstance(values, dict):
         raise ConfigError(f"{path} must hold a mapping of {what}: value")
     return values
+
+
+def yaml_lines(path) -> dict[str, int]:
+    """``{key: line}`` of the mappings in a YAML file, nested keys dotted (``agent_config.alpha``);
+    empty where the file cannot be read or parsed."""
+    from pathlib import Path
+
+    import yaml
+
+    try:
+        root = yaml.compose(Path(path).read_text(), Loader=yaml.SafeLoader)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+    lines: dict[str, int] = {}
+
+    def walk(node, prefix):
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    lines.setdefault(prefix + key.value, key.start_mark.line + 1)
+                    walk(value, f"{prefix}{key.value}.")
+
+    walk(root, "")
+    return lines
+
+
+_PARAMETER_NAMED = re.compile(r"parameter '([^']+)'")
+
+
+def naming_file(message: str, path, given: Collection[str] = (), prefixes: Sequence[str] = ("",),
+                shown: str | None = None) -> str:
+    """``message`` (a :class:`ConfigError`'s, naming ``parameter 'x'``) with the YAML file
+    ``path`` and the line of ``x`` in front when the value came from that file:
+    ``run.yaml, line 3: parameter 'agent_config' must be a mapping ...``. Unchanged when ``x``
+    is not in the file or was set again elsewhere (``given``: the keys set on the command
+    line, dotted as in :func:`yaml_lines`). ``x`` is looked up under each of ``prefixes`` (a
+    setting named without its section, e.g. ``agent_config.``), then its enclosing keys
+    (``data.seed`` is in the file's ``data:``). ``shown``: how the message names the file
+    (default: ``path``)."""
+    found = _PARAMETER_NAMED.search(message)
+    if not found:
+        return message
+    parts = re.sub(r"\[\d+\]", "", found.group(1)).split(".")
+    lines = yaml_lines(path)
+    for prefix in prefixes:
+        for k in range(len(parts), 0, -1):
+            key = prefix + ".".join(parts[:k])
+            if key in lines:
+                return message if key in given else f"{shown or path}, line {lines[key]}: {message}"
+    return message
 
 
 def parse_override(text: str) -> tuple[str, Any]:

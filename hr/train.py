@@ -704,9 +704,20 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _given(args) -> set[str]:
+    """The settings the command line sets (over a ``--config`` file's), as the file's keys
+    (:func:`hr.config.yaml_lines`): an override ``alpha=`` may be a run or an agent setting."""
+    given = {name for name in ("env", "data", "shards", "agent", "out") if getattr(args, name) is not None}
+    for text in args.overrides:
+        key = text.split("=", 1)[0].strip()
+        given |= {f"agent_config.{key[len('agent.'):]}"} if key.startswith("agent.") else {key, f"agent_config.{key}"}
+    return given
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, data, a held run folder)
     ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""
+    from hr.config import naming_file
     from hr.data import DatasetError
 
     args = _parser().parse_intermixed_args(argv)
@@ -719,7 +730,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 values[name] = getattr(args, name)
         cfg, agent_cfg = resolve(values, args.overrides)
     except ValueError as e:  # ConfigError, and the env name parser's errors
-        print(f"error: {e}", file=sys.stderr)
+        message = str(e)
+        if args.config and isinstance(e, ConfigError):
+            message = naming_file(message, args.config, _given(args), prefixes=("", "agent_config."))
+        print(f"error: {message}", file=sys.stderr)
         return 2
     try:
         check_data(cfg)  # fail before any work on a bad folder or shard

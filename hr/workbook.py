@@ -40,7 +40,7 @@ from pathlib import Path
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, Interrupts, build, exit_status, os_error, read_yaml, require_name
+from hr.config import ConfigError, Interrupts, build, exit_status, naming_file, os_error, read_yaml, require_name
 
 ROOT = provenance.repo_root()
 
@@ -80,6 +80,16 @@ def load_preset(notebook: str, preset: str) -> dict:
     values = read_yaml(path, what="parameter")
     values.setdefault("preset", preset)
     return values
+
+
+def preset_error(message: str, notebook: str, preset: str, overrides: dict | None = None) -> str:
+    """A :class:`ConfigError`'s message about a parameter that the preset file set (and the
+    ``key=value`` overrides did not) with the file and the line in front
+    (:func:`hr.config.naming_file`)."""
+    path = preset_path(notebook, preset)
+    if not path.is_file():
+        return message
+    return naming_file(message, path, given=set(overrides or {}), shown=provenance.shown_path(path))
 
 
 def notebook_parameters(nb_path: Path) -> set[str]:
@@ -631,6 +641,15 @@ def main(argv=None) -> int:
             return 130
 
 
+def _preset_error(message: str, args, overrides: dict) -> str:
+    try:
+        require_name(args.notebook, "notebook")
+        require_name(args.preset, "preset")
+    except ConfigError:
+        return message  # no preset file to name
+    return preset_error(message, args.notebook, args.preset, overrides)
+
+
 def _command(args, where: str) -> int:
     from papermill.exceptions import PapermillExecutionError
 
@@ -638,6 +657,7 @@ def _command(args, where: str) -> int:
 
     t0 = time.time()
     interrupted = _interrupted_line(where)
+    overrides: dict = {}
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel,
@@ -649,9 +669,13 @@ def _command(args, where: str) -> int:
         message, code = known
         if code == 130:
             message = interrupted
+        else:
+            message = _preset_error(message, args, overrides)
         print(f"error: {message}", file=sys.stderr)
         return code
-    except (ConfigError, OSError, KeyboardInterrupt) as e:
+    except ConfigError as e:
+        return exit_status(ConfigError(_preset_error(str(e), args, overrides)), f"run {where}", interrupted)
+    except (OSError, KeyboardInterrupt) as e:
         return exit_status(e, f"run {where}", interrupted)
     print(summary_line(args.notebook, out, time.time() - t0))
     return 0

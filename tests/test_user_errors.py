@@ -401,13 +401,65 @@ def train_main(capsys, *argv) -> str:
 
 @pytest.mark.parametrize("text, message", [
     ("steps: 100\nsteps: 200\n", "duplicate key 'steps' at line 2 (first at line 1)"),
-    ("agent_config: 5\n", "parameter 'agent_config' must be a mapping"),
+    ("agent_config: 5\n", "line 1: parameter 'agent_config' must be a mapping"),
+    ("seed: 1\nsteps: abc\n", "line 2: parameter 'steps' must be an integer, got 'abc'"),
+    ("seed: 1\nagent_config:\n  discount: abc\n", "line 3: parameter 'discount' must be a number"),
+    ("agent_config:\n  actor_hidden: [64, x]\n", "line 2: parameter 'actor_hidden[1]' must be an integer"),
+    ("stepz: 10\n", "line 1: unknown parameter 'stepz' (did you mean 'steps'?)"),
 ])
-def test_train_config_files_are_read_strictly(tmp_path, capsys, text, message):
+def test_train_config_files_are_read_strictly_and_name_the_file_and_line(tmp_path, capsys, text, message):
     cfg = tmp_path / "run.yaml"
     cfg.write_text(text)
     line = train_main(capsys, "--config", str(cfg), "--env", ENV, "--data", str(tmp_path))
-    assert message in line
+    assert line.startswith(f"error: {cfg}") and message in line, line
+
+
+@pytest.mark.parametrize("override", ["steps=abc", "agent.discount=abc", "discount=abc"])
+def test_a_bad_value_given_on_the_command_line_is_not_blamed_on_the_config_file(tmp_path, capsys, override):
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text("seed: 1\nsteps: 100\nagent_config:\n  discount: 0.99\n")
+    line = train_main(capsys, "--config", str(cfg), "--env", ENV, "--data", str(tmp_path), override)
+    assert line.startswith("error: parameter '") and "run.yaml" not in line, line
+
+
+@pytest.fixture()
+def own_preset(tmp_path, monkeypatch):
+    """``own_preset(notebook, text)``: a preset file ``mine`` of ``notebook`` (in a folder of the
+    test's: the checkout's papermill_params are not touched); returns its path."""
+    def make(notebook, text):
+        path = tmp_path / "papermill_params" / notebook / "mine.yaml"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        return path
+
+    monkeypatch.setattr(workbook, "preset_path",
+                        lambda notebook, preset: tmp_path / "papermill_params" / notebook / f"{preset}.yaml")
+    return make
+
+
+def test_sweep_names_the_preset_file_and_line_of_a_bad_value(own_preset, capsys):
+    from hr.studies import cli
+
+    ci = (workbook.ROOT / "papermill_params" / "data_scaling" / "ci.yaml").read_text()
+    path = own_preset("data_scaling", ci + "agent_overrides: 5\n")
+    line_no = len(ci.splitlines()) + 1
+    assert cli.main(["--notebook", "data_scaling", "--preset", "mine", "--status"]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line == (f"error: {path}, line {line_no}: parameter 'agent_overrides' must be a mapping, "
+                    "got 5"), line
+    # Given on the command line instead, the value is not the file's.
+    assert cli.main(["--notebook", "data_scaling", "--preset", "mine", "--status", "agent_overrides=6"]) == 2
+    assert one_error_line(capsys.readouterr().err) == "error: parameter 'agent_overrides' must be a mapping, got 6"
+
+
+def test_workbook_names_the_preset_file_and_line_of_a_bad_value(own_preset, capsys, tmp_path):
+    ci = (workbook.ROOT / "papermill_params" / "toy_horizon" / "ci.yaml").read_text()
+    path = own_preset("toy_horizon", ci.replace("steps: 400", "steps: abc"))
+    line_no = next(i for i, x in enumerate(path.read_text().splitlines(), 1) if x.startswith("steps:"))
+    assert workbook.main(["toy_horizon", "--preset", "mine", f"results_root={tmp_path / 'results'}"]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line == f"error: {path}, line {line_no}: parameter 'steps' must be an integer, got 'abc'", line
+    assert not (tmp_path / "results").exists()
 
 
 def test_train_says_a_folder_given_as_config_is_a_folder(tmp_path, capsys):

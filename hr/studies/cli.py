@@ -35,8 +35,11 @@ def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, An
     params = {**workbook.notebook_defaults(notebook), **workbook.load_preset(notebook, preset),
               **(overrides or {})}
     params.pop("results_root", None)
-    cfg = build(StudyConfig, params)
-    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
+    try:
+        cfg = build(StudyConfig, params)
+        return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
+    except ConfigError as e:  # a value of the preset file: its file and line too
+        raise ConfigError(workbook.preset_error(str(e), notebook, preset, overrides)) from None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
