@@ -72,9 +72,12 @@ class Interrupts:
     def __enter__(self):
         import signal
         import sys
+        import threading
 
         self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
-        if self._saved[0] is signal.default_int_handler:
+        # Signal handlers belong to the main thread (a command line called from another
+        # thread keeps Python's behaviour).
+        if self._saved[0] is signal.default_int_handler and threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, self._on_sigint)
             sys.unraisablehook = self._on_unraisable
         return self
@@ -104,6 +107,18 @@ class Interrupts:
             threading.Timer(0.05, _thread.interrupt_main).start()
             return
         self._saved[1](unraisable)
+
+
+def catches_interrupts(main):
+    """A command line's ``main`` run inside :class:`Interrupts`: a Ctrl-C that a library would
+    lose is delivered again."""
+
+    @functools.wraps(main)
+    def wrapped(*args, **kwargs):
+        with Interrupts():
+            return main(*args, **kwargs)
+
+    return wrapped
 
 
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_+-.")

@@ -39,7 +39,17 @@ import numpy as np
 from hr import locks
 from hr.agents import AGENTS, agent_config, task_of, task_settings
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.config import ConfigError, build, exit_status, parse_override, read_yaml, require, require_seed, to_dict
+from hr.config import (
+    ConfigError,
+    build,
+    catches_interrupts,
+    exit_status,
+    parse_override,
+    read_yaml,
+    require,
+    require_seed,
+    to_dict,
+)
 
 # --------------------------------------------------------------------------------------------
 # Config
@@ -714,6 +724,7 @@ def _given(args) -> set[str]:
     return given
 
 
+@catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, data, a held run folder)
     ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""

@@ -585,7 +585,7 @@ def remove_stale(folder: Path, now: float | None = None, note: bool = True) -> l
             why.append(f"{d.name} (its process {pid} is gone)")
         done.append(d)
     if why and note:
-        hr_progress.note(f"removed what stopped runs left in {provenance.shown_path(folder)}: "
+        hr_progress.note(f"removed (or put back) what stopped runs left in {provenance.shown_path(folder)}: "
                          + "; ".join(why), desc="results")
     return done
 

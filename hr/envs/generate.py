@@ -50,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hr.config import catches_interrupts
+
 __all__ = [
     "GENERATOR_VERSION",
     "GenerationError",
@@ -811,6 +813,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+@catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, a folder of other settings, a
     read-only or full disk) ends as one line ``error: ...`` and exit status 2; Ctrl-C as one

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from hr.config import ConfigError
+from hr.config import ConfigError, catches_interrupts
 from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask
 from hr.studies.data_scaling import StudyConfig
 from hr.sweep import damage, run_status, run_sweep
@@ -42,6 +42,7 @@ def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, An
         raise ConfigError(workbook.preset_error(str(e), notebook, preset, overrides)) from None
 
 
+@catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
     [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
