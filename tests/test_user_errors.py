@@ -582,20 +582,20 @@ def test_backend_ray_without_ray_is_one_line(tmp_path):
     assert "backend 'ray' needs Ray" in one_error_line(res.stderr)
 
 
-def _terminal_sigint() -> None:
-    """In the child before it runs: SIGINT as a terminal's foreground job has it (a pytest
-    started in the background of a non-interactive shell ignores SIGINT, and its children
-    would inherit that)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def start_workbook(tmp_path, *args):
     results = tmp_path / "results"
-    # 20x the ci preset's steps, so that the interrupt lands before the notebook ends.
-    proc = subprocess.Popen([sys.executable, "-m", "hr.workbook", "toy_horizon", "--preset", "ci",
-                             f"results_root={results}", f"cache_dir={tmp_path / 'cache'}", "steps=8000",
-                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=_terminal_sigint)
+    # SIGINT as a terminal's foreground job has it: a pytest started in the background of a
+    # non-interactive shell ignores SIGINT, and its children would inherit that. A handler
+    # (not SIG_IGN) here is the default in the child.
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        # 20x the ci preset's steps, so that the interrupt lands before the notebook ends.
+        proc = subprocess.Popen([sys.executable, "-m", "hr.workbook", "toy_horizon", "--preset", "ci",
+                                 f"results_root={results}", f"cache_dir={tmp_path / 'cache'}", "steps=8000",
+                                 *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, saved)
     return proc, results
 
 
