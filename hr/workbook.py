@@ -220,7 +220,8 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
                     else contextlib.nullcontext())
             with tail:
                 pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                    progress_bar=progress, cwd=str(ROOT / "notebooks"))
+                                    progress_bar=progress, cwd=str(ROOT / "notebooks"),
+                                    extra_arguments=quiet_kernel_arguments(kernel or _kernel_of(nb_path)))
         except BaseException:
             _remove_unfinished(_read_receipt(receipt))
             # A kernel stopped between making its temporary folder and announcing it: the
@@ -246,6 +247,29 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
         except OSError as e:
             raise os_error(e, f"write the executed notebook into {out_dir}") from None
     return out_dir
+
+
+def _kernel_of(nb_path: Path) -> str | None:
+    try:
+        return json.loads(nb_path.read_text())["metadata"]["kernelspec"]["name"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def quiet_kernel_arguments(kernel: str | None) -> list[str]:
+    """The command-line arguments that keep an IPython kernel's own log (its warning about TCP,
+    and the errors it logs when it is shut down in the middle of a cell after a Ctrl-C) off the
+    terminal, where the runner's lines are; a cell's errors are in the notebook and reported.
+    None for another kind of kernel."""
+    if kernel is None:
+        return []
+    try:
+        from jupyter_client.kernelspec import KernelSpecManager
+
+        argv = KernelSpecManager().get_kernel_spec(kernel).argv
+    except Exception:  # noqa: BLE001 - an unknown kernel: papermill says so
+        return []
+    return ["--IPKernelApp.log_level=CRITICAL"] if any("ipykernel" in a for a in argv) else []
 
 
 def archived_cpu_rate() -> tuple[float, str]:
