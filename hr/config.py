@@ -68,6 +68,8 @@ class Interrupts:
     def __init__(self):
         self.seen = False
         self._saved = None
+        self._done = False
+        self._again = None
 
     def __enter__(self):
         import signal
@@ -86,6 +88,12 @@ class Interrupts:
         import signal
         import sys
 
+        # The command has ended (and said so): an interrupt still to be delivered again is
+        # dropped, here, before Python's handler is back.
+        self._done = True
+        if self._again is not None:
+            self._again.cancel()
+            self._again.join()
         handler, hook = self._saved
         if signal.getsignal(signal.SIGINT) is self._on_sigint:
             signal.signal(signal.SIGINT, handler)
@@ -94,17 +102,27 @@ class Interrupts:
         return False
 
     def _on_sigint(self, signum, frame):
+        if self._done:
+            return
         self.seen = True
         raise KeyboardInterrupt
 
+    def _interrupt_again(self) -> None:
+        import _thread
+
+        if not self._done:
+            _thread.interrupt_main()
+
     def _on_unraisable(self, unraisable) -> None:
         if unraisable.exc_type is KeyboardInterrupt:
-            import _thread
             import threading
 
             # Raised again in the main thread in a moment, out of this hook and the callback
             # (raised in the hook, it would be lost the same way).
-            threading.Timer(0.05, _thread.interrupt_main).start()
+            if not self._done:
+                self._again = threading.Timer(0.05, self._interrupt_again)
+                self._again.daemon = True
+                self._again.start()
             return
         self._saved[1](unraisable)
 
