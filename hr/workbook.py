@@ -656,13 +656,21 @@ def main(argv=None) -> int:
         try:
             args = _parser().parse_intermixed_args(argv)
             where = f"{args.notebook} ({args.preset})"
-            return _command(args, where)
+            code = _command(args, where)
         except BaseException as e:
             if not ctrl_c.seen or isinstance(e, SystemExit):
                 raise
             # The interrupt, or what it became (the ImportError of an extension it stopped).
             print(f"error: {_interrupted_line(where)}", file=sys.stderr)
-            return 130
+            code = 130
+    if code == 130:
+        # An interrupted cell's task stays in papermill's event loop and ends with the kernel
+        # (DeadKernelError); collected at exit, asyncio would log it as "Task exception was
+        # never retrieved", with a traceback, after the one line.
+        import logging
+
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+    return code
 
 
 def _preset_error(message: str, args, overrides: dict) -> str:
