@@ -95,7 +95,7 @@ class Interrupts:
             self._again.cancel()
             self._again.join()
         handler, hook = self._saved
-        if signal.getsignal(signal.SIGINT) is self._on_sigint:
+        if signal.getsignal(signal.SIGINT) == self._on_sigint:  # a bound method: equal, not identical
             signal.signal(signal.SIGINT, handler)
         if sys.unraisablehook == self._on_unraisable:
             sys.unraisablehook = hook

@@ -714,4 +714,13 @@ def _command(args, where: str) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    if status == 130:
+        # Interrupted: exit with 130 now. A Ctrl-C that stopped code run by an extension
+        # (JAX's import runs Python code from C++) leaves a flag in CPython that makes a
+        # `python -m` program kill itself by SIGINT at its very end, after its one line
+        # (status -2 instead of 130); nothing is left to clean up here.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)
