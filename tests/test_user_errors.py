@@ -666,6 +666,7 @@ def test_an_interrupt_lost_in_a_garbage_collector_callback_is_delivered_again():
                 for _ in range(10**7):  # where the main thread is next
                     pass
         assert interrupts.seen
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # Python's again
     finally:
         gc.callbacks.remove(callback)
         signal.signal(signal.SIGINT, saved)
