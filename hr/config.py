@@ -10,9 +10,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 
@@ -50,6 +51,92 @@ def exit_status(e: BaseException, doing: str, interrupted: str, known: tuple = (
         raise e
     print(f"error: {line}", file=sys.stderr)
     return code
+
+
+class Interrupts:
+    """Ctrl-C for a command line, never lost: ``with Interrupts() as ctrl_c:`` around its work,
+    then ``ctrl_c.seen`` says whether a SIGINT came, whatever the exception it ended as.
+
+    Python raises ``KeyboardInterrupt`` wherever the main thread is when SIGINT arrives, and
+    two places lose it: a garbage-collector callback (JAX registers one, which runs at every
+    collection) or a ``__del__`` method, where Python prints "Exception ignored" and goes on;
+    and the import of a compiled extension, which turns it into an ``ImportError``. The first
+    is delivered again (:data:`sys.unraisablehook`: the main thread is interrupted once more,
+    a moment later, out of that callback), the second is recognised by ``seen``. Where SIGINT is ignored (a
+    background job of a non-interactive shell: the shell's choice), it stays ignored."""
+
+    def __init__(self):
+        self.seen = False
+        self._saved = None
+        self._done = False
+        self._again = None
+
+    def __enter__(self):
+        import signal
+        import sys
+        import threading
+
+        self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
+        # Signal handlers belong to the main thread (a command line called from another
+        # thread keeps Python's behaviour).
+        if self._saved[0] is signal.default_int_handler and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, self._on_sigint)
+            sys.unraisablehook = self._on_unraisable
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+        import sys
+
+        # The command has ended (and said so): an interrupt still to be delivered again is
+        # dropped, here, before Python's handler is back.
+        self._done = True
+        if self._again is not None:
+            self._again.cancel()
+            self._again.join()
+        handler, hook = self._saved
+        if signal.getsignal(signal.SIGINT) == self._on_sigint:  # a bound method: equal, not identical
+            signal.signal(signal.SIGINT, handler)
+        if sys.unraisablehook == self._on_unraisable:
+            sys.unraisablehook = hook
+        return False
+
+    def _on_sigint(self, signum, frame):
+        if self._done:
+            return
+        self.seen = True
+        raise KeyboardInterrupt
+
+    def _interrupt_again(self) -> None:
+        import _thread
+
+        if not self._done:
+            _thread.interrupt_main()
+
+    def _on_unraisable(self, unraisable) -> None:
+        if unraisable.exc_type is KeyboardInterrupt:
+            import threading
+
+            # Raised again in the main thread in a moment, out of this hook and the callback
+            # (raised in the hook, it would be lost the same way).
+            if not self._done:
+                self._again = threading.Timer(0.05, self._interrupt_again)
+                self._again.daemon = True
+                self._again.start()
+            return
+        self._saved[1](unraisable)
+
+
+def catches_interrupts(main):
+    """A command line's ``main`` run inside :class:`Interrupts`: a Ctrl-C that a library would
+    lose is delivered again."""
+
+    @functools.wraps(main)
+    def wrapped(*args, **kwargs):
+        with Interrupts():
+            return main(*args, **kwargs)
+
+    return wrapped
 
 
 _NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_+-.")
@@ -209,6 +296,56 @@ def read_yaml(path, what: str = "setting") -> dict:
     if not isinstance(values, dict):
         raise ConfigError(f"{path} must hold a mapping of {what}: value")
     return values
+
+
+def yaml_lines(path) -> dict[str, int]:
+    """``{key: line}`` of the mappings in a YAML file, nested keys dotted (``agent_config.alpha``);
+    empty where the file cannot be read or parsed."""
+    from pathlib import Path
+
+    import yaml
+
+    try:
+        root = yaml.compose(Path(path).read_text(), Loader=yaml.SafeLoader)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return {}
+    lines: dict[str, int] = {}
+
+    def walk(node, prefix):
+        if isinstance(node, yaml.MappingNode):
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    lines.setdefault(prefix + key.value, key.start_mark.line + 1)
+                    walk(value, f"{prefix}{key.value}.")
+
+    walk(root, "")
+    return lines
+
+
+_PARAMETER_NAMED = re.compile(r"parameter '([^']+)'")
+
+
+def naming_file(message: str, path, given: Collection[str] = (), prefixes: Sequence[str] = ("",),
+                shown: str | None = None) -> str:
+    """``message`` (a :class:`ConfigError`'s, naming ``parameter 'x'``) with the YAML file
+    ``path`` and the line of ``x`` in front when the value came from that file:
+    ``run.yaml, line 3: parameter 'agent_config' must be a mapping ...``. Unchanged when ``x``
+    is not in the file or was set again elsewhere (``given``: the keys set on the command
+    line, dotted as in :func:`yaml_lines`). ``x`` is looked up under each of ``prefixes`` (a
+    setting named without its section, e.g. ``agent_config.``), then its enclosing keys
+    (``data.seed`` is in the file's ``data:``). ``shown``: how the message names the file
+    (default: ``path``)."""
+    found = _PARAMETER_NAMED.search(message)
+    if not found:
+        return message
+    parts = re.sub(r"\[\d+\]", "", found.group(1)).split(".")
+    lines = yaml_lines(path)
+    for prefix in prefixes:
+        for k in range(len(parts), 0, -1):
+            key = prefix + ".".join(parts[:k])
+            if key in lines:
+                return message if key in given else f"{shown or path}, line {lines[key]}: {message}"
+    return message
 
 
 def parse_override(text: str) -> tuple[str, Any]:

@@ -13,9 +13,9 @@ import json
 from pathlib import Path
 
 from hr import provenance
-from hr.config import ConfigError, read_yaml, require_name
+from hr.config import ConfigError, naming_file, read_yaml, require_name
 
-__all__ = ["ROOT", "preset_path", "load_preset", "notebook_parameters", "notebook_defaults", "resolve"]
+__all__ = ["ROOT", "preset_path", "load_preset", "preset_error", "notebook_parameters", "notebook_defaults", "resolve"]
 
 ROOT = provenance.repo_root()
 
@@ -34,6 +34,16 @@ def load_preset(notebook: str, preset: str) -> dict:
     values = read_yaml(path, what="parameter")
     values.setdefault("preset", preset)
     return values
+
+
+def preset_error(message: str, notebook: str, preset: str, overrides: dict | None = None) -> str:
+    """A :class:`ConfigError`'s message about a parameter that the preset file set (and the
+    ``key=value`` overrides did not) with the file and the line in front
+    (:func:`hr.config.naming_file`)."""
+    path = preset_path(notebook, preset)
+    if not path.is_file():
+        return message
+    return naming_file(message, path, given=set(overrides or {}), shown=provenance.shown_path(path))
 
 
 def notebook_parameters(nb_path: Path) -> set[str]:

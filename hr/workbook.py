@@ -40,8 +40,16 @@ from pathlib import Path
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, build, exit_status, os_error, require_name
-from hr.presets import ROOT, load_preset, notebook_defaults, notebook_parameters, preset_path, resolve
+from hr.config import ConfigError, Interrupts, build, exit_status, os_error, require_name
+from hr.presets import (
+    ROOT,
+    load_preset,
+    notebook_defaults,
+    notebook_parameters,
+    preset_error,
+    preset_path,
+    resolve,
+)
 
 # Settings that say where or how a notebook runs, never what it computes: a run that differs
 # from its preset only in these still writes the preset's results folder.
@@ -60,6 +68,9 @@ USER_ERRORS = frozenset({"ConfigError", "DamagedRunError", "DatasetError", "Gene
 # A run whose projected training time on this machine is longer than this needs --allow-slow
 # when no accelerator is visible.
 SLOW_S = 24 * 3600
+# A temporary results folder without a lock (made by a writer of an earlier version, which did
+# not lock it) is removed once nothing was written in it for this long.
+UNLOCKED_STALE_S = 24 * 3600
 
 
 def check_keys(nb_path: Path, params: dict) -> None:
@@ -172,9 +183,15 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
                     else contextlib.nullcontext())
             with tail:
                 pm.execute_notebook(str(nb_path), str(executed), parameters=params, kernel_name=kernel,
-                                    progress_bar=progress, cwd=str(ROOT / "notebooks"))
+                                    progress_bar=progress, cwd=str(ROOT / "notebooks"),
+                                    extra_arguments=quiet_kernel_arguments(kernel or _kernel_of(nb_path)))
         except BaseException:
             _remove_unfinished(_read_receipt(receipt))
+            # A kernel stopped between making its temporary folder and announcing it: the
+            # folder's lock names the kernel, which is gone by now.
+            with contextlib.suppress(Exception):
+                root = {**notebook_defaults(notebook), **params}.get("results_root", "results")
+                remove_stale(resolve(root) / notebook, note=False)
             raise
         finally:
             for k, v in saved.items():
@@ -193,6 +210,29 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
         except OSError as e:
             raise os_error(e, f"write the executed notebook into {out_dir}") from None
     return out_dir
+
+
+def _kernel_of(nb_path: Path) -> str | None:
+    try:
+        return json.loads(nb_path.read_text())["metadata"]["kernelspec"]["name"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def quiet_kernel_arguments(kernel: str | None) -> list[str]:
+    """The command-line arguments that keep an IPython kernel's own log (its warning about TCP,
+    and the errors it logs when it is shut down in the middle of a cell after a Ctrl-C) off the
+    terminal, where the runner's lines are; a cell's errors are in the notebook and reported.
+    None for another kind of kernel."""
+    if kernel is None:
+        return []
+    try:
+        from jupyter_client.kernelspec import KernelSpecManager
+
+        argv = KernelSpecManager().get_kernel_spec(kernel).argv
+    except Exception:  # noqa: BLE001 - an unknown kernel: papermill says so
+        return []
+    return ["--IPKernelApp.log_level=CRITICAL"] if any("ipykernel" in a for a in argv) else []
 
 
 def archived_cpu_rate() -> tuple[float, str]:
@@ -468,29 +508,66 @@ class ResultsWriter:
         shutil.rmtree(self.dir, ignore_errors=True)
 
 
-def remove_stale(folder: Path) -> list[Path]:
-    """Remove what dead writers left in a notebook's results folder ``folder``: ``.tmp-*``
-    folders whose lock names a process that is gone, and ``.old-<name>-<pid>`` copies of a
-    dead process, which are
-    put back as ``<name>`` when that folder is missing (the process died between its two
-    renames). Returns the folders removed or put back."""
-    done = []
+def newest_mtime(folder: Path) -> float:
+    """The latest modification time of ``folder`` and of everything under it (links not
+    followed): when something last wrote there."""
+    newest = folder.lstat().st_mtime
+    for dirpath, dirnames, filenames in os.walk(folder):
+        for name in dirnames + filenames:
+            with contextlib.suppress(OSError):
+                newest = max(newest, os.lstat(os.path.join(dirpath, name)).st_mtime)
+    return newest
+
+
+def remove_stale(folder: Path, now: float | None = None, note: bool = True) -> list[Path]:
+    """Remove what dead writers left in a notebook's results folder ``folder``, with one note
+    (:func:`hr.progress.note`) naming what was removed:
+
+    - ``.tmp-*`` folders whose lock names a process that is gone;
+    - ``.tmp-*`` folders without a (readable) lock in which nothing was written for
+      :data:`UNLOCKED_STALE_S` (24 hours): those of a writer of an earlier version, which did
+      not lock its folder. A writer of this version locks its folder a moment after making it,
+      so a fresh folder without a lock is left alone, and so is one written to within the day;
+    - ``.old-<name>-<pid>`` copies of a dead process, which are put back as ``<name>`` when
+      that folder is missing (the process died between its two renames).
+
+    ``now``: the time the ages are measured at (default: now); ``note``: whether to say what
+    was removed. Returns the folders removed or put back."""
+    now = time.time() if now is None else now
+    done, why = [], []
     for d in sorted(folder.glob(".tmp-*")):
+        if not d.is_dir() or d.is_symlink():
+            continue
         info = locks.holder(d)
-        # Without a lock (a writer of an earlier version, or one between making the folder and
-        # locking it) nothing tells whether its process lives: it is left alone.
-        if info is not None and locks.is_stale(info):
-            shutil.rmtree(d, ignore_errors=True)
-            done.append(d)
+        if info is not None:
+            if not locks.is_stale(info):
+                continue
+            reason = f"its process {info.get('pid')} is gone"
+        else:
+            try:
+                idle = now - newest_mtime(d)
+            except OSError:
+                continue
+            if idle <= UNLOCKED_STALE_S:
+                continue
+            reason = f"no lock, nothing written for {hr_progress.format_seconds(idle)}"
+        shutil.rmtree(d, ignore_errors=True)
+        done.append(d)
+        why.append(f"{d.name} ({reason})")
     for d in sorted(folder.glob(".old-*-*")):
         name, _, pid = d.name[len(".old-"):].rpartition("-")
         if not pid.isdigit() or locks.pid_alive(int(pid)) or not name:
             continue
         if not (folder / name).exists():
             os.replace(d, folder / name)
+            why.append(f"{d.name} (put back as {name})")
         else:
             shutil.rmtree(d, ignore_errors=True)
+            why.append(f"{d.name} (its process {pid} is gone)")
         done.append(d)
+    if why and note:
+        hr_progress.note(f"removed (or put back) what stopped runs left in {provenance.shown_path(folder)}: "
+                         + "; ".join(why), desc="results")
     return done
 
 
@@ -510,14 +587,7 @@ def notebook_error(e) -> tuple[str, int] | None:
     return None
 
 
-def main(argv=None) -> int:
-    """The command line. Every error a user can cause (a setting, a preset, a folder, the
-    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C as
-    one line and exit status 130, with the temporary results folder removed."""
-    from papermill.exceptions import PapermillExecutionError
-
-    from hr.config import parse_override
-
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m hr.workbook", description=__doc__.split("\n")[0])
     ap.add_argument("notebook", help="notebook name in notebooks/ (e.g. toy_horizon)")
     ap.add_argument("--preset", default="cpu", help="ci, cpu or paper (default: cpu)")
@@ -525,10 +595,58 @@ def main(argv=None) -> int:
     ap.add_argument("--allow-slow", action="store_true",
                     help="start a run projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameter overrides")
-    args = ap.parse_intermixed_args(argv)
+    return ap
+
+
+def _interrupted_line(where: str) -> str:
+    return f"{where} interrupted; its results folder is left as it was"
+
+
+def main(argv=None) -> int:
+    """The command line. Every error a user can cause (a setting, a preset, a folder, the
+    notebook's own checks) ends as one line ``error: ...`` and exit status 2; Ctrl-C, at any
+    moment (:class:`hr.config.Interrupts`: also one that a library would lose or turn into
+    another error), as one line and exit status 130, with the temporary results folder
+    removed."""
+    with Interrupts() as ctrl_c:
+        where = "hr.workbook"
+        try:
+            args = _parser().parse_intermixed_args(argv)
+            where = f"{args.notebook} ({args.preset})"
+            code = _command(args, where)
+        except BaseException as e:
+            if not ctrl_c.seen or isinstance(e, SystemExit):
+                raise
+            # The interrupt, or what it became (the ImportError of an extension it stopped).
+            print(f"error: {_interrupted_line(where)}", file=sys.stderr)
+            code = 130
+    if code == 130:
+        # An interrupted cell's task stays in papermill's event loop and ends with the kernel
+        # (DeadKernelError); collected at exit, asyncio would log it as "Task exception was
+        # never retrieved", with a traceback, after the one line.
+        import logging
+
+        logging.getLogger("asyncio").setLevel(logging.CRITICAL)
+    return code
+
+
+def _preset_error(message: str, args, overrides: dict) -> str:
+    try:
+        require_name(args.notebook, "notebook")
+        require_name(args.preset, "preset")
+    except ConfigError:
+        return message  # no preset file to name
+    return preset_error(message, args.notebook, args.preset, overrides)
+
+
+def _command(args, where: str) -> int:
+    from papermill.exceptions import PapermillExecutionError
+
+    from hr.config import parse_override
+
     t0 = time.time()
-    where = f"{args.notebook} ({args.preset})"
-    interrupted = f"{where} interrupted; its results folder is left as it was"
+    interrupted = _interrupted_line(where)
+    overrides: dict = {}
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         out = run(args.notebook, args.preset, overrides, kernel=args.kernel,
@@ -540,13 +658,26 @@ def main(argv=None) -> int:
         message, code = known
         if code == 130:
             message = interrupted
+        else:
+            message = _preset_error(message, args, overrides)
         print(f"error: {message}", file=sys.stderr)
         return code
-    except (ConfigError, OSError, KeyboardInterrupt) as e:
+    except ConfigError as e:
+        return exit_status(ConfigError(_preset_error(str(e), args, overrides)), f"run {where}", interrupted)
+    except (OSError, KeyboardInterrupt) as e:
         return exit_status(e, f"run {where}", interrupted)
     print(summary_line(args.notebook, out, time.time() - t0))
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    status = main()
+    if status == 130:
+        # Interrupted: exit with 130 now. A Ctrl-C that stopped code run by an extension
+        # (JAX's import runs Python code from C++) leaves a flag in CPython that makes a
+        # `python -m` program kill itself by SIGINT at its very end, after its one line
+        # (status -2 instead of 130); nothing is left to clean up here.
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
+    sys.exit(status)

@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hr.config import ConfigError
+from hr.config import ConfigError, catches_interrupts
 from hr.tasks import SCRIPTED_DOMAINS, Task
 
 __all__ = [
@@ -794,6 +794,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+@catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, a folder of other settings, a
     read-only or full disk) ends as one line ``error: ...`` and exit status 2; Ctrl-C as one

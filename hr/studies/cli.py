@@ -13,12 +13,13 @@ import sys
 from collections.abc import Sequence
 
 from hr import workbook
-from hr.config import ConfigError, exit_status, parse_override
+from hr.config import ConfigError, catches_interrupts, exit_status, parse_override
 from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
 from hr.sweep import damage, run_status, run_sweep
 
 __all__ = ["main"]
 
+@catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
     [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:

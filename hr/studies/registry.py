@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from hr.config import ConfigError, build
-from hr.presets import load_preset, notebook_defaults
+from hr.presets import load_preset, notebook_defaults, preset_error
 from hr.studies import data_scaling, flat_ablations, model_size, sharsa_ablations, singletask
 from hr.studies.data_scaling import StudyConfig
 
@@ -31,5 +31,8 @@ def notebook_runs(notebook: str, preset: str = "cpu", overrides: Mapping[str, An
     params = {**notebook_defaults(notebook), **load_preset(notebook, preset),
               **(overrides or {})}
     params.pop("results_root", None)
-    cfg = build(StudyConfig, params)
-    return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
+    try:
+        cfg = build(StudyConfig, params)
+        return cfg, SWEEP_NOTEBOOKS[notebook](cfg)
+    except ConfigError as e:  # a value of the preset file: its file and line too
+        raise ConfigError(preset_error(str(e), notebook, preset, overrides)) from None
