@@ -7,14 +7,22 @@ type stops the run at once with a message naming the key.
 
 from __future__ import annotations
 
+import _thread
 import dataclasses
+import difflib
 import functools
 import math
 import re
+import signal
+import sys
+import threading
 import types
 import typing
 from collections.abc import Collection, Mapping, Sequence
+from pathlib import Path
 from typing import Any
+
+import yaml
 
 
 class ConfigError(ValueError):
@@ -39,7 +47,6 @@ def exit_status(e: BaseException, doing: str, interrupted: str, known: tuple = (
     to stderr and return the exit status, 2 for a :class:`ConfigError`, one of ``known`` or
     an :class:`OSError` (met while ``doing``), 130 for Ctrl-C (the line is ``interrupted``);
     anything else (a bug) is raised again, with its traceback."""
-    import sys
 
     if isinstance(e, KeyboardInterrupt):
         line, code = interrupted, 130
@@ -72,9 +79,6 @@ class Interrupts:
         self._again = None
 
     def __enter__(self):
-        import signal
-        import sys
-        import threading
 
         self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
         # Signal handlers belong to the main thread (a command line called from another
@@ -85,8 +89,6 @@ class Interrupts:
         return self
 
     def __exit__(self, *exc):
-        import signal
-        import sys
 
         # The command has ended (and said so): an interrupt still to be delivered again is
         # dropped, here, before Python's handler is back.
@@ -108,14 +110,12 @@ class Interrupts:
         raise KeyboardInterrupt
 
     def _interrupt_again(self) -> None:
-        import _thread
 
         if not self._done:
             _thread.interrupt_main()
 
     def _on_unraisable(self, unraisable) -> None:
         if unraisable.exc_type is KeyboardInterrupt:
-            import threading
 
             # Raised again in the main thread in a moment, out of this hook and the callback
             # (raised in the hook, it would be lost the same way).
@@ -224,7 +224,6 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
     hints = typing.get_type_hints(cls)
     unknown = [k for k in merged if k not in fields]
     if unknown:
-        import difflib
 
         msgs = []
         for k in unknown:
@@ -246,7 +245,6 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
 
 @functools.lru_cache(maxsize=1)
 def _unique_key_loader():
-    import yaml
 
     class UniqueKeyLoader(yaml.SafeLoader):
         """``yaml.safe_load`` that refuses a mapping with the same key twice (plain YAML keeps
@@ -272,9 +270,7 @@ def read_yaml(path, what: str = "setting") -> dict:
     """A YAML file holding a mapping of ``what: value``, strictly: a missing file or a folder,
     malformed YAML (with its line and column) and a duplicated key (with both lines) raise
     :class:`ConfigError` naming the file."""
-    from pathlib import Path
 
-    import yaml
 
     path = Path(path)
     if path.is_dir():
@@ -301,9 +297,7 @@ def read_yaml(path, what: str = "setting") -> dict:
 def yaml_lines(path) -> dict[str, int]:
     """``{key: line}`` of the mappings in a YAML file, nested keys dotted (``agent_config.alpha``);
     empty where the file cannot be read or parsed."""
-    from pathlib import Path
 
-    import yaml
 
     try:
         root = yaml.compose(Path(path).read_text(), Loader=yaml.SafeLoader)
@@ -350,7 +344,6 @@ def naming_file(message: str, path, given: Collection[str] = (), prefixes: Seque
 
 def parse_override(text: str) -> tuple[str, Any]:
     """``'key=value'`` -> ``(key, value)``, the value read as YAML (numbers, lists, bools)."""
-    import yaml
 
     if "=" not in text:
         raise ConfigError(f"override {text!r} must look like key=value")

@@ -22,6 +22,7 @@ import argparse
 import contextlib
 import csv
 import dataclasses
+import difflib
 import functools
 import json
 import math
@@ -36,20 +37,27 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hr import locks
+from hr import locks, sampling
+from hr import progress as hr_progress
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
+from hr.checkpoints import Manager
 from hr.config import (
     ConfigError,
     build,
     catches_interrupts,
     exit_status,
+    naming_file,
     parse_override,
     read_yaml,
     require,
     require_seed,
     to_dict,
 )
+from hr.data import DatasetError, ShardRotator, inspect_shard, load_shard, shard_paths, to_device, val_path
+from hr.envs.ogbench_envs import eval_task_ids
+from hr.evaluation import VecEnv, agent_policy, evaluate
 from hr.methods import AGENTS, agent_config
+from hr.sampling import RewardSamplingConfig, SamplingConfig
 from hr.tasks import Task
 
 # --------------------------------------------------------------------------------------------
@@ -122,7 +130,7 @@ class TrainConfig:
 
 
 def _check_env(task: Task) -> None:
-    import gymnasium
+    import gymnasium  # with OGBench: only when an environment name is checked
     import ogbench  # noqa: F401  (registers the environments)
 
     if task.env_name not in gymnasium.registry:
@@ -156,7 +164,6 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
     agent_fields = {f.name for f in dataclasses.fields(AGENTS[cfg.agent].Config)}
     for key, value in pending:
         if key not in agent_fields:
-            import difflib
 
             close = difflib.get_close_matches(key, sorted(train_fields | agent_fields), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
@@ -174,7 +181,6 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
 def sampling_config(cfg: AgentConfig):
     """The data layer's :class:`hr.sampling.SamplingConfig` for an agent config: the paper's
     ``(cur, geom, traj, rand)`` ratios become ``(p_cur, p_traj, p_rand, geom_sample)``."""
-    from hr.sampling import SamplingConfig
 
     def ratios(r):
         cur, geom, traj, rand = r
@@ -197,7 +203,6 @@ def reward_sampling_config(cfg: AgentConfig, task: Task):
     the agent's discount and ``n``, and the reward form its value loss needs (``'unit'`` values
     in [0, 1] for BCE critics, OGBench's raw rewards for regression ones; see
     :class:`hr.sampling.RewardSamplingConfig`)."""
-    from hr.sampling import RewardSamplingConfig
 
     kwargs = dict(discount=cfg.discount, num_components=task.reward_components,
                   reward_form="unit" if getattr(cfg, "value_loss", None) == "bce" else "raw")
@@ -211,7 +216,6 @@ def make_sampler(agent_cls, cfg: AgentConfig, batch_size: int, reward=None) -> C
     agent's goal ratios; pure and jittable. ``reward`` (a
     :class:`hr.sampling.RewardSamplingConfig`) gives the reward-based (single-task) samplers
     instead."""
-    from hr import sampling
 
     if reward is not None:
         fn = (sampling.sample_reward_hierarchical if agent_cls.HIERARCHICAL
@@ -417,7 +421,6 @@ def check_data(cfg: TrainConfig) -> list[Path]:
     complete archives, the keys the run needs, lengths that agree, widths equal to the
     environment's): before any compilation and before anything is written to ``out``.
     Raises :class:`hr.data.DatasetError` naming the file."""
-    from hr.data import inspect_shard, shard_paths, val_path
 
     paths = shard_paths(cfg.data, cfg.shards)
     shard_paths(cfg.data, cfg.shards, split="val")  # names a missing twin as such
@@ -428,7 +431,6 @@ def check_data(cfg: TrainConfig) -> list[Path]:
 
 
 def _open_data(cfg: TrainConfig, rotation: int, start_index: int, paths: list[Path]):
-    from hr.data import ShardRotator, load_shard, to_device, val_path
 
     def prepare(p):
         return (to_device(load_shard(p, cfg.task)), to_device(load_shard(val_path(p), cfg.task)))
@@ -489,7 +491,6 @@ def _check_logs_reach(out: Path, step: int, cfg: TrainConfig) -> None:
 def _latest_checkpoint(out: Path) -> int | None:
     if not (out / "checkpoints").is_dir():
         return None
-    from hr.checkpoints import Manager
 
     mgr = Manager(out / "checkpoints")
     try:
@@ -539,9 +540,6 @@ def train(
 
 def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
            stop_after: int | None) -> RunResult:
-    from hr import progress as hr_progress
-    from hr.checkpoints import Manager
-    from hr.evaluation import VecEnv, agent_policy, evaluate
 
     # Everything that can refuse the run does so before the first write to `out`.
     record = _run_config(cfg, agent_cfg)
@@ -585,7 +583,6 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
     is_event = _events(cfg, rotation)
     venv = None
     if cfg.eval_interval > 0 and cfg.eval_workers > 0:
-        from hr.envs.ogbench_envs import eval_task_ids
 
         venv = VecEnv(cfg.task, len(eval_task_ids(cfg.task)) * cfg.eval_episodes, cfg.eval_workers)
 
@@ -689,8 +686,6 @@ def _given(args) -> set[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, data, a held run folder)
     ends as one line ``error: ...`` and exit status 2; a non-finite loss with status 3."""
-    from hr.config import naming_file
-    from hr.data import DatasetError
 
     args = _parser().parse_intermixed_args(argv)
     values: dict = {}

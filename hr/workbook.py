@@ -28,19 +28,23 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import difflib
 import hashlib
 import json
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import threading
 import time
 from pathlib import Path
 
+from tqdm import tqdm
+
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, Interrupts, build, exit_status, os_error, require_name
+from hr.config import ConfigError, Interrupts, build, exit_status, os_error, parse_override, require_name
 from hr.presets import (
     ROOT,
     load_preset,
@@ -75,7 +79,6 @@ UNLOCKED_STALE_S = 24 * 3600
 
 def check_keys(nb_path: Path, params: dict) -> None:
     """Fail before any work when a parameter is not in the notebook's parameters cell."""
-    import difflib
 
     known = notebook_parameters(nb_path)
     for key in params:
@@ -133,7 +136,6 @@ class ProgressTail:
             self._print(text)
 
     def _print(self, text: str) -> None:
-        from tqdm import tqdm
 
         stamp = hr_progress.format_seconds(time.time() - self.t0)
         tqdm.write(f"[{self.label} {stamp}] {text}", file=self.file)
@@ -150,7 +152,7 @@ def run(notebook: str, preset: str = "cpu", overrides: dict | None = None,
     would train for days on a machine without a GPU is refused (:func:`check_time`) unless
     ``allow_slow``.
     """
-    import papermill as pm
+    import papermill as pm  # seconds to import: inside the code a Ctrl-C is handled in
 
     require_name(notebook, "notebook")
     nb_path = ROOT / "notebooks" / f"{notebook}.ipynb"
@@ -227,7 +229,7 @@ def quiet_kernel_arguments(kernel: str | None) -> list[str]:
     if kernel is None:
         return []
     try:
-        from jupyter_client.kernelspec import KernelSpecManager
+        from jupyter_client.kernelspec import KernelSpecManager  # only when a kernel is chosen
 
         argv = KernelSpecManager().get_kernel_spec(kernel).argv
     except Exception:  # noqa: BLE001 - an unknown kernel: papermill says so
@@ -252,7 +254,7 @@ def archived_cpu_rate() -> tuple[float, str]:
 
 
 def _toy_groups(values: dict) -> int:
-    from hr.studies import toy_horizon
+    from hr.studies import toy_horizon  # the studies import JAX: only when a run's time is projected
 
     cfg = build(toy_horizon.ToyStudyConfig, {**notebook_defaults("toy_horizon"), **values})
     return len({r.group_key for r in toy_horizon.expand_runs(cfg)})
@@ -272,8 +274,11 @@ def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int
         cpu_steps = _toy_groups(prov["parameters"]) * int(prov["parameters"]["steps"])
         rate = cpu_steps / float(prov["training_wall_time_s"])
         return groups * int(params["steps"]), rate, provenance.shown_path(source)
-    from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
-    from hr.sweep import run_status
+    from hr.studies.registry import (  # the studies import JAX: only when a run's time is projected
+        SWEEP_NOTEBOOKS,
+        notebook_runs,
+    )
+    from hr.sweep import run_status  # with the studies, only when a run's time is projected
 
     if notebook not in SWEEP_NOTEBOOKS:
         return 0, float("nan"), ""
@@ -287,7 +292,6 @@ def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int
 def accelerator() -> str | None:
     """The JAX backend the notebook's kernel will get when it is not the CPU (``'gpu'``,
     ``'tpu'``), else None; asked in a child process so that this one never claims the GPU."""
-    import subprocess
 
     env = {**os.environ, "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
     res = subprocess.run([sys.executable, "-c", "import jax; print(jax.default_backend())"],
@@ -640,9 +644,9 @@ def _preset_error(message: str, args, overrides: dict) -> str:
 
 
 def _command(args, where: str) -> int:
+    # seconds to import: inside the code a Ctrl-C is handled in
     from papermill.exceptions import PapermillExecutionError
 
-    from hr.config import parse_override
 
     t0 = time.time()
     interrupted = _interrupted_line(where)

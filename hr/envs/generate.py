@@ -40,17 +40,23 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import importlib.metadata
 import json
 import math
+import multiprocessing as mp
 import os
 import sys
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
 
-from hr.config import ConfigError, catches_interrupts
+from hr import locks
+from hr import progress as hr_progress
+from hr.config import ConfigError, catches_interrupts, exit_status
+from hr.locks import pid_alive
 from hr.tasks import SCRIPTED_DOMAINS, Task
 
 __all__ = [
@@ -209,8 +215,10 @@ class _ManipulationRollout:
     """Play episodes of ``cube-*`` / ``puzzle-*`` with the plan oracles (docs/data.md)."""
 
     def __init__(self, task: Task, episode_length: int):
-        import gymnasium
+        import gymnasium  # with OGBench's oracles: seconds to import, only in a generating process
         import ogbench  # noqa: F401  (registers the environments)
+
+        # OGBench's oracles: seconds to import, only in a generating process
         from ogbench.manipspace.oracles.plan.button_plan import ButtonPlanOracle
         from ogbench.manipspace.oracles.plan.cube_plan import CubePlanOracle
 
@@ -274,7 +282,7 @@ class _NavigationRollout:
     """Navigate episodes of ``pointmaze-*`` with the BFS subgoal oracle (docs/data.md)."""
 
     def __init__(self, task: Task, episode_length: int):
-        import gymnasium
+        import gymnasium  # with OGBench's oracles: seconds to import, only in a generating process
         import ogbench  # noqa: F401
 
         self.task = task
@@ -371,7 +379,6 @@ def atomic_savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
 def remove_stale_tmp(folder: Path, name: str) -> list[Path]:
     """Remove the temporary files of ``name`` left by this process or by a dead process of
     this host (``.<name>.<pid>.tmp``); a live process's are left alone. Returns the removed."""
-    from hr.locks import pid_alive
 
     removed = []
     prefix = f".{name}."
@@ -393,6 +400,8 @@ def check_shard(job: ShardJob, full: bool = False) -> str | None:
     """Why shard ``job.index`` is not complete (None: it is). From the headers: both files are
     whole ``.npz`` archives with every key, arrays of one length, the episodes asked for;
     ``full`` also loads every array (finite values, the last row terminal)."""
+    # JAX: only when shards are read back (hr.sweep imports this module before its workers set
+    # thread flags)
     from hr import data
 
     for path, episodes in zip(shard_paths(job.out_dir, job.task, job.index),
@@ -466,7 +475,6 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
     train last (so the train file's presence marks a finished shard even for readers that look
     at it alone), together with the folder's settings file if it has none yet.
     """
-    from hr import locks
 
     if shard_complete(job):
         return ShardResult(job.index, 0, 0.0, skipped=True)
@@ -482,7 +490,6 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
 
 
 def _make_locked(job: ShardJob, out: Path, progress) -> ShardResult:
-    from hr import locks
 
     train_path, val_path = shard_paths(job.out_dir, job.task, job.index)
     for p in (train_path, val_path):
@@ -528,7 +535,7 @@ def _make_locked(job: ShardJob, out: Path, progress) -> ShardResult:
 
 def _verify(tmp: Path, path: Path, job: ShardJob, arrays: dict[str, np.ndarray]) -> None:
     """The file just written loads, has every key with the arrays' shapes and equal lengths."""
-    from hr import data
+    from hr import data  # JAX: only when shards are read back (see check_shard)
 
     try:
         back = data.read_shard(tmp, keys=_expected_keys(job.task))
@@ -541,7 +548,6 @@ def _verify(tmp: Path, path: Path, job: ShardJob, arrays: dict[str, np.ndarray])
 
 def manifest_of(job: ShardJob) -> dict:
     """The settings file of a folder of ``job``'s shards."""
-    import importlib.metadata
 
     return {
         "generator_version": GENERATOR_VERSION,
@@ -594,8 +600,6 @@ def _check_manifest(out_dir: Path, manifest: dict, write: bool = False) -> None:
 def _run_local(jobs: list[ShardJob], workers: int, bar) -> list[ShardResult]:
     if workers <= 1:
         return [make_shard(job, progress=bar.update) for job in jobs]
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     ctx = mp.get_context("spawn")  # MuJoCo / JAX state must not be forked
     queue = ctx.Queue()
@@ -623,7 +627,7 @@ def _run_local(jobs: list[ShardJob], workers: int, bar) -> list[ShardResult]:
 
 def _import_ray():
     try:
-        import ray
+        import ray  # optional dependency (pip install '.[ray]')
     except ImportError as e:
         raise GenerationError(
             "--backend ray needs Ray, an optional extra: pip install 'hr[ray]' "
@@ -743,7 +747,6 @@ def generate(
             print(f"shard {j.index} is incomplete and is made again: {why}", file=sys.stderr)
         todo.append(j)
 
-    from hr import progress as hr_progress
 
     total = len(todo) * (episodes_per_shard + val_episodes) * episode_length
     t0 = time.perf_counter()
@@ -799,7 +802,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """The command line. Every error a user can cause (settings, a folder of other settings, a
     read-only or full disk) ends as one line ``error: ...`` and exit status 2; Ctrl-C as one
     line and 130."""
-    from hr.config import exit_status
 
     args = _parser().parse_args(argv)
     out = args.out

@@ -12,21 +12,33 @@ when it runs), so that spawned workers can set threading flags before JAX starts
 from __future__ import annotations
 
 import contextlib
+import csv
 import dataclasses
 import datetime as _dt
 import hashlib
 import importlib
 import json
+import multiprocessing as mp
 import os
+import shutil
+import signal
+import threading
 import time
 import traceback
 from collections.abc import Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from hr import locks, provenance
-from hr.config import ConfigError
+from hr import progress as hr_progress
+from hr.config import ConfigError, build
+from hr.envs.generate import generate
 from hr.locks import LockedError as _Busy
+from hr.provenance import shown_path
 from hr.sweep.runs import ARCHIVED_FILES, DONE, ERROR, LOCK, SPEC, DataSpec, Run, RunFn, _jsonable
 from hr.tasks import Task
 
@@ -55,7 +67,6 @@ VERIFIED_FILES = ("train.csv", "eval.csv")
 
 def _csv_record(path: Path) -> dict:
     """Rows (without the header), last step and SHA-256 of a run's CSV log."""
-    import csv
 
     data = path.read_bytes()
     header, *rows = list(csv.reader(data.decode("utf-8", errors="replace").splitlines())) or [[]]
@@ -73,7 +84,6 @@ def files_record(d: Path, names: Sequence[str] = VERIFIED_FILES) -> dict:
 
 
 def _steps_of(path: Path) -> list[int] | None:
-    import csv
 
     try:
         with path.open(newline="") as f:
@@ -88,7 +98,7 @@ def _verify_old_format(d: Path, train: Mapping[str, Any]) -> str | None:
     ``log_interval`` and ``eval_interval`` (a custom training function's) cannot be checked."""
     if not all(isinstance(train.get(k), int) for k in ("steps", "log_interval", "eval_interval")):
         return None
-    from hr.train import logged_steps
+    from hr.train import logged_steps  # JAX: lazily, after a worker's thread flags (module docstring)
 
     want = dict(zip(("train.csv", "eval.csv"), logged_steps(
         train["steps"], train["log_interval"], train["eval_interval"], int(train.get("eval_from", 1)))))
@@ -157,7 +167,6 @@ def finished_dir(root: str | os.PathLike, run: Run, archive: str | os.PathLike |
         d = run_dir(archive, run)
         why = verify_run(d, run)
         if why is not None:
-            from hr.provenance import shown_path
 
             shown = shown_path(d, root=Path.cwd())
             raise DamagedRunError(
@@ -200,7 +209,6 @@ def archive_run(root: str | os.PathLike, run: Run, archive: str | os.PathLike) -
     no checkpoints) to ``<archive>/<id>/``, atomically (``done.json`` last). Committed to git,
     the archive lets a sweep on a fresh machine (empty cache) skip the run and the notebooks
     draw it. Returns the archived folder, or None if the run is not finished under ``root``."""
-    import shutil
 
     src = run_dir(root, run)
     if not (src / DONE).is_file() or verify_run(src, run) is not None:
@@ -352,7 +360,7 @@ def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local
     """Make the shards the runs need that do not exist yet: once per dataset folder, up to the
     largest number of shards any run asks of it. Returns ``{folder: error}`` for the folders
     that could not be made or found (their runs cannot run); empty when all is well."""
-    from hr import data as hr_data
+    from hr import data as hr_data  # JAX: lazily, after a worker's thread flags (module docstring)
 
     need: dict[str, tuple[DataSpec, int]] = {}
     for r in runs:
@@ -366,7 +374,6 @@ def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local
     for folder, (spec, k) in need.items():
         try:
             if spec.generate:
-                from hr.envs.generate import generate
 
                 generate(Task.parse(spec.task), folder, num_shards=k, episodes_per_shard=spec.episodes_per_shard,
                          episode_length=spec.episode_length, seed=spec.seed, workers=workers,
@@ -402,7 +409,6 @@ def _init_worker(env: Mapping[str, str], parent_pid: int | None = None) -> None:
     os.environ.update(env)
     if parent_pid is None:
         return
-    import threading
 
     def watch():
         while True:
@@ -425,9 +431,6 @@ def _run_local(runs, root, run_fn, workers, env, on_result):
         for r in runs:
             on_result(execute_run(r, root, run_fn))
         return
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-    from concurrent.futures.process import BrokenProcessPool
 
     ctx = mp.get_context("spawn")  # JAX and MuJoCo must not be forked
     with ProcessPoolExecutor(max_workers=min(workers, len(runs)), mp_context=ctx,
@@ -472,7 +475,6 @@ def _pool_deaths(pool, wait: float = 10.0) -> dict[int, int]:
     of a death from the process's pipe, a moment before its exit status can be read, and then
     stops the other workers (SIGTERM), so this waits up to ``wait`` seconds for every worker's
     exit status; those the pool stopped are left out when another death explains the break."""
-    import signal
 
     procs = dict(getattr(pool, "_processes", None) or {})
     deadline = time.monotonic() + wait
@@ -510,7 +512,7 @@ def _worker_death(dead: Mapping[int, int], root, run: Run, error: BaseException)
 
 def _import_ray():
     try:
-        import ray
+        import ray  # optional dependency (pip install '.[ray]')
     except ImportError as e:
         raise ConfigError("backend 'ray' needs Ray, an optional extra: pip install -e '.[ray]' "
                           "(or pip install 'ray[default]')") from e
@@ -575,7 +577,6 @@ class SweepReport:
         return not self.failed and not self.by_status("busy")
 
     def frame(self):
-        import pandas as pd
 
         return pd.DataFrame([{"run": r.run_id, "label": r.label, "status": r.status,
                               "seconds": round(r.seconds, 1), "error": r.error or ""}
@@ -630,7 +631,6 @@ def run_sweep(
     results: dict[str, RunResult] = {}
     todo = []
     by_id = {r.id: r for r in runs}
-    from hr import progress as hr_progress
 
     for r in runs:
         status = run_status(root, r, archive)
@@ -702,8 +702,8 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
     ``stop_after`` ends the session early as if killed there (tests); the run is then not
     finished and this raises."""
+    # JAX: lazily, after a worker's thread flags (module docstring)
     from hr import train
-    from hr.config import build
     from hr.methods import AGENTS
 
     values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
