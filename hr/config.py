@@ -79,7 +79,6 @@ class Interrupts:
         self._again = None
 
     def __enter__(self):
-
         self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
         # Signal handlers belong to the main thread (a command line called from another
         # thread keeps Python's behaviour).
@@ -89,7 +88,6 @@ class Interrupts:
         return self
 
     def __exit__(self, *exc):
-
         # The command has ended (and said so): an interrupt still to be delivered again is
         # dropped, here, before Python's handler is back.
         self._done = True
@@ -110,13 +108,11 @@ class Interrupts:
         raise KeyboardInterrupt
 
     def _interrupt_again(self) -> None:
-
         if not self._done:
             _thread.interrupt_main()
 
     def _on_unraisable(self, unraisable) -> None:
         if unraisable.exc_type is KeyboardInterrupt:
-
             # Raised again in the main thread in a moment, out of this hook and the callback
             # (raised in the hook, it would be lost the same way).
             if not self._done:
@@ -224,7 +220,6 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
     hints = typing.get_type_hints(cls)
     unknown = [k for k in merged if k not in fields]
     if unknown:
-
         msgs = []
         for k in unknown:
             close = difflib.get_close_matches(k, list(fields), n=1)
@@ -245,7 +240,6 @@ def build(cls: type, values: Mapping[str, Any] | None = None, prefix: str = "", 
 
 @functools.lru_cache(maxsize=1)
 def _unique_key_loader():
-
     class UniqueKeyLoader(yaml.SafeLoader):
         """``yaml.safe_load`` that refuses a mapping with the same key twice (plain YAML keeps
         the last one without a word)."""

@@ -164,7 +164,6 @@ def resolve(values: Mapping[str, Any] | None = None, overrides: Sequence[str] = 
     agent_fields = {f.name for f in dataclasses.fields(AGENTS[cfg.agent].Config)}
     for key, value in pending:
         if key not in agent_fields:
-
             close = difflib.get_close_matches(key, sorted(train_fields | agent_fields), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             raise ConfigError(f"unknown parameter '{key}'{hint} for the run or agent "
@@ -431,7 +430,6 @@ def check_data(cfg: TrainConfig) -> list[Path]:
 
 
 def _open_data(cfg: TrainConfig, rotation: int, start_index: int, paths: list[Path]):
-
     def prepare(p):
         return (to_device(load_shard(p, cfg.task)), to_device(load_shard(val_path(p), cfg.task)))
 
@@ -583,7 +581,6 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
     is_event = _events(cfg, rotation)
     venv = None
     if cfg.eval_interval > 0 and cfg.eval_workers > 0:
-
         venv = VecEnv(cfg.task, len(eval_task_ids(cfg.task)) * cfg.eval_episodes, cfg.eval_workers)
 
     # Without progress (e.g. a run inside a sweep) nothing is printed; a side channel, when

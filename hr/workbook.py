@@ -136,7 +136,6 @@ class ProgressTail:
             self._print(text)
 
     def _print(self, text: str) -> None:
-
         stamp = hr_progress.format_seconds(time.time() - self.t0)
         tqdm.write(f"[{self.label} {stamp}] {text}", file=self.file)
         self.lines += 1

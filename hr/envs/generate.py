@@ -490,7 +490,6 @@ def make_shard(job: ShardJob, progress=None) -> ShardResult:
 
 
 def _make_locked(job: ShardJob, out: Path, progress) -> ShardResult:
-
     train_path, val_path = shard_paths(job.out_dir, job.task, job.index)
     for p in (train_path, val_path):
         remove_stale_tmp(out, p.name)

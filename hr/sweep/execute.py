@@ -84,7 +84,6 @@ def files_record(d: Path, names: Sequence[str] = VERIFIED_FILES) -> dict:
 
 
 def _steps_of(path: Path) -> list[int] | None:
-
     try:
         with path.open(newline="") as f:
             return [int(r["step"]) for r in csv.DictReader(f)]
@@ -167,7 +166,6 @@ def finished_dir(root: str | os.PathLike, run: Run, archive: str | os.PathLike |
         d = run_dir(archive, run)
         why = verify_run(d, run)
         if why is not None:
-
             shown = shown_path(d, root=Path.cwd())
             raise DamagedRunError(
                 f"archived run {run.id} ({run.label}) in {shown} is damaged: {why}; restore it "
@@ -374,7 +372,6 @@ def ensure_datasets(runs: Iterable[Run], workers: int = 1, backend: str = "local
     for folder, (spec, k) in need.items():
         try:
             if spec.generate:
-
                 generate(Task.parse(spec.task), folder, num_shards=k, episodes_per_shard=spec.episodes_per_shard,
                          episode_length=spec.episode_length, seed=spec.seed, workers=workers,
                          backend=backend, ray_address=ray_address, progress=progress)
@@ -577,7 +574,6 @@ class SweepReport:
         return not self.failed and not self.by_status("busy")
 
     def frame(self):
-
         return pd.DataFrame([{"run": r.run_id, "label": r.label, "status": r.status,
                               "seconds": round(r.seconds, 1), "error": r.error or ""}
                              for r in self.results],
