@@ -71,6 +71,9 @@ def rewrite_json_paths(src: Path, dst: Path) -> bool:
 
 
 CODE = ("hr", "notebooks", "papermill_params", "pyproject.toml")  # what a result's code is
+# What a training run reads while it runs: its settings (presets, notebooks) are resolved
+# before it starts and are its identity, so a later change to them cannot reach it.
+RUN_CODE = ("hr", "pyproject.toml")
 
 
 def _git(root: Path, *args) -> subprocess.CompletedProcess:
@@ -85,15 +88,15 @@ def git_commit(root: Path | None = None) -> dict:
     return {"commit": commit, "dirty": bool(files), "dirty_files": files}
 
 
-def code_changed(start: dict, end: dict, root: Path | None = None) -> bool:
-    """Whether the code (:data:`CODE`) differs between two :func:`git_commit` records: a new
-    commit that touches only other files (results, benchmarks, docs) is no change. Unknown
-    commits count as changed."""
+def code_changed(start: dict, end: dict, root: Path | None = None, code: tuple[str, ...] = CODE) -> bool:
+    """Whether the code (``code``: :data:`CODE`, or :data:`RUN_CODE` for a training run)
+    differs between two :func:`git_commit` records: a new commit that touches only other files
+    (results, benchmarks, docs) is no change. Unknown commits count as changed."""
     if start == end:
         return False
     if start.get("dirty") or end.get("dirty") or "unknown" in (start.get("commit"), end.get("commit")):
         return True
-    diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *CODE)
+    diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *code)
     return diff.returncode != 0
 
 

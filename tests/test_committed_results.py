@@ -61,8 +61,10 @@ def test_results_come_from_a_clean_tree(path):
     prov = json.loads(path.read_text())
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
     # A new commit while it ran that touched no code (results, records) is no change.
+    # A training run reads only the library while it runs (its settings are resolved first).
+    code = provenance.RUN_CODE if "run" in prov else provenance.CODE
     changed = prov.get("changed_during_run") and provenance.code_changed(
-        {k: prov[k] for k in ("commit", "dirty", "dirty_files")}, prov.get("at_finish", {}))
+        {k: prov[k] for k in ("commit", "dirty", "dirty_files")}, prov.get("at_finish", {}), code=code)
     assert not changed, f"{_id(path)}: the code changed while it ran: {prov.get('at_finish')}"
 
 

@@ -52,18 +52,18 @@ def test_cpu_preset_is_a_real_small_grid():
 
 
 def test_calibration_preset_trains_long_on_the_cpu_presets_data():
-    """Issue #32's calibration: seed-0 SHARSA and SAC+BC on the cpu preset's 0.1M shard, each
-    setting over a budget 4x the cpu preset's, the committed [256]x4 / batch 256 among them."""
+    """Issue #32's calibration: seed-0 SHARSA and SAC+BC on the cpu preset's 0.1M and 1M
+    shards, each setting over a budget 4x the cpu preset's, cheaper than a batch-256 step."""
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration"))
     cpu = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu"))
     runs = data_scaling.study_runs(cfg)
-    cpu_data = {r.data for r in data_scaling.study_runs(cpu) if r.num_shards == 1}
-    assert {r.data for r in runs} == cpu_data and {r.num_shards for r in runs} == {1}
+    assert {r.data for r in runs} == {r.data for r in data_scaling.study_runs(cpu)}
+    assert {r.num_shards for r in runs} == {1, 10}
     assert {r.agent for r in runs} == {"sharsa", "sacbc"} and {r.seed for r in runs} == {0}
     assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["eval_episodes"])
             for r in runs} == {(120_000, 20_000, 20_000, 15)}
-    assert {(r.variant, r.train["batch_size"], len(r.agent_config["value_hidden"])) for r in runs} >= {
-        ("[256]x4 batch 256", 256, 4), ("[256]x4 batch 64", 64, 4), ("[256]x2 batch 256", 256, 2)}
+    assert {(r.variant, r.train["batch_size"], len(r.agent_config["value_hidden"])) for r in runs} == {
+        ("[256]x4 batch 64", 64, 4), ("[256]x2 batch 64", 64, 2)}
     assert cfg.workers == 1
 
 

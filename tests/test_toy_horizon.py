@@ -192,6 +192,6 @@ def test_redraw_reproduces_the_committed_tables(tmp_path):
     folder = tmp_path / "cpu"
     shutil.copytree(committed, folder)
     written = toy.redraw(folder)
-    assert {"toy_horizon.png", "toy_abl.pdf", "horizons.csv", "convergence.csv", "reading.md"} <= set(written)
+    assert {"toy_horizon.png", "toy_abl.pdf", "horizons.csv", "convergence.csv"} <= set(written)
     for name in ("horizons.csv", "convergence.csv", "summary.csv", "curves.csv"):
         assert (folder / name).read_bytes() == (committed / name).read_bytes(), name

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from hr import locks, sweep, workbook
+from hr import locks, presets, sweep, workbook
 from hr.config import ConfigError, read_yaml, require_name
 
 HERE = Path(__file__).resolve().parent
@@ -432,7 +432,7 @@ def own_preset(tmp_path, monkeypatch):
         path.write_text(text)
         return path
 
-    monkeypatch.setattr(workbook, "preset_path",
+    monkeypatch.setattr(presets, "preset_path",
                         lambda notebook, preset: tmp_path / "papermill_params" / notebook / f"{preset}.yaml")
     return make
 

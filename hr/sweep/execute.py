@@ -301,7 +301,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "device": provenance.device_info(), "wall_time_s": round(seconds, 2),
                 "started_at": started_at,
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-                "changed_during_run": provenance.code_changed(started, ended),
+                "changed_during_run": provenance.code_changed(started, ended, code=provenance.RUN_CODE),
                 **({"at_finish": ended} if ended != started else {})})
             files = files_record(d, verified)
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
