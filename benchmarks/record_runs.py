@@ -153,10 +153,10 @@ def summary_table(runs: list[dict]) -> list[str]:
     verdict, the training rate (and the mean load while it ran, when known), evaluation time
     and the run's wall time (of this session, for a run still going)."""
     steps = sorted({int(e["step"]) for r in runs for e in r["eval"]})
-    lines = ["| agent | task | seed | network | batch | " + " | ".join(f"success @ {s:,}" for s in steps)
+    lines = ["| agent | task | shards | seed | network | batch | " + " | ".join(f"success @ {s:,}" for s in steps)
              + " | mean of last 3 | levelled off? | training steps/s | mean load | evaluation (min) "
              "| wall (min) |",
-             "| --- | --- | ---: | --- | ---: |" + " ---: |" * (len(steps) + 1) + " --- |" + " ---: |" * 4]
+             "| --- | --- | ---: | ---: | --- | ---: |" + " ---: |" * (len(steps) + 1) + " --- |" + " ---: |" * 4]
     for r in runs:
         t, a = r["config"]["train"], r["config"]["agent"]
         at = {int(e["step"]): 100 * e["eval/overall_success"] for e in r["eval"]}
@@ -167,7 +167,8 @@ def summary_table(runs: list[dict]) -> list[str]:
         verdict = r["levelling"]["verdict"] if "levelling" in r else ""
         if r.get("finished") is False:
             verdict += f" (running, at step {r['steps']:,})"
-        lines.append(f"| {agent} | {t['env']} | {t['seed']} | {a.get('network', 'mlp')} {a['value_hidden']} | "
+        lines.append(f"| {agent} | {t['env']} | {t.get('shards') or ''} | {t['seed']} | "
+                     f"{a.get('network', 'mlp')} {a['value_hidden']} | "
                      f"{t['batch_size']} | "
                      + " | ".join(f"{at[s]:.1f}" if s in at else "" for s in steps)
                      + f" | {f'{sum(last) / len(last):.1f}' if last else ''} | {verdict} | "
