@@ -25,7 +25,7 @@ import textwrap
 from collections.abc import Mapping
 from pathlib import Path
 
-from hr.presets import ROOT, load_preset
+from hr.presets import ROOT, load_preset, plain
 from hr.studies.data_scaling import StudyConfig
 from hr.studies.registry import SWEEP_NOTEBOOKS
 from hr.studies.toy_horizon import ToyStudyConfig
@@ -105,23 +105,15 @@ def _line(name: str, value, comment: str) -> str:
     return f"# {name}: {comment}\n{code}"
 
 
-def _plain(value):
-    if isinstance(value, tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, Mapping):
-        return {k: _plain(v) for k, v in value.items()}
-    return value
-
-
 def cell_source(cls: type, notebook: str, values: Mapping, paper: Mapping | None = None) -> str:
     """The parameters cell of ``notebook`` with ``values`` (every field of ``cls``)."""
     docs = field_docs(cls)
     lines = [HEADER.format(cls=f"{cls.__module__}.{cls.__qualname__}", nb=notebook).rstrip("\n")]
     for f in dataclasses.fields(cls):
-        value = _plain(values[f.name])
+        value = plain(values[f.name])
         comment = docs[f.name]
         if paper is not None and f.name in paper and f.name != "preset":
-            p = _plain(paper[f.name])
+            p = plain(paper[f.name])
             if p != value and len(literal(p)) <= SHORT:
                 comment += f"; paper: {literal(p)}"
         lines.append(_line(f.name, value, comment))

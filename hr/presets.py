@@ -15,7 +15,8 @@ from pathlib import Path
 from hr import provenance
 from hr.config import ConfigError, naming_file, read_yaml, require_name
 
-__all__ = ["ROOT", "preset_path", "load_preset", "preset_error", "notebook_parameters", "notebook_defaults", "resolve"]
+__all__ = ["ROOT", "preset_path", "load_preset", "preset_error", "notebook_parameters", "notebook_defaults", "plain",
+           "resolve"]
 
 ROOT = provenance.repo_root()
 
@@ -63,6 +64,12 @@ def notebook_defaults(notebook: str) -> dict:
     namespace: dict = {}
     exec("".join(cells[0]["source"]), {"__builtins__": {}}, namespace)  # noqa: S102 (our notebooks)
     return namespace
+
+
+def plain(value):
+    """A value as JSON has it (tuples as lists, keys as strings), so that a resolved config
+    and a preset file's YAML compare equal when they say the same."""
+    return json.loads(json.dumps(value, default=str))
 
 
 def resolve(path: str | Path) -> Path:

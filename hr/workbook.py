@@ -50,6 +50,7 @@ from hr.presets import (
     load_preset,
     notebook_defaults,
     notebook_parameters,
+    plain,
     preset_error,
     preset_path,
     resolve,
@@ -371,12 +372,6 @@ def results_dir(notebook: str, preset: str, root: str | Path = "results") -> Pat
     return resolve(root) / notebook / preset
 
 
-def _plain(value):
-    """A value as JSON has it (tuples as lists, keys as strings), so that a resolved config
-    and a preset file's YAML compare equal when they say the same."""
-    return json.loads(json.dumps(value, sort_keys=True, default=str))
-
-
 def preset_settings(notebook: str, preset: str) -> dict | None:
     """The settings of a preset's own run: the notebook's defaults, then the preset file.
     None when ``preset`` has no file (a name the user chose)."""
@@ -393,7 +388,7 @@ def run_overrides(notebook: str, preset: str, parameters: dict, complete: bool =
     base = preset_settings(notebook, preset)
     if base is None:
         return {}
-    have, want = _plain(parameters), _plain(base)
+    have, want = plain(parameters), plain(base)
     missing = object()
     diff = {k: parameters.get(k) for k in sorted(set(have) | set(want))
             if k not in EXECUTION_KEYS and k != "require_complete"
@@ -408,7 +403,7 @@ def results_folder_name(preset: str, overrides: dict) -> str:
     overrides) for any other."""
     if not overrides:
         return preset
-    digest = hashlib.sha256(json.dumps(_plain(overrides), sort_keys=True).encode()).hexdigest()
+    digest = hashlib.sha256(json.dumps(plain(overrides), sort_keys=True).encode()).hexdigest()
     return f"{preset}+{digest[:8]}"
 
 
@@ -490,7 +485,7 @@ class ResultsWriter:
         try:
             prov = provenance.collect(self.preset, time.time() - self.t0, self.parameters, **extra)
             prov.update(self.commit_at_start)
-            prov["overrides"] = _plain(self.overrides)
+            prov["overrides"] = plain(self.overrides)
             (self.dir / "provenance.json").write_text(json.dumps(prov, indent=2, default=str))
             self._lock.close()  # the lock file is not part of the results
             old = None
