@@ -30,7 +30,7 @@ def test_cpu_preset_is_the_notebook_default():
     assert build(DataScalingConfig, {k: eval(v) for k, v in defaults.items()}) == DataScalingConfig()
 
 
-@pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration"])
+@pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_long", "calibration_alpha"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -65,6 +65,35 @@ def test_calibration_preset_trains_long_on_the_cpu_presets_data():
     assert {(r.variant, r.train["batch_size"], len(r.agent_config["value_hidden"])) for r in runs} == {
         ("[256]x4 batch 64", 64, 4), ("[256]x2 batch 64", 64, 2)}
     assert cfg.workers == 1
+
+
+def test_calibration_long_preset_is_sharsa_first_on_1m_of_puzzle_4x4():
+    """Issue #32, step 3: the longer-horizon candidate, 1M transitions in shards of 10 episodes
+    (so that the study's sizes can be 3 .. 100 shards), SHARSA first, 200K steps evaluated so
+    that the last third holds three evaluations."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_long"))
+    runs = data_scaling.study_runs(cfg)
+    assert [r.agent for r in runs] == ["sharsa", "sacbc"]
+    assert {(r.task, r.num_shards, r.size, r.seed) for r in runs} == {("puzzle-4x4", 100, 1_001_000, 0)}
+    assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["batch_size"])
+            for r in runs} == {(200_000, 25_000, 25_000, 64)}
+    last_third = [s for s in range(25_000, 200_001, 25_000) if 3 * s >= 2 * 200_000]
+    assert last_third == [150_000, 175_000, 200_000]
+
+
+def test_calibration_alpha_preset_is_a_grid_of_nsacbc_alphas_on_the_calibration_shard():
+    """Issue #32, step 4: n-SAC+BC's alpha on puzzle-3x3 around the paper's 0.1, at the
+    budget and setting of step 1, on the 0.1M shard its SHARSA and SAC+BC runs used."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_alpha"))
+    step1 = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration"))
+    runs = data_scaling.study_runs(cfg)
+    assert {r.agent for r in runs} == {"nsacbc"}
+    assert sorted(r.agent_config["alpha"] for r in runs) == [0.1, 0.3, 1.0, 3.0]
+    kept = [r for r in data_scaling.study_runs(step1) if r.variant == "[256]x4 batch 64" and r.num_shards == 1]
+    assert {r.data for r in runs} == {r.data for r in kept}
+    assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["batch_size"])
+            for r in runs} == {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"],
+                                r.train["batch_size"]) for r in kept}
 
 
 def test_paper_preset_is_the_papers_grid():
