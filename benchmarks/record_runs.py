@@ -1,7 +1,7 @@
 """Summarise training runs (``hr.train`` output folders, finished or still going) into
 ``results/benchmarks/<name>.{json,md}``: the command's settings, the evaluation curve, whether
-the curve has levelled off (:func:`levelling`, the criterion in :data:`LEVELLING`), the
-training rate, the final losses and the wall time.
+the curve has levelled off (:func:`hr.stats.levelling`, the criterion in
+:data:`hr.stats.LEVELLING`), the training rate, the final losses and the wall time.
 
     python benchmarks/record_runs.py cpu_runs cache/runs/cube-single-sharsa cache/runs/cube-single-sacbc
     python benchmarks/record_runs.py data_scaling_budget results/runs/<id> \\
@@ -25,7 +25,6 @@ import argparse
 import csv
 import datetime as _dt
 import json
-import math
 import statistics
 import sys
 from pathlib import Path
@@ -33,61 +32,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
-# 95% two-sided normal quantile.
-Z95 = 1.96
-
-LEVELLING = (
-    "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
-    "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
-    "three evaluations) agree within their binomial 95% error, every pair differing by at most "
-    "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
-    "evaluation. 'levelled' also says whether the plateau reaches back into the middle third "
-    "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
-    "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
-    "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
-    "third' when it is significantly above (the curve rose into its last third, and a climb "
-    "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
-    "(the last third rises beyond that error from its first to its last evaluation) or 'spread "
-    "beyond binomial error'. A curve at 0 throughout its last third is 'flat at 0' (it never "
-    "started), not levelled; one with none in its middle third, or fewer than three evaluations "
-    "in its last third that do not show a climb, is 'too short'.")
-
-
-def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
-    """Whether a learning curve has levelled off, by :data:`LEVELLING`. ``curve``: (step,
-    success in [0, 1]) per evaluation; ``episodes``: the episodes of one evaluation. Returns the
-    verdict (``levelled since the middle third``, ``levelled in the last third``, ``still
-    climbing``, ``spread beyond binomial error``, ``flat at 0``, ``too short``) and the numbers
-    it was judged from."""
-    curve = sorted((int(s), float(v)) for s, v in curve)
-    if not curve:
-        return {"verdict": "too short"}
-    end = curve[-1][0]
-    last = [v for s, v in curve if 3 * s >= 2 * end]
-    mid = [v for s, v in curve if end <= 3 * s < 2 * end]
-    out = {"last_third_steps": [s for s, _ in curve if 3 * s >= 2 * end],
-           "middle_third_steps": [s for s, _ in curve if end <= 3 * s < 2 * end]}
-    if len(last) < 2 or not mid:
-        return {**out, "verdict": "too short"}
-    p = sum(last) / len(last)
-    spread = max(last) - min(last)
-    allowed_spread = Z95 * math.sqrt(2 * p * (1 - p) / episodes)
-    p_mid = sum(mid) / len(mid)
-    n_last, n_mid = episodes * len(last), episodes * len(mid)
-    pooled = (p * n_last + p_mid * n_mid) / (n_last + n_mid)
-    allowed_climb = Z95 * math.sqrt(pooled * (1 - pooled) * (1 / n_last + 1 / n_mid))
-    out.update(last_third_mean=p, spread=spread, allowed_spread=allowed_spread,
-               middle_third_mean=p_mid, climb=p - p_mid, allowed_climb=allowed_climb)
-    if max(last) == 0:
-        verdict = "flat at 0"
-    elif spread > allowed_spread:
-        verdict = "still climbing" if last[-1] - last[0] > allowed_spread else "spread beyond binomial error"
-    elif len(last) < 3:
-        verdict = "too short"
-    else:
-        verdict = ("levelled since the middle third" if p - p_mid <= allowed_climb
-                   else "levelled in the last third")
-    return {**out, "verdict": verdict}
+from hr.stats import LEVELLING, levelling  # noqa: E402
 
 
 def training_rate(train: list[dict], eval_steps: list[int]) -> float | None:

@@ -12,6 +12,9 @@ tables (:mod:`hr.tables`), the figures' bands and whiskers (:mod:`hr.plotting`) 
   *reversed* the same way round; a *tie* when, with as many seeds, the 95% Welch interval of
   the difference lies within ``± tie_margin``; otherwise *cannot tell*, and with fewer seeds
   always "cannot tell at N vs M seeds".
+- **Levelling** (:func:`levelling`, the criterion in :data:`LEVELLING`): whether one run's
+  learning curve has levelled off, its last third's evaluations agreeing within their binomial
+  95% error (:data:`Z95`); a rule on one curve, not on seeds.
 
 Nothing here knows a study, a table or a figure.
 """
@@ -28,7 +31,7 @@ import scipy.stats
 
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
-           "CLAIM_RULE"]
+           "CLAIM_RULE", "Z95", "LEVELLING", "levelling"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -190,3 +193,65 @@ def compare(a, b, tie_margin: float = TIE_MARGIN) -> Comparison:
         raise ValueError(f"compare: a side has no values (a: {len(a)}, b: {len(b)})")
     sd = lambda v: float(v.std(ddof=1)) if len(v) > 1 and np.ptp(v) > 0 else 0.0  # noqa: E731
     return compare_stats(float(a.mean()), sd(a), len(a), float(b.mean()), sd(b), len(b), tie_margin)
+
+
+# --------------------------------------------------------------------------------------------
+# Levelling: whether one run's learning curve has stopped rising, judged against the binomial
+# error of its evaluations (a rule on one curve, not on seeds; benchmarks/record_runs.py and the
+# data-scaling study's levelling table use it).
+# --------------------------------------------------------------------------------------------
+
+Z95 = 1.96  # 95% two-sided normal quantile (the binomial error of one evaluation)
+
+LEVELLING = (
+    "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
+    "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
+    "three evaluations) agree within their binomial 95% error, every pair differing by at most "
+    "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
+    "evaluation. 'levelled' also says whether the plateau reaches back into the middle third "
+    "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
+    "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
+    "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
+    "third' when it is significantly above (the curve rose into its last third, and a climb "
+    "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
+    "(the last third rises beyond that error from its first to its last evaluation) or 'spread "
+    "beyond binomial error'. A curve at 0 throughout its last third is 'flat at 0' (it never "
+    "started), not levelled; one with none in its middle third, or fewer than three evaluations "
+    "in its last third that do not show a climb, is 'too short'.")
+
+
+def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
+    """Whether a learning curve has levelled off, by :data:`LEVELLING`. ``curve``: (step,
+    success in [0, 1]) per evaluation; ``episodes``: the episodes of one evaluation. Returns the
+    verdict (``levelled since the middle third``, ``levelled in the last third``, ``still
+    climbing``, ``spread beyond binomial error``, ``flat at 0``, ``too short``) and the numbers
+    it was judged from."""
+    curve = sorted((int(s), float(v)) for s, v in curve)
+    if not curve:
+        return {"verdict": "too short"}
+    end = curve[-1][0]
+    last = [v for s, v in curve if 3 * s >= 2 * end]
+    mid = [v for s, v in curve if end <= 3 * s < 2 * end]
+    out = {"last_third_steps": [s for s, _ in curve if 3 * s >= 2 * end],
+           "middle_third_steps": [s for s, _ in curve if end <= 3 * s < 2 * end]}
+    if len(last) < 2 or not mid:
+        return {**out, "verdict": "too short"}
+    p = sum(last) / len(last)
+    spread = max(last) - min(last)
+    allowed_spread = Z95 * math.sqrt(2 * p * (1 - p) / episodes)
+    p_mid = sum(mid) / len(mid)
+    n_last, n_mid = episodes * len(last), episodes * len(mid)
+    pooled = (p * n_last + p_mid * n_mid) / (n_last + n_mid)
+    allowed_climb = Z95 * math.sqrt(pooled * (1 - pooled) * (1 / n_last + 1 / n_mid))
+    out.update(last_third_mean=p, spread=spread, allowed_spread=allowed_spread,
+               middle_third_mean=p_mid, climb=p - p_mid, allowed_climb=allowed_climb)
+    if max(last) == 0:
+        verdict = "flat at 0"
+    elif spread > allowed_spread:
+        verdict = "still climbing" if last[-1] - last[0] > allowed_spread else "spread beyond binomial error"
+    elif len(last) < 3:
+        verdict = "too short"
+    else:
+        verdict = ("levelled since the middle third" if p - p_mid <= allowed_climb
+                   else "levelled in the last third")
+    return {**out, "verdict": verdict}

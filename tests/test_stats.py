@@ -115,3 +115,62 @@ def test_no_band_leaves_the_success_range():
     ys = np.concatenate([p.vertices[:, 1] for c in ax.collections for p in c.get_paths()])
     assert ys.min() >= 0 and ys.max() <= 100
     plt.close(fig)
+
+
+# --------------------------------------------------------------------------------------------
+# Levelling (hr.stats.levelling), on hand-made curves
+# --------------------------------------------------------------------------------------------
+
+
+def curve(*successes, every=20_000):
+    return [(every * (i + 1), s) for i, s in enumerate(successes)]
+
+
+def test_a_climbing_curve_is_still_climbing():
+    # the committed cpu preset's SHARSA seed 0 at 10K, 20K, 30K
+    out = stats.levelling(curve(0.027, 0.16, 0.333, every=10_000), 75)
+    assert out["verdict"] == "still climbing"
+    assert out["last_third_steps"] == [20_000, 30_000] and out["middle_third_steps"] == [10_000]
+    # 0.173 apart, beyond 1.96 sqrt(2 p (1 - p) / 75) at p = (0.16 + 0.333) / 2
+    p = (0.16 + 0.333) / 2
+    assert out["allowed_spread"] == pytest.approx(1.96 * math.sqrt(2 * p * (1 - p) / 75))
+    assert out["spread"] == pytest.approx(0.173) and out["spread"] > out["allowed_spread"]
+
+
+def test_a_plateau_within_binomial_error_is_levelled_by_hand():
+    out = stats.levelling(curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49), 75)
+    assert out["last_third_steps"] == [80_000, 100_000, 120_000]
+    assert out["middle_third_steps"] == [40_000, 60_000]
+    assert out["verdict"] == "levelled since the middle third", out
+    # by hand: last third p = 1.43 / 3, spread 0.06 within 1.96 sqrt(2 p (1 - p) / 75) = 0.1599;
+    # middle third 0.425; pooled (225 and 150 episodes) 171 / 375 = 0.456, so the allowed climb is
+    # 1.96 sqrt(0.456 * 0.544 * (1/225 + 1/150)) = 0.1029 > 0.0517
+    assert out["last_third_mean"] == pytest.approx(1.43 / 3)
+    assert (out["spread"], out["allowed_spread"]) == pytest.approx((0.06, 0.15986), abs=1e-4)
+    assert (out["middle_third_mean"], out["climb"]) == pytest.approx((0.425, 0.05167), abs=1e-4)
+    assert out["allowed_climb"] == pytest.approx(0.10290, abs=1e-4)
+    # a curve that rose into its last third (0.14 -> 0.423, beyond 0.09) and agrees within it
+    rose = stats.levelling(curve(0.05, 0.08, 0.2, 0.36, 0.44, 0.47), 75)
+    assert rose["verdict"] == "levelled in the last third" and rose["climb"] > rose["allowed_climb"]
+
+
+def test_spread_and_flat_and_short_curves():
+    # 0.3 vs 0.6 at 75 episodes is beyond 1.96 sqrt(2 p (1 - p) / 75) ~ 0.16
+    assert stats.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)["verdict"] == "spread beyond binomial error"
+    assert stats.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
+    assert stats.levelling(curve(0, 0, 0, 0, 0, 0), 75)["verdict"] == "flat at 0"
+    assert stats.levelling(curve(0.1, 0.2), 75)["verdict"] == "too short"
+    # two evaluations in the last third that agree cannot tell (the cpu preset's SAC+BC seed 0)
+    assert stats.levelling(curve(0.0, 0.053, 0.12, every=10_000), 75)["verdict"] == "too short"
+    assert stats.levelling([], 75) == {"verdict": "too short"}
+
+
+def test_levelling_reads_the_episodes_and_sorts_the_curve():
+    c = curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49)
+    # the same curve from 100x the episodes: 0.06 apart is beyond 1.96 sqrt(2 p (1 - p) / 7500) = 0.016,
+    # and its last third does not rise from first to last (0.49 < 0.5): spread, not a climb
+    many = stats.levelling(c, 7500)
+    assert many["verdict"] == "spread beyond binomial error"
+    assert many["allowed_spread"] == pytest.approx(0.15986 / 10, abs=1e-4)
+    assert stats.levelling(list(reversed(c)), 75) == stats.levelling(c, 75)
+    assert "last third" in stats.LEVELLING and stats.Z95 == 1.96
