@@ -12,6 +12,11 @@ tables (:mod:`hr.tables`), the figures' bands and whiskers (:mod:`hr.plotting`) 
   *reversed* the same way round; a *tie* when, with as many seeds, the 95% Welch interval of
   the difference lies within ``± tie_margin``; otherwise *cannot tell*, and with fewer seeds
   always "cannot tell at N vs M seeds".
+- **Scaling with data** (:func:`scaling`): each seed's least-squares slope of success on
+  log10(dataset size), their mean's interval (the one interval, unbounded) and a verdict by the
+  claim rule's standard: *rises* / *falls* only with :data:`MIN_SEEDS` seeds, :data:`MIN_SIZES`
+  sizes and a one-sample t test at :data:`ALPHA`; *flat* within ``± SLOPE_MARGIN`` per decade;
+  and where it plateaus (the smallest size no larger size is shown above).
 - **Levelling** (:func:`levelling`, the criterion in :data:`LEVELLING`): whether one run's
   learning curve has levelled off, its last third's evaluations agreeing within their binomial
   95% error (:data:`Z95`); a rule on one curve, not on seeds.
@@ -31,7 +36,8 @@ import scipy.stats
 
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
-           "CLAIM_RULE", "Z95", "LEVELLING", "levelling"]
+           "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
+           "Scaling", "scaling", "Z95", "LEVELLING", "levelling"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -193,6 +199,183 @@ def compare(a, b, tie_margin: float = TIE_MARGIN) -> Comparison:
         raise ValueError(f"compare: a side has no values (a: {len(a)}, b: {len(b)})")
     sd = lambda v: float(v.std(ddof=1)) if len(v) > 1 and np.ptp(v) > 0 else 0.0  # noqa: E731
     return compare_stats(float(a.mean()), sd(a), len(a), float(b.mean()), sd(b), len(b), tie_margin)
+
+
+# --------------------------------------------------------------------------------------------
+# Scaling with data: the slope of success over log10 dataset size, judged by the claim rule.
+# --------------------------------------------------------------------------------------------
+
+SLOPE_MARGIN = 0.05  # success per decade of data: 5 points per decade is "flat"
+MIN_SIZES = 3  # dataset sizes for any verdict on a slope
+SLOPE_VERDICTS = ("rises", "falls", "flat", "cannot tell")
+SLOPE_RULE = (f"slope: each seed's least-squares slope of success on log10(dataset size), in points per "
+              f"decade; 'rises' / 'falls' only with at least {MIN_SEEDS} seeds and {MIN_SIZES} sizes and a "
+              f"one-sample t test of the seed slopes rejecting 0 at {ALPHA:.0%} (two-sided), 'flat' when "
+              f"the mean slope's 95% Student-t interval lies within ±{100 * SLOPE_MARGIN:.0f} points per "
+              f"decade; plateau: the smallest size that no larger size is shown to be above (Welch, as "
+              f"above)")
+
+
+def _size(s) -> str:
+    return f"{int(s):,}" if float(s).is_integer() else f"{s:g}"
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """How one method's success on one task moves with dataset size (:func:`scaling`).
+
+    ``verdict`` is one of :data:`SLOPE_VERDICTS`; ``slope`` the mean over seeds of each seed's
+    slope (success per decade of data, a success rate: 0.1 is 10 points per decade) with its
+    Student-t interval, unclipped; ``p`` the one-sample t test's two-sided p (NaN when there is
+    none); ``sizes`` the dataset sizes run; ``plateau`` the size it plateaus from (None when
+    unknown) and ``plateau_reason`` why it is unknown; ``reason`` why the verdict is what it is
+    when that is not the test itself."""
+
+    verdict: str
+    slope: Interval
+    p: float
+    sizes: tuple
+    reason: str
+    plateau: float | None
+    plateau_reason: str
+    margin: float = SLOPE_MARGIN
+
+    @property
+    def n(self) -> int:
+        return self.slope.n
+
+    @property
+    def few(self) -> bool:
+        return self.n < MIN_SEEDS
+
+    def detail(self) -> str:
+        iv = self.slope
+        pts = lambda x: f"{round(100 * x, 1) + 0.0:+.1f}"  # noqa: E731 (no '-0.0')
+        text = f"{pts(iv.mean)} points per decade"
+        if iv.known:
+            text += f" [{pts(iv.low)}, {pts(iv.high)}]"
+        counts = f"{iv.n} seed{'s' * (iv.n != 1)} at {len(self.sizes)} size{'s' * (len(self.sizes) != 1)}"
+        p = "" if math.isnan(self.p) else f", t test p {self.p:.3f}"
+        if self.reason:
+            return f"{text}{p}; {self.reason}"
+        return f"{text}{p}, {counts}"
+
+    def plateau_text(self, size_text=_size) -> str:
+        """Where it plateaus, as a clause: ``'plateaus from 1M (no larger size is shown above
+        it)'``, ``'shown to improve up to the largest size, 1B: no plateau within the sizes'``,
+        ``'plateau: cannot tell at 3 seeds'``."""
+        if self.plateau is None:
+            return f"plateau: {self.plateau_reason}"
+        if len(self.sizes) > 1 and self.plateau == self.sizes[-1]:
+            return (f"shown to improve up to the largest size, {size_text(self.plateau)}: no plateau "
+                    f"within the sizes run")
+        if self.plateau == self.sizes[0]:
+            return f"no larger size is shown above the smallest, {size_text(self.plateau)}"
+        return f"plateaus from {size_text(self.plateau)} (no larger size is shown above it)"
+
+    def says(self, label: str, size_text=_size) -> str:
+        """The verdict and the plateau as a sentence about ``label``: ``'SHARSA rises with data
+        (+10.0 points per decade [+6.1, +13.9], t test p 0.004, 4 seeds at 4 sizes); plateaus
+        from 1M (no larger size is shown above it)'``; ``size_text`` writes a size (default
+        ``'1,000,000'``)."""
+        what = {"rises": f"{label} rises with data", "falls": f"{label} falls with data",
+                "flat": f"{label} is flat in data to within {100 * self.margin:.0f} points per decade",
+                "cannot tell": f"cannot tell whether {label} rises or falls with data"}[self.verdict]
+        if self.verdict == "cannot tell" and self.few:
+            what += f" at {self.n} seed{'s' * (self.n != 1)}"
+        return f"{what} ({self.detail()}); {self.plateau_text(size_text)}"
+
+    def __str__(self) -> str:
+        return f"{self.verdict} ({self.detail()})"
+
+
+def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple]:
+    """Each seed's least-squares slope of ``value`` on log10(size), rounded to 1e-12 (seeds with
+    fewer than two sizes have none), and the sizes of the points."""
+    if points.duplicated(["size", "seed"]).any():
+        row = points[points.duplicated(["size", "seed"])].iloc[0]
+        raise ValueError(f"scaling: two points at size {row['size']}, seed {row['seed']} (one method and task only)")
+    slopes = []
+    for _, g in points.groupby("seed", sort=True):
+        x, y = np.log10(g["size"].to_numpy(float)), g[value].to_numpy(float)
+        keep = ~np.isnan(y)
+        x, y = x[keep], y[keep]
+        if len(np.unique(x)) < 2:
+            continue
+        dx = x - x.mean()
+        # rounded to 1e-12: what floating point leaves below that is noise, not a slope
+        slopes.append(round(float(np.sum(dx * (y - y.mean())) / np.sum(dx * dx)), 12) + 0.0)
+    return np.asarray(slopes, float), tuple(sorted(set(points["size"].tolist())))
+
+
+def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Scaling:
+    """Whether success rises with dataset size, for one method on one task (:data:`SLOPE_RULE`).
+
+    ``points``: one row per run, a frame with columns ``size``, ``seed`` and ``value`` (or
+    ``(size, seed, value)`` triples). Each seed's slope is the least-squares slope of its
+    values on log10(size) (a seed run at fewer than two sizes has none); the mean slope's
+    interval is :func:`interval`'s, unbounded. The verdict: with fewer than :data:`MIN_SEEDS`
+    seed slopes always "cannot tell at N seeds" (the test is reported, never claimed); with
+    fewer than :data:`MIN_SIZES` sizes "cannot tell" (a two-point slope cannot show a trend);
+    every value 0, "cannot tell" (it never started); else *rises* / *falls* when the one-sample
+    t test (scipy.stats) of the seed slopes rejects a zero mean at :data:`ALPHA` (two-sided),
+    the sign of the mean deciding (equal slopes with no spread: their sign, exactly); *flat*
+    when the interval lies within ``± margin`` per decade; otherwise *cannot tell*.
+
+    **Where it plateaus** (``plateau``): with sizes ``s_1 < ... < s_k``, the smallest ``s_i``
+    such that no larger size is above it by the claim rule (:func:`compare` of the values at
+    each ``s_j``, ``j > i``, against those at ``s_i`` is not "holds"). So the plateau is where
+    improvement stops being *shown*, not where it is shown to stop: ``s_1`` when no size is
+    shown above the smallest, ``s_k`` when the largest is above the one before it (no plateau
+    within the sizes run). None, with the reason, when some size has fewer than
+    :data:`MIN_SEEDS` seeds ("cannot tell at N seeds"), only one size was run, or every value
+    is 0."""
+    if margin < 0:
+        raise ValueError(f"margin must be >= 0, got {margin}")
+    if not isinstance(points, pd.DataFrame):
+        points = pd.DataFrame(list(points), columns=["size", "seed", value])
+    points = points[points[value].notna()]
+    if points.empty:
+        raise ValueError("scaling: no points")
+    slopes, sizes = _seed_slopes(points, value)
+    nan = float("nan")
+    iv = interval(slopes, bounds=(-math.inf, math.inf)) if len(slopes) else Interval(nan, nan, 0, nan, nan)
+    at = {s: values(points.loc[points["size"] == s, value]) for s in sizes}
+    fewest = min(len(v) for v in at.values())
+    zero = not points[value].any()
+
+    if zero:
+        plateau, plateau_reason = None, "none (every value is 0)"
+    elif len(sizes) < 2:
+        plateau, plateau_reason = None, "one size only"
+    elif fewest < MIN_SEEDS:
+        plateau, plateau_reason = None, f"cannot tell at {fewest} seed{'s' * (fewest != 1)}"
+    else:
+        plateau = next(s for i, s in enumerate(sizes)
+                       if all(compare(at[t], at[s]).verdict != "holds" for t in sizes[i + 1:]))
+        plateau_reason = ""
+
+    p = nan
+    if iv.n >= 2 and iv.std > 0:
+        p = float(scipy.stats.ttest_1samp(slopes, 0.0).pvalue)
+
+    def out(verdict, reason=""):
+        return Scaling(verdict, iv, p, sizes, reason, plateau, plateau_reason, margin)
+
+    if iv.n < MIN_SEEDS:  # the test is reported, never claimed
+        return out("cannot tell", f"{len(sizes)} size{'s' * (len(sizes) != 1)}; a claim needs {MIN_SEEDS} seeds")
+    if len(sizes) < MIN_SIZES:
+        return out("cannot tell", f"{iv.n} seeds at {len(sizes)} size{'s' * (len(sizes) != 1)}; "
+                   f"a slope needs {MIN_SIZES} sizes")
+    if zero:
+        return out("cannot tell", "every value is 0")
+    if iv.std == 0:  # equal slopes: the mean is exact
+        return out("rises" if iv.mean > 0 else "falls" if iv.mean < 0 else "flat")
+    if p < ALPHA:
+        return out("rises" if iv.mean > 0 else "falls")
+    if -margin <= iv.low and iv.high <= margin:
+        return out("flat")
+    return out("cannot tell")
 
 
 # --------------------------------------------------------------------------------------------

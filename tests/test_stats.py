@@ -174,3 +174,86 @@ def test_levelling_reads_the_episodes_and_sorts_the_curve():
     assert many["allowed_spread"] == pytest.approx(0.15986 / 10, abs=1e-4)
     assert stats.levelling(list(reversed(c)), 75) == stats.levelling(c, 75)
     assert "last third" in stats.LEVELLING and stats.Z95 == 1.96
+
+
+# --------------------------------------------------------------------------------------------
+# Scaling with data (hr.stats.scaling): slopes over log10 dataset size, on hand-made points
+# --------------------------------------------------------------------------------------------
+
+SIZES = (100_000, 1_000_000, 10_000_000, 100_000_000)  # one decade apart
+
+
+def lines(slopes, base=0.1, sizes=SIZES):
+    """Points of seeds whose success is exactly ``base + slope * decades above the smallest``."""
+    return pd.DataFrame([{"size": s, "seed": k, "success": base + b * i} for k, b in enumerate(slopes)
+                         for i, s in enumerate(sizes)])
+
+
+def test_a_rising_method_rises_by_hand():
+    sc = stats.scaling(lines([0.08, 0.10, 0.12, 0.10]))
+    # slopes exactly 0.08, 0.10, 0.12, 0.10 per decade: mean 0.1, sd sqrt(0.0008 / 3) = 0.016330,
+    # t = 0.1 / (0.016330 / 2) = 12.25 on 3 degrees of freedom (p 0.0012), half-width
+    # t(0.975, 3) = 3.1824 times 0.0081650 = 0.025984
+    assert sc.verdict == "rises" and sc.n == 4 and sc.sizes == SIZES
+    assert (sc.slope.mean, sc.slope.std) == pytest.approx((0.1, 0.016330), abs=1e-6)
+    assert (sc.slope.low, sc.slope.high) == pytest.approx((0.1 - 0.025984, 0.1 + 0.025984), abs=1e-5)
+    assert sc.p == pytest.approx(0.00117, abs=5e-5)
+    text = sc.says("SHARSA")
+    assert text.startswith("SHARSA rises with data (+10.0 points per decade [+7.4, +12.6], t test p 0.001, "
+                           "4 seeds at 4 sizes); ")
+    # every size is above the one before it: no plateau within the sizes
+    assert sc.plateau == 100_000_000
+    assert text.endswith("shown to improve up to the largest size, 100,000,000: no plateau within the sizes run")
+    falls = stats.scaling(lines([-0.08, -0.10, -0.12, -0.10], base=0.5))
+    assert falls.verdict == "falls" and falls.says("a").startswith("a falls with data (-10.0 points per decade")
+    assert falls.plateau == SIZES[0]
+
+
+def test_flat_and_wide_slopes():
+    flat = stats.scaling(lines([0.01, -0.01, 0.0, 0.0], base=0.3))
+    # mean 0, sd sqrt(0.0002 / 3) = 0.0081650: half-width 3.1824 * 0.0040825 = 0.0130, within 5 points
+    assert flat.verdict == "flat" and flat.p == pytest.approx(1.0)
+    assert (flat.slope.low, flat.slope.high) == pytest.approx((-0.012992, 0.012992), abs=1e-5)
+    assert flat.says("SAC+BC").startswith("SAC+BC is flat in data to within 5 points per decade (+0.0 points "
+                                          "per decade [-1.3, +1.3], t test p 1.000, 4 seeds at 4 sizes); ")
+    assert flat.plateau == SIZES[0] and "no larger size is shown above the smallest, 100,000" in flat.says("x")
+    # the same slopes judged against a 1-point margin: the interval (+-1.3) is not within it
+    assert stats.scaling(lines([0.01, -0.01, 0.0, 0.0], base=0.3), margin=0.01).verdict == "cannot tell"
+    # spread slopes: sd 0.18257, half-width 0.2905 per decade
+    wide = stats.scaling(lines([0.2, -0.2, 0.1, -0.1], base=0.5))
+    assert wide.verdict == "cannot tell" and wide.slope.high == pytest.approx(0.2905, abs=1e-4)
+    assert wide.says("x").startswith("cannot tell whether x rises or falls with data (+0.0 points per decade")
+    # no spread: the slopes are exact
+    assert stats.scaling(lines([0.05] * 4)).verdict == "rises"
+    assert stats.scaling(lines([0.0] * 4, base=0.2)).verdict == "flat"
+
+
+def test_three_seeds_or_two_sizes_cannot_tell():
+    three = stats.scaling(lines([0.08, 0.10, 0.12]))
+    assert three.verdict == "cannot tell" and three.few and three.p < 0.05  # reported, not claimed
+    assert three.says("SHARSA").startswith("cannot tell whether SHARSA rises or falls with data at 3 seeds "
+                                           "(+10.0 points per decade [")
+    assert "; 4 sizes; a claim needs 4 seeds)" in three.says("SHARSA")
+    assert three.plateau is None and three.says("SHARSA").endswith("plateau: cannot tell at 3 seeds")
+    two = stats.scaling(lines([0.08, 0.10, 0.12, 0.10], sizes=SIZES[:2]))
+    assert two.verdict == "cannot tell" and "4 seeds at 2 sizes; a slope needs 3 sizes" in str(two)
+    one = stats.scaling(pd.DataFrame({"size": 1, "seed": [0], "success": [0.2]}))
+    assert one.n == 0 and not one.slope.known and one.says("a").endswith("plateau: one size only")
+    zero = stats.scaling(lines([0.0] * 4, base=0.0))
+    assert zero.verdict == "cannot tell" and "every value is 0" in str(zero) and zero.plateau is None
+
+
+def test_plateau_is_the_smallest_size_no_larger_one_is_shown_above():
+    # 10% at 0.1M, then 30% from 1M on (seed offsets 0, +1, -1, 0 points)
+    offsets = [0.0, 0.01, -0.01, 0.0]
+    pts = pd.DataFrame([{"size": s, "seed": k, "success": (0.1 if s == SIZES[0] else 0.3) + o}
+                        for k, o in enumerate(offsets) for s in SIZES])
+    sc = stats.scaling(pts)
+    assert stats.compare(pts[pts["size"] == SIZES[1]].success, pts[pts["size"] == SIZES[0]].success).verdict == "holds"
+    assert sc.plateau == SIZES[1]
+    assert sc.plateau_text(lambda s: f"{s / 1e6:g}M") == "plateaus from 1M (no larger size is shown above it)"
+    # triples work the same, and a second point at one size and seed is an error
+    triples = list(pts[["size", "seed", "success"]].itertuples(index=False, name=None))
+    assert stats.scaling(triples).says("a") == sc.says("a")
+    with pytest.raises(ValueError, match="two points at size"):
+        stats.scaling(pd.concat([pts, pts.iloc[:1]]))
