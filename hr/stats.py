@@ -279,7 +279,7 @@ class Scaling:
         from 1M (no larger size is shown above it)'``; ``size_text`` writes a size (default
         ``'1,000,000'``)."""
         what = {"rises": f"{label} rises with data", "falls": f"{label} falls with data",
-                "flat": f"{label} is flat in data to within {100 * self.margin:.0f} points per decade",
+                "flat": f"{label} is flat with data to within {100 * self.margin:.0f} points per decade",
                 "cannot tell": f"cannot tell whether {label} rises or falls with data"}[self.verdict]
         if self.verdict == "cannot tell" and self.few:
             what += f" at {self.n} seed{'s' * (self.n != 1)}"

@@ -227,3 +227,57 @@ def test_reading_with_one_seed_cannot_tell():
     assert "cannot tell SHARSA from SAC+BC at 1 vs 1 seeds (+30.0 points; a claim needs 4 seeds per side)" in text
     assert "SHARSA's mean success is 4.0x SAC+BC's (means only, not a claim)." in text
     assert "improve with more data" not in text  # one size: no scaling reading
+
+
+def _lines(method, slopes, base, shards=(1, 10, 100, 1000)):
+    """``{(method, shards): [success per seed]}`` whose seed k reads exactly ``base + slopes[k] * decades``."""
+    return {(method, k): [base + b * i for b in slopes] for i, k in enumerate(shards)}
+
+
+def test_reading_gives_each_methods_slope_and_sets_it_beside_the_paper():
+    # 4 seeds x 4 sizes a decade apart: SHARSA rises 10 points per decade (seed slopes 8, 10, 12, 10),
+    # SAC+BC is flat (seed slopes +1, -1, 0, 0 points per decade)
+    pts = _points({**_lines("sharsa", [0.08, 0.10, 0.12, 0.10], 0.1), **_lines("sacbc", [0.01, -0.01, 0.0, 0.0], 0.3)})
+    text = data_scaling.reading(DataScalingConfig(), pts)
+    slope = text.split("**slope over log10 dataset size** (4 sizes, 0.1M to 100M), and where it plateaus:")[1]
+    assert ("    - SAC+BC is flat with data to within 5 points per decade (+0.0 points per decade [-1.3, +1.3], "
+            "t test p 1.000, 4 seeds at 4 sizes); no larger size is shown above the smallest, 0.1M.") in slope
+    assert ("    - SHARSA rises with data (+10.0 points per decade [+7.4, +12.6], t test p 0.001, 4 seeds at 4 "
+            "sizes); shown to improve up to the largest size, 100M: no plateau within the sizes run.") in slope
+    # puzzle-3x3 is a main-grid task: flat SAC+BC is predicted to stop improving, SHARSA to keep improving
+    assert "puzzle-3x3 is a main-grid task here (the paper's long-horizon role)" in slope
+    assert ("This run: SAC+BC (predicted to stop improving) agrees (it is flat); SHARSA (predicted to improve) "
+            "agrees (it rises) (2 agree, 0 contradict, 0 cannot tell, of 2 methods).") in slope
+    # the same runs read as the easy task of figure flat_easy: a flat SAC+BC contradicts the paper
+    easy = data_scaling.reading(DataScalingConfig(easy_tasks=("puzzle-3x3",)), pts)
+    assert "an easy task here (figure flat_easy)" in easy
+    assert "SAC+BC (predicted to improve) contradicts (it is flat)" in easy
+    # 3 seeds: no slope is claimed and no plateau found
+    three = data_scaling.reading(DataScalingConfig(), _points({k: v[:3] for k, v in _lines(
+        "sharsa", [0.08, 0.10, 0.12, 0.10], 0.1).items()}))
+    assert "cannot tell whether SHARSA rises or falls with data at 3 seeds" in three
+    assert "plateau: cannot tell at 3 seeds" in three and "SHARSA (predicted to improve) cannot tell (" in three
+
+
+def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
+    # two runs of 5 goals at 15 episodes each (75 episodes an evaluation), evaluated at 10K, 20K, 30K
+    goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}
+    rows = [{"run": run, "method": m, "variant": None, "task": "puzzle-3x3", "size": 100_100, "seed": 0, "step": st,
+             "success": v, **goals}
+            for run, m, curve in (("a", "sharsa", (0.027, 0.16, 0.333)),
+                                  ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)))
+            for st, v in zip(range(10_000, 70_000, 10_000), curve)]
+    table = data_scaling.levelling_table(pd.DataFrame(rows), eval_episodes=15)
+    assert list(table.run) == ["a", "b"] and "variant" not in table.columns
+    assert (table.episodes == 75).all()
+    assert list(table.verdict) == ["still climbing", "levelled since the middle third"]
+    assert table.loc[0, "last_third_steps"] == "20000 30000" and table.loc[0, "last_third_success"] == "0.1600 0.3330"
+    summary = data_scaling.levelling_summary(table)
+    assert summary.startswith("- **levelling** (hr.stats.levelling, table `levelling`): 1 of 2 runs meet the "
+                              "criterion (levelled 1 since the middle third); the others: 1 still climbing.")
+    assert "puzzle-3x3 SHARSA 0/1; puzzle-3x3 SAC+BC 1/1" in summary
+    md = data_scaling.levelling_markdown(table)
+    assert "1 of 2 runs meet the criterion" in md and "| 20,000: 16.0, 30,000: 33.3 | still climbing |" in md
+    assert md.count("\n| puzzle-3x3 |") == 2
+    text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.3]}), levelling=table)
+    assert "1 of 2 runs meet the criterion" in text

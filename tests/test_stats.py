@@ -214,7 +214,7 @@ def test_flat_and_wide_slopes():
     # mean 0, sd sqrt(0.0002 / 3) = 0.0081650: half-width 3.1824 * 0.0040825 = 0.0130, within 5 points
     assert flat.verdict == "flat" and flat.p == pytest.approx(1.0)
     assert (flat.slope.low, flat.slope.high) == pytest.approx((-0.012992, 0.012992), abs=1e-5)
-    assert flat.says("SAC+BC").startswith("SAC+BC is flat in data to within 5 points per decade (+0.0 points "
+    assert flat.says("SAC+BC").startswith("SAC+BC is flat with data to within 5 points per decade (+0.0 points "
                                           "per decade [-1.3, +1.3], t test p 1.000, 4 seeds at 4 sizes); ")
     assert flat.plateau == SIZES[0] and "no larger size is shown above the smallest, 100,000" in flat.says("x")
     # the same slopes judged against a 1-point margin: the interval (+-1.3) is not within it

@@ -11,12 +11,13 @@ the grid's runs for :mod:`hr.sweep`.
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections.abc import Mapping
 
 import pandas as pd
 
 from hr import methods as method_table
-from hr import plotting, readings, tables
+from hr import plotting, readings, stats, tables
 from hr.config import build, require
 from hr.methods import AGENTS
 from hr.presets import load_preset, notebook_defaults
@@ -27,7 +28,8 @@ from hr.train import TrainConfig
 __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "scaling", "training_curves",
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
            "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
-           "hyp_table"]
+           "hyp_table", "levelling_table", "levelling_markdown", "levelling_summary", "LEVELLED",
+           "paper_predicts", "against_paper", "PAPER_RULE"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -370,22 +372,64 @@ def variant_order(cfg: DataScalingConfig, runs) -> list[str]:
 PAPER_COMPARISONS = (("nsacbc", "sacbc"), ("sharsa", "sacbc"), ("sharsa", "fbc"), ("sharsa", "nsacbc"))
 
 
-def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
+# The paper's title claim, per method family and task kind: flat (standard) methods stop improving
+# with data on the long-horizon tasks (the main grid) but improve on the easy ones (figure
+# flat_easy); horizon reduction keeps improving.
+RISES, STOPS = "rises", "stops"
+PREDICTION = {RISES: "predicted to improve", STOPS: "predicted to stop improving"}
+PAPER_RULE = ("'predicted to improve' agrees when the slope rises and contradicts when it is flat or falls; "
+              "'predicted to stop improving' agrees when it is flat or falls and contradicts when it rises "
+              "with improvement shown up to the largest size (a rise that is not shown past a smaller size "
+              "cannot tell); otherwise cannot tell")
+
+
+def paper_predicts(method: str, easy: bool) -> str:
+    """What the paper's title claim predicts for ``method`` on a task: :data:`RISES` for a
+    horizon-reduction method anywhere and a flat one on an easy task (figure flat_easy),
+    :data:`STOPS` for a flat method on a main-grid (long-horizon) task."""
+    return RISES if easy or method_table.is_reduced(method) else STOPS
+
+
+def against_paper(method: str, sc: stats.Scaling, easy: bool) -> tuple[str, str]:
+    """``(prediction, 'agrees' | 'contradicts' | 'cannot tell')``: this run's slope verdict
+    (:func:`hr.stats.scaling`) beside :func:`paper_predicts`, by :data:`PAPER_RULE`."""
+    p = paper_predicts(method, easy)
+    if p == RISES:
+        v = {"rises": "agrees", "flat": "contradicts", "falls": "contradicts"}.get(sc.verdict, "cannot tell")
+    elif sc.verdict in ("flat", "falls"):
+        v = "agrees"
+    elif sc.verdict == "rises" and sc.plateau is not None and sc.plateau == sc.sizes[-1]:
+        v = "contradicts"
+    else:
+        v = "cannot tell"
+    return p, v
+
+
+def _why(verdict: str, sc: stats.Scaling) -> str:
+    if verdict == "cannot tell" and sc.verdict == "rises" and sc.plateau is not None:
+        return f"cannot tell (it rises, but is not shown to improve past {tables.size_label(sc.plateau)})"
+    return verdict if sc.verdict == "cannot tell" else f"{verdict} (it {'is ' * (sc.verdict == 'flat')}{sc.verdict})"
+
+
+def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFrame | None = None) -> str:
     """The notebook's reading (Markdown), computed from ``points`` (one row per run: task,
-    method, size, seed, success): per task and dataset size, the leader and each of
-    :data:`PAPER_COMPARISONS` whose two methods ran (holds / reversed / tie / cannot tell, by
-    the claim rule of :mod:`hr.stats`), SHARSA's mean as a multiple of SAC+BC's and in points
-    above flow BC's; then, per method, whether it is shown to improve from the smallest to the
-    largest dataset."""
+    method, size, seed, success): per task (the grid's, then the easy ones) and dataset size,
+    the leader and each of :data:`PAPER_COMPARISONS` whose two methods ran (holds / reversed /
+    tie / cannot tell, by the claim rule of :mod:`hr.stats`), SHARSA's mean as a multiple of
+    SAC+BC's and in points above flow BC's; then, per method, whether it is shown to improve
+    from the smallest to the largest dataset, its slope over log10 dataset size and where it
+    plateaus (:func:`hr.stats.scaling`), and that beside the paper's claim (:func:`against_paper`);
+    and, given the :func:`levelling_table` of the runs, how many of them levelled off."""
     label = method_table.label
+    order = list(dict.fromkeys([*cfg.methods, *cfg.easy_methods]))
     lines = []
-    for task in cfg.tasks:
+    for task in dict.fromkeys([*cfg.tasks, *cfg.easy_tasks]):
         sub = points[points.task == task]
         if sub.empty:
             lines.append(f"- **{task}**: no finished runs.")
             continue
         sizes = sorted(set(int(s) for s in sub["size"]))
-        at = {s: readings.by(sub[sub["size"] == s], "method", order=list(cfg.methods)) for s in sizes}
+        at = {s: readings.by(sub[sub["size"] == s], "method", order=order) for s in sizes}
         for size in sizes:
             g = at[size]
             lines.append(f"- **{task}, {tables.size_label(size)} transitions**: "
@@ -413,15 +457,112 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame) -> str:
                          + "; ".join(f"{label(m)} {c}" for m, c in more.items())
                          + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
                          f"(of {len(more)} methods).")
+            slopes = {m: stats.scaling(sub[sub.method == m]) for m in order if (sub.method == m).any()}
+            lines.append(f"  - **slope over log10 dataset size** ({len(sizes)} sizes, "
+                         f"{tables.size_label(small)} to {tables.size_label(big)}), and where it plateaus:")
+            lines += [f"    - {sc.says(label(m), tables.size_label)}." for m, sc in slopes.items()]
+            easy = task in cfg.easy_tasks
+            judged = {m: against_paper(m, sc, easy) for m, sc in slopes.items()}
+            tally = {v: sum(j[1] == v for j in judged.values()) for v in ("agrees", "contradicts", "cannot tell")}
+            lines.append(f"  - **beside the paper**: {task} is "
+                         + ("an easy task here (figure flat_easy), on which the paper predicts that flat methods "
+                            "improve with data" if easy else
+                            "a main-grid task here (the paper's long-horizon role), on which the paper predicts "
+                            "that flat methods stop improving with data")
+                         + " and horizon reduction keeps improving. This run: "
+                         + "; ".join(f"{label(m)} ({PREDICTION[p]}) {_why(v, slopes[m])}"
+                                     for m, (p, v) in judged.items())
+                         + f" ({tally['agrees']} agree, {tally['contradicts']} contradict, "
+                         f"{tally['cannot tell']} cannot tell, of {len(judged)} methods).")
             if cfg.steps is not None:
                 seen = cfg.steps * cfg.batch
                 lines.append(f"  - every size trains the same {cfg.steps:,} steps of batch {cfg.batch} "
                              f"({seen / 1e6:.1f}M sampled transitions): "
                              + ", ".join(f"{seen / s:.1f} passes over {tables.size_label(s)}" for s in sizes)
                              + "; a comparison across sizes is at this fixed update budget.")
+    if levelling is not None:
+        lines.append(levelling_summary(levelling))
     steps = sorted(set(int(s) for s in points["last_step"])) if "last_step" in points else []
     lines.append(footnote(cfg, f"last evaluation at step {', '.join(f'{s:,}' for s in steps)}" if steps else ""))
+    lines.append(f"({stats.SLOPE_RULE}; beside the paper: {PAPER_RULE}.)")
     return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------------------------
+# The levelling table: each run's learning curve judged by hr.stats.levelling.
+# --------------------------------------------------------------------------------------------
+
+LEVELLED = ("levelled since the middle third", "levelled in the last third")  # meet the criterion
+_GOAL = re.compile(r"^eval/task\d+_success$")
+
+
+def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
+    """One row per run of ``evals`` (:func:`hr.sweep.load_evals`), in its order: task, method,
+    variant (when any run has one), size, seed, run, the episodes of one evaluation
+    (``eval_episodes`` times the run's goals, its ``eval/taskN_success`` columns), the steps and
+    success of its last third's evaluations (space-separated), the verdict of
+    :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
+    it was judged from (NaN where the verdict needed none)."""
+    numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb"]
+    with_variant = "variant" in evals and evals["variant"].notna().any()
+    keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
+    rows = []
+    for _, g in evals.groupby("run", sort=False):
+        goals = sum(bool(_GOAL.match(c)) and g[c].notna().any() for c in g.columns)
+        episodes = int(eval_episodes) * max(goals, 1)
+        curve = list(zip(g["step"].astype(int), g["success"].astype(float)))
+        lv = stats.levelling(curve, episodes)
+        at = dict(curve)
+        last = lv.get("last_third_steps", [])
+        rows.append({**{k: g[k].iloc[0] for k in keys}, "episodes": episodes,
+                     "last_third_steps": " ".join(str(int(t)) for t in last),
+                     "last_third_success": " ".join(f"{at[t]:.4f}" for t in last),
+                     "verdict": lv["verdict"], "levelled": lv["verdict"] in LEVELLED,
+                     **{k: float(lv.get(k, float("nan"))) for k in numbers}})
+    return pd.DataFrame(rows, columns=[*keys, "episodes", "last_third_steps", "last_third_success", "verdict",
+                                       "levelled", *numbers])
+
+
+def levelling_markdown(table: pd.DataFrame) -> str:
+    """:func:`levelling_table` as Markdown (success and its errors in percent), with the
+    criterion (:data:`hr.stats.LEVELLING`) under it."""
+    label = method_table.label
+    variant = "variant" in table.columns
+
+    def pct(x):
+        return "" if pd.isna(x) else f"{100 * x:.1f}"
+
+    head = ["task", "method", *(["variant"] if variant else []), "size", "seed", "episodes",
+            "last third (step: success %)", "verdict", "last-third mean (%)", "spread / allowed (points)",
+            "climb over the middle third / allowed (points)"]
+    md = [f"*Table levelling: each run's learning curve judged by hr.stats.levelling; "
+          f"{int(table['levelled'].sum())} of {len(table)} runs meet the criterion.*", "",
+          "| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
+    for _, r in table.iterrows():
+        last = ", ".join(f"{int(t):,}: {100 * float(v):.1f}" for t, v in
+                         zip(str(r["last_third_steps"]).split(), str(r["last_third_success"]).split()))
+        cells = [r["task"], label(r["method"]), *([r["variant"] or ""] if variant else []),
+                 tables.size_label(r["size"]), str(int(r["seed"])), str(int(r["episodes"])), last, r["verdict"],
+                 pct(r["last_third_mean"]),
+                 "" if pd.isna(r["spread"]) else f"{pct(r['spread'])} / {pct(r['allowed_spread'])}",
+                 "" if pd.isna(r["climb"]) else f"{pct(r['climb'])} / {pct(r['allowed_climb'])}"]
+        md.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(md + ["", stats.LEVELLING, ""])
+
+
+def levelling_summary(table: pd.DataFrame) -> str:
+    """The reading's line on :func:`levelling_table`: how many runs meet the criterion, by
+    verdict and per task and method."""
+    if table.empty:
+        return "- **levelling** (hr.stats.levelling): no runs."
+    counts = table["verdict"].value_counts()
+    ok = [f"{counts[v]} {v.removeprefix('levelled ')}" for v in LEVELLED if v in counts]
+    rest = [f"{n} {v}" for v, n in counts.items() if v not in LEVELLED]
+    per = "; ".join(f"{task} {method_table.label(m)} {int(g['levelled'].sum())}/{len(g)}"
+                    for (task, m), g in table.groupby(["task", "method"], sort=False))
+    return (f"- **levelling** (hr.stats.levelling, table `levelling`): {int(table['levelled'].sum())} of "
+            f"{len(table)} runs meet the criterion" + (f" (levelled {', '.join(ok)})" if ok else "")
+            + (f"; the others: {', '.join(rest)}" if rest else "") + f". Per task and method: {per}.")
 
 
 # --------------------------------------------------------------------------------------------
