@@ -166,6 +166,17 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     assert sorted(set(evals.step)) == [1, 50, 100, 150, 200]
     points = pd.read_csv(out / "points.csv")
     assert len(points) == n_runs and (points.first_step == 100).all() and (points.last_step == 200).all()
+    # the levelling check: one row per run, each judged by hr.stats.levelling on the episodes of
+    # one evaluation (eval_episodes x the task's goals, its eval/taskN_success columns)
+    levelling = pd.read_csv(out / "levelling.csv")
+    assert len(levelling) == n_runs and sorted(levelling.run) == sorted(evals.run.unique())
+    verdicts = {*data_scaling.LEVELLED, "still climbing", "spread beyond binomial error", "flat at 0", "too short"}
+    assert set(levelling.verdict) <= verdicts
+    goals = sum(c.startswith("eval/task") and c.endswith("_success") for c in evals.columns)
+    assert goals > 1 and (levelling.episodes == cfg.eval_episodes * goals).all()
+    assert (levelling.last_third_steps == "150 200").all()  # steps >= 2/3 of 200
+    md = (out / "levelling.md").read_text()
+    assert md.count("\n| puzzle-3x3 |") == n_runs and f"of {n_runs} runs meet the criterion" in md
     hyp = pd.read_csv(out / "hyperparameters_per_method.csv", index_col=0)
     assert hyp.loc["agent.subgoal_steps", "puzzle-3x3 / sharsa"] == "25"
     status = pd.read_csv(out / "sweep_status.csv")

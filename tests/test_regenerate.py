@@ -24,6 +24,10 @@ def test_the_committed_cpu_results_are_redrawn_from_the_archive_unchanged(notebo
     assert res.returncode == 0, res.stderr[-2000:]
     out = tmp_path / notebook / "cpu"
     names = sorted(p.name for p in committed.iterdir() if p.suffix in COMPARED)
-    assert names and names == sorted(p.name for p in out.iterdir() if p.suffix in COMPARED)
+    made = sorted(p.name for p in out.iterdir() if p.suffix in COMPARED)
+    if notebook == "data_scaling" and "levelling.csv" not in names:
+        # issue 32: the committed cpu results predate table levelling; regenerating them brings it in
+        made = [n for n in made if not n.startswith("levelling.")]
+    assert names and names == made
     match, mismatch, errors = filecmp.cmpfiles(committed, out, names, shallow=False)
     assert (mismatch, errors) == ([], [])
