@@ -169,6 +169,7 @@ def test_ci_preset_runs_and_writes_every_figure_and_table(tmp_path):
     # the levelling check: one row per run, each judged by hr.stats.levelling on the episodes of
     # one evaluation (eval_episodes x the task's goals, its eval/taskN_success columns)
     levelling = pd.read_csv(out / "levelling.csv")
+    assert "variant" not in levelling.columns  # the plain grid has none
     assert len(levelling) == n_runs and sorted(levelling.run) == sorted(evals.run.unique())
     verdicts = {*data_scaling.LEVELLED, "still climbing", "spread beyond binomial error", "flat at 0", "too short"}
     assert set(levelling.verdict) <= verdicts
@@ -273,7 +274,7 @@ def test_reading_gives_each_methods_slope_and_sets_it_beside_the_paper():
 def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     # two runs of 5 goals at 15 episodes each (75 episodes an evaluation), evaluated at 10K, 20K, 30K
     goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}
-    rows = [{"run": run, "method": m, "variant": None, "task": "puzzle-3x3", "size": 100_100, "seed": 0, "step": st,
+    rows = [{"run": run, "method": m, "variant": "", "task": "puzzle-3x3", "size": 100_100, "seed": 0, "step": st,
              "success": v, **goals}
             for run, m, curve in (("a", "sharsa", (0.027, 0.16, 0.333)),
                                   ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)))
@@ -292,3 +293,7 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     assert md.count("\n| puzzle-3x3 |") == 2
     text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.3]}), levelling=table)
     assert "1 of 2 runs meet the criterion" in text
+    # a variant, when a run has one, is a column of its own
+    named = data_scaling.levelling_table(pd.DataFrame(rows).assign(variant="[256]x2"), eval_episodes=15)
+    assert list(named.columns[:3]) == ["task", "method", "variant"] and set(named.variant) == {"[256]x2"}
+    assert "| puzzle-3x3 | SHARSA | [256]x2 | 0.1M | 0 | 75 |" in data_scaling.levelling_markdown(named)

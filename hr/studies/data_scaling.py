@@ -498,13 +498,13 @@ _GOAL = re.compile(r"^eval/task\d+_success$")
 
 def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     """One row per run of ``evals`` (:func:`hr.sweep.load_evals`), in its order: task, method,
-    variant (when any run has one), size, seed, run, the episodes of one evaluation
+    variant (when any run has a non-empty one), size, seed, run, the episodes of one evaluation
     (``eval_episodes`` times the run's goals, its ``eval/taskN_success`` columns), the steps and
     success of its last third's evaluations (space-separated), the verdict of
     :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
     it was judged from (NaN where the verdict needed none)."""
     numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb"]
-    with_variant = "variant" in evals and evals["variant"].notna().any()
+    with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
     rows = []
     for _, g in evals.groupby("run", sort=False):
