@@ -387,7 +387,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
 Z95 = 1.96  # 95% two-sided normal quantile (the binomial error of one evaluation)
 
 LEVELLING = (
-    "Levelling criterion (benchmarks/record_runs.py, `levelling`): a run's curve has levelled off "
+    "Levelling criterion (hr.stats.levelling): a run's curve has levelled off "
     "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
     "three evaluations) agree within their binomial 95% error, every pair differing by at most "
     "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
