@@ -30,7 +30,8 @@ def test_cpu_preset_is_the_notebook_default():
     assert build(DataScalingConfig, {k: eval(v) for k, v in defaults.items()}) == DataScalingConfig()
 
 
-@pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_long", "calibration_alpha"])
+@pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_budget", "calibration_long",
+                                    "calibration_alpha"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -65,6 +66,21 @@ def test_calibration_preset_trains_long_on_the_cpu_presets_data():
     assert {(r.variant, r.train["batch_size"], len(r.agent_config["value_hidden"])) for r in runs} == {
         ("[256]x4 batch 64", 64, 4), ("[256]x2 batch 64", 64, 2)}
     assert cfg.workers == 1
+
+
+def test_calibration_budget_preset_is_step_1s_kept_runs_at_twice_the_steps():
+    """The budget doubled: the [256]x4 batch-64 runs of `calibration`, at 240K steps, same
+    settings otherwise (so each can extend its finished 120K run), SHARSA at 1M first."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_budget"))
+    step1 = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration"))
+    runs = data_scaling.study_runs(cfg)
+    kept = {(r.agent, r.num_shards): r for r in data_scaling.study_runs(step1) if r.variant == "[256]x4 batch 64"}
+    assert [(r.agent, r.num_shards) for r in runs] == [("sharsa", 10), ("sharsa", 1), ("sacbc", 10), ("sacbc", 1)]
+    for r in runs:
+        short = kept[r.agent, r.num_shards]
+        assert r.train["steps"] == 240_000 and short.train["steps"] == 120_000
+        assert {**r.train, "steps": 0} == {**short.train, "steps": 0}
+        assert r.agent_config == short.agent_config and r.data == short.data and r.seed == short.seed
 
 
 def test_calibration_long_preset_is_sharsa_first_on_1m_of_puzzle_4x4():

@@ -1,7 +1,7 @@
 # Calibration of data_scaling's cpu study (issue #32, step 1): seed-0 learning curves of SHARSA
 # and SAC+BC long enough to see where success levels off, for cheaper settings against the
 # committed [256]x4 / batch 256. Not a notebook preset for drawing: its runs are read by
-# benchmarks/record_runs.py into results/benchmarks/data_scaling_calibration_curves.{md,json},
+# benchmarks/record_runs.py into results/benchmarks/data_scaling_budget.{md,json},
 # which states the levelling criterion and says, per run, whether it levelled off.
 #
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset calibration [--max-runs N]
