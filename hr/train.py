@@ -7,11 +7,12 @@
 - shard rotation from the data layer (:class:`hr.data.ShardRotator`), each shard paired with
   its ``-val`` twin, on which the validation losses are computed at every logging step;
 - metrics to ``train.csv`` (one row per logging step) and ``eval.csv`` (step 1 and every
-  ``eval_interval``), checkpoints with orbax (:mod:`hr.checkpoints`), and resume: started again
-  with the same command, a run continues from its newest checkpoint, the CSV rows written
-  after that checkpoint are dropped and rewritten, so the files have neither gaps nor
-  duplicates, and the numbers equal an uninterrupted run's (the batch of step ``i`` is drawn
-  with ``fold_in(key, i)``, every other random number lives in the checkpointed agent);
+  ``eval_interval``, from ``eval_from`` on, and the steps of ``eval_at``), checkpoints with
+  orbax (:mod:`hr.checkpoints`), and resume: started again with the same command, a run
+  continues from its newest checkpoint, the CSV rows written after that checkpoint are dropped
+  and rewritten, so the files have neither gaps nor duplicates, and the numbers equal an
+  uninterrupted run's (the batch of step ``i`` is drawn with ``fold_in(key, i)``, every other
+  random number lives in the checkpointed agent);
 - a non-finite loss stops the run with :class:`NonFiniteLossError` naming the loss and step;
 - a progress bar with steps per second.
 """
@@ -85,6 +86,7 @@ class TrainConfig:
     log_interval: int = 10_000
     eval_interval: int = 250_000  # 0: no evaluation
     eval_from: int = 1  # evaluate at step 1 (if eval_from <= 1) and every eval_interval from this step on
+    eval_at: tuple[int, ...] = ()  # extra evaluation steps, besides the eval_interval schedule
     save_interval: int = 250_000
     replace_interval: int | None = None  # None: the task's (1000, 4000 for humanoidmaze)
     steps_per_call: int = 1000  # K: gradient steps fused in one jitted call (at most)
@@ -112,6 +114,10 @@ class TrainConfig:
             require(getattr(self, name) >= 1, name, f"must be >= 1, got {getattr(self, name)}")
         require(self.eval_interval >= 0, "eval_interval", "must be >= 0")
         require(self.eval_from >= 1, "eval_from", f"must be >= 1, got {self.eval_from}")
+        at = list(self.eval_at)
+        require(all(isinstance(s, int) and not isinstance(s, bool) and 1 <= s <= self.steps for s in at),
+                "eval_at", f"must be steps from 1 to steps ({self.steps}), got {at}")
+        require(at == sorted(set(at)), "eval_at", f"must be in increasing order without repeats, got {at}")
         require_seed(self.seed)
         require(self.eval_temperature >= 0, "eval_temperature",
                 f"must be >= 0 (0: the mean action), got {self.eval_temperature}")
@@ -368,7 +374,11 @@ class RunResult:
 
 def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     """Evaluations: step 1 (unless ``eval_from`` is later) and every ``eval_interval`` steps from
-    ``eval_from`` on (figures that read only late evaluations need not pay for early ones)."""
+    ``eval_from`` on (figures that read only late evaluations need not pay for early ones), and
+    the steps of ``eval_at`` (an early step a table reads, say, with the interval schedule kept
+    for the late ones)."""
+    if step in cfg.eval_at:
+        return True
     if cfg.eval_interval <= 0:
         return False
     if step == 1:
@@ -376,28 +386,30 @@ def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     return step >= cfg.eval_from and step % cfg.eval_interval == 0
 
 
-def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1
-                 ) -> tuple[list[int], list[int]]:
+def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1,
+                 eval_at: Sequence[int] = ()) -> tuple[list[int], list[int]]:
     """The steps of the rows a finished run's ``train.csv`` and ``eval.csv`` hold, from its
     settings (what :func:`train` writes: every ``log_interval`` and the last step; the
     evaluations of :func:`_is_eval_step`), so a finished run's logs can be checked."""
     train_steps = list(range(log_interval, steps + 1, log_interval))
     if not train_steps or train_steps[-1] != steps:
         train_steps.append(steps)
-    if eval_interval <= 0:
-        return train_steps, []
-    first = max(eval_from, 2)
-    start = -(-first // eval_interval) * eval_interval
-    evals = ([1] if eval_from <= 1 else []) + list(range(start, steps + 1, eval_interval))
-    return train_steps, evals
+    evals = [int(s) for s in eval_at if 1 <= int(s) <= steps]
+    if eval_interval > 0:
+        first = max(eval_from, 2)
+        start = -(-first // eval_interval) * eval_interval
+        evals += ([1] if eval_from <= 1 else []) + list(range(start, steps + 1, eval_interval))
+    return train_steps, sorted(set(evals))
 
 
 def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
+    extra = frozenset(cfg.eval_at)
+
     def is_event(step: int) -> bool:
         return (step == 1 or step == cfg.steps or step % cfg.log_interval == 0
                 or step % cfg.save_interval == 0
                 or (cfg.eval_interval > 0 and step % cfg.eval_interval == 0)
-                or (rotation > 0 and step % rotation == 0))
+                or (rotation > 0 and step % rotation == 0) or step in extra)
 
     return is_event
 
@@ -451,9 +463,21 @@ def _check_same_run(out: Path, record: dict) -> None:
                           "or delete it") from None
     new = json.loads(json.dumps(record))
     ignore = {"progress", "eval_workers", "out"}
+    # A setting added after the folder's run started reads as its neutral value there (the one
+    # that reproduces the earlier behaviour, hr.sweep.NEUTRAL_SETTINGS).
+    from hr.sweep.runs import NEUTRAL_SETTINGS, _jsonable
+
+    neutral = {"train": _jsonable(NEUTRAL_SETTINGS["train"]),
+               "agent": _jsonable(NEUTRAL_SETTINGS["agent_config"])}
+    missing = object()
+
+    def value(settings: dict, part: str, k: str):
+        v = settings.get(part, {}).get(k, missing)
+        return neutral[part].get(k, missing) if v is missing else v
+
     diffs = [f"{part}.{k}" for part in ("train", "agent")
              for k in set(old.get(part, {})) | set(new.get(part, {}))
-             if k not in ignore and old.get(part, {}).get(k) != new.get(part, {}).get(k)]
+             if k not in ignore and value(old, part, k) != value(new, part, k)]
     if diffs:
         raise ConfigError(f"{out} holds a run with other settings ({', '.join(sorted(diffs))}); "
                           "use another 'out' folder or delete it")
@@ -580,7 +604,7 @@ def _train(cfg: TrainConfig, agent_cfg, agent_cls, rotation: int, out: Path,
         agent, _ = ckpts.restore(resumed_from, agent)
     is_event = _events(cfg, rotation)
     venv = None
-    if cfg.eval_interval > 0 and cfg.eval_workers > 0:
+    if (cfg.eval_interval > 0 or cfg.eval_at) and cfg.eval_workers > 0:
         venv = VecEnv(cfg.task, len(eval_task_ids(cfg.task)) * cfg.eval_episodes, cfg.eval_workers)
 
     # Without progress (e.g. a run inside a sweep) nothing is printed; a side channel, when

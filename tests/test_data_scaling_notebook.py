@@ -115,6 +115,20 @@ def test_bad_parameters_name_the_parameter(values, name):
         build(DataScalingConfig, values)
 
 
+def test_an_early_step_of_eval_at_is_allowed_and_the_scope_lists_the_real_evaluations():
+    """A preset that evaluates an early step (the table's) and the last third (the levelling
+    check's) only: eval_at for the one, eval_from for the other."""
+    values = {"steps": 120_000, "eval_interval": 20_000, "early_step": 20_000, "sizes": [1],
+              "train_overrides": {"eval_from": 80_000, "eval_at": [20_000]}}
+    cfg = build(DataScalingConfig, {**values, "early_step": 30_000, "train_overrides": {"eval_at": [30_000]}})
+    assert cfg.early_step == 30_000
+    cfg = build(DataScalingConfig, values)
+    assert "evaluated at 20K, 80K, 100K and 120K with" in data_scaling.preset_scope(cfg)
+    assert data_scaling.study_runs(cfg)[0].train["eval_at"] == [20_000]
+    with pytest.raises(ConfigError, match="'early_step'.*eval_at"):
+        build(DataScalingConfig, {**values, "early_step": 30_000})
+
+
 def test_bad_override_of_a_method_fails_before_any_work(tmp_path):
     cfg = build(DataScalingConfig, {"agent_overrides": {"fbc": {"alpha": 3}}, "dataset_root": str(tmp_path)})
     with pytest.raises(ConfigError, match="fbc on puzzle-3x3.*'alpha'"):

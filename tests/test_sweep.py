@@ -498,3 +498,22 @@ def test_provenance_is_the_tree_the_run_started_from(tmp_path, monkeypatch):
     assert prov["changed_during_run"] is True
     assert prov["at_finish"] == {"commit": "bbb", "dirty": True, "dirty_files": ["hr/train.py"]}
     assert prov["started_at"] <= prov["finished_at"]
+
+
+def test_eval_at_empty_keeps_run_ids_and_is_verified_in_old_done_files(tmp_path):
+    """``eval_at`` (extra evaluation steps) at its neutral value () leaves every run id as it was;
+    a done.json from before the logs were recorded is checked against the steps it adds."""
+    run = real_runs(tmp_path)[0]
+    assert run.train["eval_at"] == [] and "eval_at" not in run.identity()["train"]
+    without = sweep.Run(**{**run.__dict__, "train": {k: v for k, v in run.train.items() if k != "eval_at"}})
+    with_at = sweep.Run(**{**run.__dict__, "train": {**run.train, "eval_at": [10]}})
+    assert without.id == run.id and with_at.id != run.id
+
+    d = tmp_path / "old"
+    d.mkdir()
+    pd.DataFrame({"step": [20, 40, 60], "loss": 1.0}).to_csv(d / "train.csv", index=False)
+    pd.DataFrame({"step": [1, 10, 30, 60], "success": 0.0}).to_csv(d / "eval.csv", index=False)
+    (d / "done.json").write_text(json.dumps({"id": with_at.id}))
+    assert sweep.verify_run(d, with_at) is None
+    assert "eval.csv has 4 rows" in sweep.verify_run(d, run)
+

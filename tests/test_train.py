@@ -278,6 +278,54 @@ def test_evaluations_start_at_eval_from():
         TrainConfig(env=ENV, eval_from=0).validate()
 
 
+def test_eval_at_adds_evaluations_to_the_schedule():
+    from hr.train import _is_eval_step, logged_steps
+
+    def steps(**kw):
+        cfg = TrainConfig(**{"env": ENV, "steps": 120, "eval_interval": 20, **kw})
+        cfg.validate()
+        got = [s for s in range(1, 121) if _is_eval_step(s, cfg)]
+        assert got == logged_steps(120, 10, cfg.eval_interval, cfg.eval_from, cfg.eval_at)[1]
+        return got
+
+    assert steps(eval_from=80, eval_at=(20,)) == [20, 80, 100, 120]
+    assert steps(eval_at=(5, 20)) == [1, 5, 20, 40, 60, 80, 100, 120]
+    assert steps(eval_interval=0, eval_at=(7, 120)) == [7, 120]
+    cfg = TrainConfig(env=ENV, steps=100, log_interval=50, save_interval=50, eval_interval=0,
+                      replace_interval=0, eval_at=(7, 33))
+    is_event = _events(cfg, 0)
+    stops, step = [], 0
+    while step < cfg.steps:
+        step = _next_stop(step, cfg, is_event)
+        stops.append(step)
+    assert stops == [1, 7, 33, 50, 100]
+    for bad in ((0,), (121,), (30, 20), (20, 20), (True,)):
+        with pytest.raises(ConfigError, match="parameter 'eval_at'"):
+            TrainConfig(env=ENV, steps=120, eval_at=bad).validate()
+
+
+def test_a_run_with_eval_at_evaluates_at_exactly_those_steps(data_dir, tmp_path):
+    import json
+
+    cfg = run_cfg(data_dir, tmp_path / "r", steps=40, eval_interval=20, eval_from=40, eval_at=(10,),
+                  save_interval=40)
+    train(cfg, TINY)
+    assert [int(r["step"]) for r in read_csv(tmp_path / "r" / "eval.csv")] == [10, 40]
+    with pytest.raises(ConfigError, match="train.eval_at"):
+        train(run_cfg(data_dir, tmp_path / "r", steps=40, eval_interval=20, eval_from=40,
+                      save_interval=40), TINY)
+    # A run folder from before eval_at existed (no such key in its config.json) is the same run
+    # as one at its neutral value (): started again, the finished run does nothing.
+    path = tmp_path / "r" / "config.json"
+    record = json.loads(path.read_text())
+    record["train"].pop("eval_at")
+    record["train"]["eval_from"] = 1
+    path.write_text(json.dumps(record))
+    again = train(run_cfg(data_dir, tmp_path / "r", steps=40, eval_interval=20, eval_from=1,
+                          save_interval=40), TINY)
+    assert again.resumed_from == 40 and again.steps == 40
+
+
 # --------------------------------------------------------------------------------------------
 # Issue 13: one writer per run folder, checked inputs, one-line errors (exit 2)
 

@@ -143,8 +143,10 @@ class DataScalingConfig:
         require(self.seeds >= 1, "seeds", f"must be >= 1, got {self.seeds}")
         require(self.steps is None or self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
         require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
-        require(self.early_step >= 1 and self.early_step % self.eval_interval == 0, "early_step",
-                f"must be a multiple of eval_interval ({self.eval_interval}), got {self.early_step}")
+        extra = self.train_overrides.get("eval_at", ()) if isinstance(self.train_overrides, Mapping) else ()
+        require(self.early_step >= 1 and (self.early_step % self.eval_interval == 0 or self.early_step in extra),
+                "early_step", f"must be a multiple of eval_interval ({self.eval_interval}) or a step of "
+                f"train_overrides.eval_at ({list(extra)}), got {self.early_step}")
         require(self.last_k >= 1, "last_k", f"must be >= 1, got {self.last_k}")
         if self.steps is not None:
             need = max(3, self.last_k)
@@ -294,10 +296,14 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
             else f"methods {_listed(method_table.label(m) for m in cfg.methods)}")
     if cfg.steps is not None:
         steps = f"{short(cfg.steps)} steps"
-        evals = [s for s in range(cfg.eval_interval, cfg.steps + 1, cfg.eval_interval)
-                 if s >= cfg.train_overrides.get("eval_from", 0)]
+        # The interval schedule from eval_from, and the extra steps of eval_at (step 1's
+        # evaluation, at eval_from 1, is not listed: no figure reads it).
+        start, at = cfg.train_overrides.get("eval_from", 1), cfg.train_overrides.get("eval_at", ())
+        evals = sorted({s for s in range(cfg.eval_interval, cfg.steps + 1, cfg.eval_interval) if s >= start}
+                       | {s for s in at if s <= cfg.steps})
         ev = f"evaluated at {_listed(short(s) for s in evals)}" if len(evals) <= 6 else \
-            f"evaluated every {short(cfg.eval_interval)}"
+            (f"evaluated at {_listed(short(s) for s in at)} and" if at else "evaluated") + \
+            f" every {short(cfg.eval_interval)}" + (f" from {short(start)}" if start > cfg.eval_interval else "")
     else:
         per = {t: Task.parse(t).train_steps for t in tasks}
         steps = "each task's paper steps (" + ", ".join(f"{t} {short(v)}" for t, v in per.items()) + ")"

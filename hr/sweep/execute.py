@@ -100,7 +100,8 @@ def _verify_old_format(d: Path, train: Mapping[str, Any]) -> str | None:
     from hr.train import logged_steps  # JAX: lazily, after a worker's thread flags (module docstring)
 
     want = dict(zip(("train.csv", "eval.csv"), logged_steps(
-        train["steps"], train["log_interval"], train["eval_interval"], int(train.get("eval_from", 1)))))
+        train["steps"], train["log_interval"], train["eval_interval"], int(train.get("eval_from", 1)),
+        train.get("eval_at") or ())))
     for name, steps in want.items():
         got = _steps_of(d / name)
         if got is None:

@@ -51,7 +51,7 @@ NEUTRAL_SETTINGS: dict[str, dict[str, Any]] = {
         "value_learning": "sarsa", "value_expectile": 0.7, "high_extraction": "rejection",
         "high_alpha": 1.0,
     },
-    "train": {"eval_from": 1},
+    "train": {"eval_from": 1, "eval_at": []},
 }
 # The small files of a finished run that are archived (the checkpoints are not).
 ARCHIVED_FILES = ("run.json", "done.json", "provenance.json", "config.json", "train.csv",
