@@ -250,12 +250,14 @@ def test_logged_steps_are_what_the_training_loop_writes():
 
     from hr.train import _is_eval_step, logged_steps
 
-    for steps, log, every, start in ((60, 10, 30, 1), (30000, 2500, 10000, 10000), (7, 3, 0, 1),
-                                     (50, 7, 5, 12), (1, 5, 5, 1)):
-        cfg = SimpleNamespace(eval_interval=every, eval_from=start)
+    for steps, log, every, start, at in ((60, 10, 30, 1, ()), (30000, 2500, 10000, 10000, ()),
+                                         (7, 3, 0, 1, ()), (50, 7, 5, 12, ()), (1, 5, 5, 1, ()),
+                                         (120, 10, 20, 80, (20,)), (50, 7, 0, 1, (3, 50)),
+                                         (60, 10, 30, 1, (1, 30, 31))):
+        cfg = SimpleNamespace(eval_interval=every, eval_from=start, eval_at=at)
         want_train = [s for s in range(1, steps + 1) if s % log == 0 or s == steps]
         want_eval = [s for s in range(1, steps + 1) if _is_eval_step(s, cfg)]
-        assert logged_steps(steps, log, every, start) == (want_train, want_eval)
+        assert logged_steps(steps, log, every, start, at) == (want_train, want_eval)
 
 
 def test_sweep_status_names_a_damaged_run(tmp_path):
