@@ -248,7 +248,9 @@ def archived_cpu_rate() -> tuple[float, str]:
         except (OSError, ValueError):
             continue
         if run.get("device", {}).get("platform", "cpu") == "cpu" and record.get("wall_time_s"):
-            steps += float(run["train"]["steps"])
+            # a run extended from a shorter one (hr.sweep.extend) trained only the steps after it
+            extended = (record.get("summary") or {}).get("extended_from") or {}
+            steps += float(run["train"]["steps"]) - float(extended.get("step", 0))
             seconds += float(record["wall_time_s"])
     return (steps / seconds if seconds else float("nan")), "the CPU runs archived in results/runs"
 

@@ -517,3 +517,113 @@ def test_eval_at_empty_keeps_run_ids_and_is_verified_in_old_done_files(tmp_path)
     assert sweep.verify_run(d, with_at) is None
     assert "eval.csv has 4 rows" in sweep.verify_run(d, run)
 
+
+# --------------------------------------------------------------------------------------------
+# Extending a finished run (hr.sweep.extend): a longer run starts from a shorter one's end
+
+EXTEND_TRAIN = dict(REAL_TRAIN, log_interval=10)  # the 30-step run logs and evaluates at 30
+
+
+def extend_runs(tmp_path, **train):
+    """The fbc run of :data:`EXTEND_TRAIN` (60 steps) with ``train`` settings changed."""
+    return sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], common_overrides=SMALL_NETS,
+                        train={**EXTEND_TRAIN, **train}, data=TINY_DATA,
+                        dataset_root=tmp_path / "datasets", execution={"progress": False})[0]
+
+
+def snapshot(d: Path) -> dict:
+    import hashlib
+
+    return {p.relative_to(d).as_posix(): (hashlib.sha256(p.read_bytes()).hexdigest(), p.stat().st_mtime_ns)
+            for p in sorted(d.rglob("*")) if p.is_file()}
+
+
+def csv_without_time(path: Path) -> pd.DataFrame:
+    df = pd.read_csv(path, dtype=str)
+    return df[[c for c in df.columns if not c.startswith("time/")]]
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """A finished 30-step run in ``root`` (with its checkpoint of step 30), and ``base``."""
+    base = tmp_path_factory.mktemp("extend")
+    short = extend_runs(base, steps=30)
+    root = base / "runs"
+    report = sweep.run_sweep([short], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    return base, root, short
+
+
+def test_an_extended_run_is_the_longer_run_bit_for_bit(short_run, tmp_path, capsys):
+    from hr.checkpoints import Manager
+
+    base, root, short = short_run
+    long = extend_runs(base)
+    assert long.id != short.id
+    before = snapshot(sweep.run_dir(root, short))
+    report = sweep.run_sweep([long], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    assert f"extends the finished run {short.id} from its step 30" in capsys.readouterr().err
+    summary = report.ran[0].summary
+    assert summary["resumed_from"] == 30 and summary["extended_from"] == {"id": short.id, "step": 30}
+    d = sweep.run_dir(root, long)
+    assert json.loads((d / "provenance.json").read_text())["extended_from"] == {"id": short.id, "step": 30}
+    assert sweep.verify_run(d) is None and sweep.run_status(root, short) == "finished"
+    assert snapshot(sweep.run_dir(root, short)) == before  # the short run is only read
+
+    fresh = sweep.run_sweep([long], tmp_path / "fresh", progress=False)
+    assert fresh.ok and fresh.ran[0].summary["resumed_from"] is None
+    f = sweep.run_dir(tmp_path / "fresh", long)
+    for name in ("train.csv", "eval.csv"):
+        pd.testing.assert_frame_equal(csv_without_time(d / name), csv_without_time(f / name))
+    assert list(pd.read_csv(d / "eval.csv").step) == [1, 30, 60]
+    a, b = Manager(d / "checkpoints"), Manager(f / "checkpoints")
+    try:
+        import jax
+        import numpy as np
+
+        la, lb = (jax.tree_util.tree_leaves(m.raw_state(60)) for m in (a, b))
+        assert len(la) == len(lb) and all(np.array_equal(x, y) for x, y in zip(la, lb))
+    finally:
+        a.close()
+        b.close()
+
+
+def test_no_extension_when_the_schedules_differ_or_the_checkpoint_is_gone(short_run, tmp_path):
+    import shutil
+
+    from hr.sweep import extend
+
+    base, root, short = short_run
+    src = sweep.run_dir(root, short)
+    assert extend.extension_source(extend_runs(base), root)[1:] == (src, None)
+    # eval_at steps after the short run's end change nothing before it ...
+    assert extend.extension_source(extend_runs(base, eval_at=[40]), root)[1:] == (src, None)
+    # ... one before it would have been evaluated there; other settings are other runs.
+    why = extend.extension_source(extend_runs(base, eval_at=[20]), root)[2]
+    assert "eval.csv steps up to 30 are not the longer run's (it lacks [20])" in why
+    assert extend.extension_source(extend_runs(base, eval_interval=20), root) is None
+    assert extend.extension_source(extend_runs(base, steps=30), root) is None  # not longer
+    # A copy without the checkpoint, or not finished, does not seed a run.
+    other = tmp_path / "runs"
+    shutil.copytree(src, other / short.id, ignore=shutil.ignore_patterns("checkpoints"))
+    assert "checkpoint of step 30 is gone" in extend.extension_source(extend_runs(base), other)[2]
+    (other / short.id / "done.json").unlink()
+    assert extend.extension_source(extend_runs(base), other) is None
+
+
+def test_schedule_refusal_names_what_differs_before_the_short_runs_end():
+    from hr.sweep.extend import schedule_refusal
+
+    common = dict(log_interval=10_000, save_interval=10_000, eval_interval=20_000, eval_from=80_000,
+                  replace_interval=1000)
+    assert schedule_refusal({**common, "steps": 120_000, "eval_at": [20_000]},
+                            {**common, "steps": 200_000, "eval_at": [20_000]}) is None
+    assert "not fewer" in schedule_refusal({**common, "steps": 200_000}, {**common, "steps": 120_000})
+    # The short run logged at its last step, the longer one does not log there.
+    why = schedule_refusal({**common, "steps": 125_000}, {**common, "steps": 200_000})
+    assert "train.csv steps up to 125,000" in why and "it has [125000]" in why
+    why = schedule_refusal({**common, "steps": 120_000, "eval_at": [20_000]}, {**common, "steps": 200_000})
+    assert "eval.csv" in why and "it has [20000]" in why
+    assert "save_interval" in schedule_refusal({**common, "steps": 100}, {**common, "steps": 200,
+                                                                          "save_interval": 50})

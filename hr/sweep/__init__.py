@@ -20,7 +20,13 @@ nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
     the check is moved aside (``<id>.damaged-<time>``, named in the sweep's output) and run
     again, an archived one that fails it is refused (:class:`DamagedRunError`);
 ``error.txt``
-    the traceback of the latest failure (removed when the run finishes).
+    the traceback of the latest failure (removed when the run finishes);
+``extended.json``
+    ``{"id", "step"}`` of the finished shorter run this one started from (:mod:`hr.sweep.extend`:
+    a run with no checkpoint of its own starts from the final checkpoint of a finished run in
+    the same root that is the same but for fewer ``steps``, when its logs up to there are the
+    longer run's; recorded as ``extended_from`` in ``done.json``'s summary and in
+    ``provenance.json``).
 
 :func:`run_sweep` (i) skips finished runs, (ii) generates the datasets the other runs need and
 that do not exist yet, once per dataset folder (:func:`ensure_datasets`, through

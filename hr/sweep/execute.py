@@ -303,7 +303,10 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "started_at": started_at,
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "changed_during_run": provenance.code_changed(started, ended, code=provenance.RUN_CODE),
-                **({"at_finish": ended} if ended != started else {})})
+                **({"at_finish": ended} if ended != started else {}),
+                # a run seeded from a shorter finished one (hr.sweep.extend)
+                **({"extended_from": summary["extended_from"]}
+                   if isinstance(summary, Mapping) and "extended_from" in summary else {})})
             files = files_record(d, verified)
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
                                    "wall_time_s": round(seconds, 2),
@@ -697,11 +700,33 @@ def run_sweep(
 def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     """The per-run function of a sweep: :func:`hr.train.train` with the run's settings, its
     folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
+    A run with no checkpoint of its own starts from the last one of a finished run in the
+    same root that is the same but shorter (:mod:`hr.sweep.extend`), and says so in one line;
+    its summary (done.json, provenance.json) then has ``extended_from: {id, step}``.
     ``stop_after`` ends the session early as if killed there (tests); the run is then not
     finished and this raises."""
     # JAX: lazily, after a worker's thread flags (module docstring)
     from hr import train
     from hr.methods import AGENTS
+    from hr.sweep import extend
+
+    if train._latest_checkpoint(d) is None:
+        with contextlib.suppress(FileNotFoundError):
+            (d / extend.EXTENDED).unlink()  # from a seed whose checkpoint never landed
+        found = extend.extension_source(run, d.parent)
+        if found is not None:
+            short, src, why = found
+            n = int(short.train["steps"])
+            if why is None:
+                extend.seed(d, short, src)
+                hr_progress.note(f"run {run.id} ({run.label}) extends the finished run {short.id} "
+                                 f"from its step {n:,}", desc="sweep")
+            else:
+                hr_progress.note(f"run {run.id} ({run.label}) trains from the start, not from the "
+                                 f"finished run {short.id} of {n:,} steps: {why}", desc="sweep")
+    extended = None
+    with contextlib.suppress(FileNotFoundError, ValueError):
+        extended = json.loads((d / extend.EXTENDED).read_text())
 
     values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
               "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
@@ -713,5 +738,6 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
         raise RuntimeError(f"training stopped at step {res.steps} of {cfg.steps}")
     last = res.eval_rows[-1] if res.eval_rows else {}
     return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
-            "final_success": float(last["eval/overall_success"]) if last else None}
+            "final_success": float(last["eval/overall_success"]) if last else None,
+            **({"extended_from": extended} if extended else {})}
 

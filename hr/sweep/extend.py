@@ -1,0 +1,163 @@
+"""Extending a finished run: a longer run starts from the final checkpoint of a shorter one.
+
+A study that trains until its learning curves level off may find that a run needs more steps
+than it was given. The longer run is a new run (``train.steps`` is part of its identity), but
+its first ``N`` steps are those of the finished ``N``-step run: when the sweep starts it with
+no checkpoint of its own, :func:`extension_source` looks under the runs root for a finished
+run that is the same in every setting but ``steps`` (and ``eval_at`` entries after step
+``N``), and :func:`seed` copies that run's checkpoint of step ``N`` and its ``train.csv`` /
+``eval.csv`` into the new folder, from which training resumes as after a kill
+(:func:`hr.train.train`). The shorter run's folder is only read; it stays finished.
+
+Why the result is the longer run's, bit for bit: the batch of step ``i`` is drawn with
+``fold_in(key, i)``, every other random number lives in the checkpointed agent, the shard of a
+step is a function of the step alone, and no agent reads the total number of steps (there is
+no learning-rate schedule over ``steps``; target networks update every step). What ``steps``
+does change before step ``N`` is the loop's events: the ``N``-step run logs, evaluates and
+saves at ``N``, its last step. So an extension needs (:func:`schedule_refusal`) the shorter
+run's ``train.csv`` and ``eval.csv`` steps to be exactly the longer run's up to ``N``, and
+``N`` to be an event of the longer run (its chunks of fused steps then end at the same steps;
+they give the same numbers either way, as resuming at any checkpoint does).
+"""
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from hr.sweep.runs import DONE, SPEC, Run
+
+__all__ = ["EXTENDED", "FREE_SETTINGS", "schedule_refusal", "extension_source", "seed"]
+
+# What a run seeded from a shorter one records in its folder (and, through the training
+# function's summary, in its done.json and provenance.json): {"id": ..., "step": N}.
+EXTENDED = "extended.json"
+# The training settings in which a shorter finished run may differ from the run it seeds.
+FREE_SETTINGS = ("steps", "eval_at")
+
+
+def _reduced(run: Run) -> dict:
+    identity = run.identity()
+    identity["train"] = {k: v for k, v in identity["train"].items() if k not in FREE_SETTINGS}
+    return identity
+
+
+def _loop_config(train: Mapping[str, Any]):
+    """The :class:`hr.train.TrainConfig` of the loop's schedule (not validated: only the
+    intervals are read)."""
+    import dataclasses
+
+    from hr.train import TrainConfig  # JAX: lazily (hr.sweep's module docstring)
+
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    values = {k: (tuple(v) if k == "eval_at" else v) for k, v in train.items() if k in fields}
+    return dataclasses.replace(TrainConfig(), **values)
+
+
+def schedule_refusal(short: Mapping[str, Any], long: Mapping[str, Any]) -> str | None:
+    """Why a finished run with the training settings ``short`` cannot seed a run with the
+    settings ``long`` (None: it can): ``long`` must train longer, log and evaluate at exactly
+    the steps ``short`` did up to its last step ``N``, and have an event (a chunk boundary) at
+    ``N``. The other settings are compared by :func:`extension_source`."""
+    from hr.train import _events, logged_steps  # JAX: lazily
+
+    s, lg = _loop_config(short), _loop_config(long)
+    n = s.steps
+    if n >= lg.steps:
+        return f"it trains {n:,} steps, not fewer than {lg.steps:,}"
+    for k in ("log_interval", "save_interval", "eval_interval", "eval_from", "replace_interval"):
+        if getattr(s, k) != getattr(lg, k):
+            return f"its {k} is {getattr(s, k)}, not {getattr(lg, k)}"
+    mine = logged_steps(n, s.log_interval, s.eval_interval, s.eval_from, s.eval_at)
+    theirs = logged_steps(lg.steps, lg.log_interval, lg.eval_interval, lg.eval_from, lg.eval_at)
+    for name, a, b in zip(("train.csv", "eval.csv"), mine, theirs):
+        b = [x for x in b if x <= n]
+        if a != b:
+            extra, missing = sorted(set(a) - set(b)), sorted(set(b) - set(a))
+            return (f"its {name} steps up to {n:,} are not the longer run's"
+                    + (f" (it has {extra}" if extra else " (") + (", " if extra and missing else "")
+                    + (f"it lacks {missing}" if missing else "") + ")")
+    if not _events(lg, lg.rotation_interval)(n):
+        return f"step {n:,} is not an event of the longer run (no log, evaluation or checkpoint there)"
+    return None
+
+
+def _checkpoint(d: Path, step: int) -> Path:
+    return d / "checkpoints" / str(step)
+
+
+def extension_source(run: Run, root: str | os.PathLike) -> tuple[Run, Path, str | None] | None:
+    """The finished run under ``root`` that ``run`` can be seeded from: ``(short run, its
+    folder, None)``, the one with the most steps; or ``(short run, folder, why not)`` for the
+    closest that cannot (same settings but ``steps``: its schedule differs, its final checkpoint
+    is gone); None when no finished run has ``run``'s settings but fewer steps.
+
+    A candidate is a folder ``<root>/<id>`` (a set-aside damaged copy is not one) with a
+    ``run.json`` of that id, the settings of ``run`` but :data:`FREE_SETTINGS`, fewer steps, a
+    ``done.json`` that :func:`hr.sweep.verify_run` accepts, a schedule
+    :func:`schedule_refusal` accepts and its checkpoint of its last step."""
+    from hr.sweep.execute import verify_run
+
+    want = _reduced(run)
+    steps = int(run.train["steps"])
+    found, refused = [], []
+    for spec in Path(root).glob(f"*/{SPEC}"):
+        d = spec.parent
+        if d.name == run.id or not (d / DONE).is_file():
+            continue
+        try:
+            short = Run.from_json(json.loads(spec.read_text()))
+            if short.id != d.name or _reduced(short) != want or int(short.train["steps"]) >= steps:
+                continue
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        n = int(short.train["steps"])
+        why = schedule_refusal(short.train, run.train)
+        if why is None:
+            damaged = verify_run(d, short)
+            if damaged is not None:
+                why = f"it fails its check ({damaged})"
+            elif not (_checkpoint(d, n) / "agent").is_dir():
+                why = f"its checkpoint of step {n:,} is gone"
+        (refused if why else found).append((n, d.name, short, d, why))
+    if found:
+        return max(found, key=lambda c: (c[0], c[1]))[2:]
+    if refused:
+        return max(refused, key=lambda c: (c[0], c[1]))[2:]
+    return None
+
+
+def _copy_atomic(src: Path, dst: Path) -> None:
+    tmp = dst.with_name(f".{dst.name}.{os.getpid()}.extend.tmp")
+    shutil.copyfile(src, tmp)
+    os.replace(tmp, dst)
+
+
+def seed(d: Path, short: Run, src: Path) -> dict:
+    """Seed the run folder ``d`` (which has no checkpoint) from the finished run ``short`` in
+    ``src``: its checkpoint of its last step ``N`` and its logs (every row is of a step up to
+    ``N``) are copied, the checkpoint last, so that a seed cut short leaves no checkpoint and
+    is made again next time; ``src`` is only read. Returns the record written to
+    ``d/extended.json``: ``{"id": short.id, "step": N}``."""
+    n = int(short.train["steps"])
+    tmp = d / f".extend-{n}.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        shutil.copytree(_checkpoint(src, n), tmp)
+        for name in ("train.csv", "eval.csv"):
+            if (src / name).is_file():
+                _copy_atomic(src / name, d / name)
+            else:
+                with contextlib.suppress(FileNotFoundError):
+                    (d / name).unlink()
+        record = {"id": short.id, "step": n}
+        (d / EXTENDED).write_text(json.dumps(record) + "\n")
+        (d / "checkpoints").mkdir(exist_ok=True)
+        os.rename(tmp, _checkpoint(d, n))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return record
