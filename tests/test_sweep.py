@@ -521,12 +521,14 @@ def test_eval_at_empty_keeps_run_ids_and_is_verified_in_old_done_files(tmp_path)
 # --------------------------------------------------------------------------------------------
 # Extending a finished run (hr.sweep.extend): a longer run starts from a shorter one's end
 
-EXTEND_TRAIN = dict(REAL_TRAIN, log_interval=10)  # the 30-step run logs and evaluates at 30
+# The 30-step run logs and evaluates at 30; two shards swapped every 20 steps (the resumed run
+# is on the second one and swaps back at 40); an eval_at step in each run.
+EXTEND_TRAIN = dict(REAL_TRAIN, log_interval=10, replace_interval=20, eval_at=[5])
 
 
 def extend_runs(tmp_path, **train):
     """The fbc run of :data:`EXTEND_TRAIN` (60 steps) with ``train`` settings changed."""
-    return sweep.expand(["fbc"], ["puzzle-3x3"], [1], [0], common_overrides=SMALL_NETS,
+    return sweep.expand(["fbc"], ["puzzle-3x3"], [2], [0], common_overrides=SMALL_NETS,
                         train={**EXTEND_TRAIN, **train}, data=TINY_DATA,
                         dataset_root=tmp_path / "datasets", execution={"progress": False})[0]
 
@@ -558,7 +560,7 @@ def test_an_extended_run_is_the_longer_run_bit_for_bit(short_run, tmp_path, caps
     from hr.checkpoints import Manager
 
     base, root, short = short_run
-    long = extend_runs(base)
+    long = extend_runs(base, eval_at=[5, 45])
     assert long.id != short.id
     before = snapshot(sweep.run_dir(root, short))
     report = sweep.run_sweep([long], root, progress=False)
@@ -576,7 +578,8 @@ def test_an_extended_run_is_the_longer_run_bit_for_bit(short_run, tmp_path, caps
     f = sweep.run_dir(tmp_path / "fresh", long)
     for name in ("train.csv", "eval.csv"):
         pd.testing.assert_frame_equal(csv_without_time(d / name), csv_without_time(f / name))
-    assert list(pd.read_csv(d / "eval.csv").step) == [1, 30, 60]
+    assert list(pd.read_csv(d / "eval.csv").step) == [1, 5, 30, 45, 60]
+    assert list(pd.read_csv(d / "train.csv").shard) == [0, 0, 1, 1, 0, 0]  # steps 1-20, 21-40, 41-60
     a, b = Manager(d / "checkpoints"), Manager(f / "checkpoints")
     try:
         import jax
@@ -598,10 +601,10 @@ def test_no_extension_when_the_schedules_differ_or_the_checkpoint_is_gone(short_
     src = sweep.run_dir(root, short)
     assert extend.extension_source(extend_runs(base), root)[1:] == (src, None)
     # eval_at steps after the short run's end change nothing before it ...
-    assert extend.extension_source(extend_runs(base, eval_at=[40]), root)[1:] == (src, None)
+    assert extend.extension_source(extend_runs(base, eval_at=[5, 40]), root)[1:] == (src, None)
     # ... one before it would have been evaluated there; other settings are other runs.
     why = extend.extension_source(extend_runs(base, eval_at=[20]), root)[2]
-    assert "eval.csv steps up to 30 are not the longer run's (it lacks [20])" in why
+    assert "eval.csv steps up to 30 are not the longer run's (it has [5], it lacks [20])" in why
     assert extend.extension_source(extend_runs(base, eval_interval=20), root) is None
     assert extend.extension_source(extend_runs(base, steps=30), root) is None  # not longer
     # A copy without the checkpoint, or not finished, does not seed a run.
@@ -627,3 +630,28 @@ def test_schedule_refusal_names_what_differs_before_the_short_runs_end():
     assert "eval.csv" in why and "it has [20000]" in why
     assert "save_interval" in schedule_refusal({**common, "steps": 100}, {**common, "steps": 200,
                                                                           "save_interval": 50})
+
+
+def test_a_seed_cut_short_leaves_no_checkpoint(short_run, tmp_path, monkeypatch):
+    """The checkpoint is the last thing a seed puts in place: a seed that fails before leaves a
+    folder that has none (the next start seeds it again) and the short run as it was."""
+    from hr.sweep import extend
+
+    base, root, short = short_run
+    src = sweep.run_dir(root, short)
+    before = snapshot(src)
+    d = tmp_path / "long"
+    d.mkdir()
+
+    def fail(a, b):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(extend.os, "rename", fail)
+    with pytest.raises(OSError, match="disk full"):
+        extend.seed(d, short, src)
+    assert not (d / "checkpoints" / "30").exists() and not list(d.glob(".extend-*"))
+    monkeypatch.undo()
+    assert extend.seed(d, short, src) == {"id": short.id, "step": 30}
+    assert (d / "checkpoints" / "30" / "agent").is_dir()
+    assert (d / "train.csv").read_bytes() == (src / "train.csv").read_bytes()
+    assert snapshot(src) == before
