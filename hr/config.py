@@ -379,3 +379,18 @@ def require_seed(value: int | None, name: str = "seed") -> None:
 
 def to_dict(cfg) -> dict:
     return dataclasses.asdict(cfg)
+
+
+# Settings added to the configs after runs were first made, with the value that reproduces the
+# earlier behaviour: at that value a setting is left out of a run's identity, so runs finished
+# (and archived in git) before it existed keep their ids. When you add a config field whose
+# default changes nothing, list it here; never change the default of a field listed here. Read by the sweep
+# (hr.sweep.runs: run identity) and by the training loop (hr.train: an older run folder resumes).
+NEUTRAL_SETTINGS: dict[str, dict] = {
+    "agent_config": {
+        # SHARSA options of the ablations (notebooks/sharsa_ablations.ipynb).
+        "value_learning": "sarsa", "value_expectile": 0.7, "high_extraction": "rejection",
+        "high_alpha": 1.0,
+    },
+    "train": {"eval_from": 1, "eval_at": []},
+}

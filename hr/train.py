@@ -43,6 +43,7 @@ from hr import progress as hr_progress
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
 from hr.checkpoints import Manager
 from hr.config import (
+    NEUTRAL_SETTINGS,
     ConfigError,
     build,
     catches_interrupts,
@@ -464,11 +465,8 @@ def _check_same_run(out: Path, record: dict) -> None:
     new = json.loads(json.dumps(record))
     ignore = {"progress", "eval_workers", "out"}
     # A setting added after the folder's run started reads as its neutral value there (the one
-    # that reproduces the earlier behaviour, hr.sweep.NEUTRAL_SETTINGS).
-    from hr.sweep.runs import NEUTRAL_SETTINGS, _jsonable
-
-    neutral = {"train": _jsonable(NEUTRAL_SETTINGS["train"]),
-               "agent": _jsonable(NEUTRAL_SETTINGS["agent_config"])}
+    # that reproduces the earlier behaviour, hr.config.NEUTRAL_SETTINGS).
+    neutral = json.loads(json.dumps({"train": NEUTRAL_SETTINGS["train"], "agent": NEUTRAL_SETTINGS["agent_config"]}))
     missing = object()
 
     def value(settings: dict, part: str, k: str):

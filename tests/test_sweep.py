@@ -599,20 +599,20 @@ def test_no_extension_when_the_schedules_differ_or_the_checkpoint_is_gone(short_
 
     base, root, short = short_run
     src = sweep.run_dir(root, short)
-    assert extend.extension_source(extend_runs(base), root)[1:] == (src, None)
+    assert extend.extension_source(extend_runs(base), root, sweep.verify_run)[1:] == (src, None)
     # eval_at steps after the short run's end change nothing before it ...
-    assert extend.extension_source(extend_runs(base, eval_at=[5, 40]), root)[1:] == (src, None)
+    assert extend.extension_source(extend_runs(base, eval_at=[5, 40]), root, sweep.verify_run)[1:] == (src, None)
     # ... one before it would have been evaluated there; other settings are other runs.
-    why = extend.extension_source(extend_runs(base, eval_at=[20]), root)[2]
+    why = extend.extension_source(extend_runs(base, eval_at=[20]), root, sweep.verify_run)[2]
     assert "eval.csv steps up to 30 are not the longer run's (it has [5], it lacks [20])" in why
-    assert extend.extension_source(extend_runs(base, eval_interval=20), root) is None
-    assert extend.extension_source(extend_runs(base, steps=30), root) is None  # not longer
+    assert extend.extension_source(extend_runs(base, eval_interval=20), root, sweep.verify_run) is None
+    assert extend.extension_source(extend_runs(base, steps=30), root, sweep.verify_run) is None  # not longer
     # A copy without the checkpoint, or not finished, does not seed a run.
     other = tmp_path / "runs"
     shutil.copytree(src, other / short.id, ignore=shutil.ignore_patterns("checkpoints"))
-    assert "checkpoint of step 30 is gone" in extend.extension_source(extend_runs(base), other)[2]
+    assert "checkpoint of step 30 is gone" in extend.extension_source(extend_runs(base), other, sweep.verify_run)[2]
     (other / short.id / "done.json").unlink()
-    assert extend.extension_source(extend_runs(base), other) is None
+    assert extend.extension_source(extend_runs(base), other, sweep.verify_run) is None
 
 
 def test_schedule_refusal_names_what_differs_before_the_short_runs_end():

@@ -713,7 +713,7 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     if train._latest_checkpoint(d) is None:
         with contextlib.suppress(FileNotFoundError):
             (d / extend.EXTENDED).unlink()  # from a seed whose checkpoint never landed
-        found = extend.extension_source(run, d.parent)
+        found = extend.extension_source(run, d.parent, verify_run)
         if found is not None:
             short, src, why = found
             n = int(short.train["steps"])

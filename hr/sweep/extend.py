@@ -22,10 +22,11 @@ they give the same numbers either way, as resuming at any checkpoint does).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import os
 import shutil
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -49,8 +50,6 @@ def _reduced(run: Run) -> dict:
 def _loop_config(train: Mapping[str, Any]):
     """The :class:`hr.train.TrainConfig` of the loop's schedule (not validated: only the
     intervals are read)."""
-    import dataclasses
-
     from hr.train import TrainConfig  # JAX: lazily (hr.sweep's module docstring)
 
     fields = {f.name for f in dataclasses.fields(TrainConfig)}
@@ -90,7 +89,8 @@ def _checkpoint(d: Path, step: int) -> Path:
     return d / "checkpoints" / str(step)
 
 
-def extension_source(run: Run, root: str | os.PathLike) -> tuple[Run, Path, str | None] | None:
+def extension_source(run: Run, root: str | os.PathLike, verify: Callable[[Path, Run], Any]
+                     ) -> tuple[Run, Path, str | None] | None:
     """The finished run under ``root`` that ``run`` can be seeded from: ``(short run, its
     folder, None)``, the one with the most steps; or ``(short run, folder, why not)`` for the
     closest that cannot (same settings but ``steps``: its schedule differs, its final checkpoint
@@ -98,10 +98,9 @@ def extension_source(run: Run, root: str | os.PathLike) -> tuple[Run, Path, str 
 
     A candidate is a folder ``<root>/<id>`` (a set-aside damaged copy is not one) with a
     ``run.json`` of that id, the settings of ``run`` but :data:`FREE_SETTINGS`, fewer steps, a
-    ``done.json`` that :func:`hr.sweep.verify_run` accepts, a schedule
+    ``done.json`` that ``verify`` (:func:`hr.sweep.verify_run`, passed in by the executor that
+    imports this module) accepts, a schedule
     :func:`schedule_refusal` accepts and its checkpoint of its last step."""
-    from hr.sweep.execute import verify_run
-
     want = _reduced(run)
     steps = int(run.train["steps"])
     found, refused = [], []
@@ -118,7 +117,7 @@ def extension_source(run: Run, root: str | os.PathLike) -> tuple[Run, Path, str 
         n = int(short.train["steps"])
         why = schedule_refusal(short.train, run.train)
         if why is None:
-            damaged = verify_run(d, short)
+            damaged = verify(d, short)
             if damaged is not None:
                 why = f"it fails its check ({damaged})"
             elif not (_checkpoint(d, n) / "agent").is_dir():

@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from hr import config
 from hr.config import ConfigError, build
 from hr.envs.generate import GENERATOR_VERSION, refusal
 from hr.presets import resolve
@@ -41,18 +42,9 @@ LOCK = ".lock"
 
 RunFn = Callable[["Run", Path], Any]
 
-# Settings added to the configs after runs were first made, with the value that reproduces the
-# earlier behaviour: at that value a setting is left out of a run's identity, so runs finished
-# (and archived in git) before it existed keep their ids. When you add a config field whose
-# default changes nothing, list it here; never change the default of a field listed here.
-NEUTRAL_SETTINGS: dict[str, dict[str, Any]] = {
-    "agent_config": {
-        # SHARSA options of the ablations (notebooks/sharsa_ablations.ipynb).
-        "value_learning": "sarsa", "value_expectile": 0.7, "high_extraction": "rejection",
-        "high_alpha": 1.0,
-    },
-    "train": {"eval_from": 1, "eval_at": []},
-}
+# Settings left out of a run's identity at the value that reproduces the earlier behaviour
+# (hr.config.NEUTRAL_SETTINGS, where the training loop reads them too).
+NEUTRAL_SETTINGS = config.NEUTRAL_SETTINGS
 # The small files of a finished run that are archived (the checkpoints are not).
 ARCHIVED_FILES = ("run.json", "done.json", "provenance.json", "config.json", "train.csv",
                   "eval.csv")
