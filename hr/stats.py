@@ -37,7 +37,7 @@ import scipy.stats
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
-           "Scaling", "scaling", "Z95", "LEVELLING", "levelling"]
+           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -389,18 +389,27 @@ Z95 = 1.96  # 95% two-sided normal quantile (the binomial error of one evaluatio
 LEVELLING = (
     "Levelling criterion (hr.stats.levelling): a run's curve has levelled off "
     "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
-    "three evaluations) agree within their binomial 95% error, every pair differing by at most "
-    "1.96 sqrt(2 p (1 - p) / n), p being their pooled success and n the episodes of one "
-    "evaluation. 'levelled' also says whether the plateau reaches back into the middle third "
+    "three evaluations) agree within their binomial 95% error: their range (largest minus "
+    "smallest) is at most q(0.95, k) sqrt(p (1 - p) / n), q being the studentized range's 95% "
+    "quantile for k evaluations (large-sample: 2.77 for 2, 3.31 for 3, 3.86 for 5; for two it is "
+    "1.96 sqrt 2), p their pooled success and n the episodes of one evaluation, so that a flat "
+    "curve fails it 5% of the time whatever k. 'levelled' also says whether the plateau reaches "
+    "back into the middle third "
     "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
     "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
     "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
     "third' when it is significantly above (the curve rose into its last third, and a climb "
     "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
-    "(the last third rises beyond that error from its first to its last evaluation) or 'spread "
-    "beyond binomial error'. A curve at 0 throughout its last third is 'flat at 0' (it never "
-    "started), not levelled; one with none in its middle third, or fewer than three evaluations "
-    "in its last third that do not show a climb, is 'too short'.")
+    "(the last third's last evaluation is above its first by more than 1.96 sqrt(2 p (1 - p) / n), "
+    "the two-evaluation error) or 'spread beyond binomial error'. A curve at 0 throughout its last "
+    "third is 'flat at 0' (it never started), not levelled; one with no evaluation in its middle "
+    "third is 'too short', and so is one with fewer than three in its last third that agree.")
+
+
+def range_quantile(k: int) -> float:
+    """The 95% quantile of the studentized range of ``k`` normal values with known spread
+    (scipy.stats.studentized_range, infinite degrees of freedom): 1.96 sqrt 2 = 2.77 for two."""
+    return float(scipy.stats.studentized_range.ppf(1 - ALPHA, k, math.inf))
 
 
 def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
@@ -421,7 +430,8 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
         return {**out, "verdict": "too short"}
     p = sum(last) / len(last)
     spread = max(last) - min(last)
-    allowed_spread = Z95 * math.sqrt(2 * p * (1 - p) / episodes)
+    allowed_spread = range_quantile(len(last)) * math.sqrt(p * (1 - p) / episodes)
+    allowed_pair = Z95 * math.sqrt(2 * p * (1 - p) / episodes)
     p_mid = sum(mid) / len(mid)
     n_last, n_mid = episodes * len(last), episodes * len(mid)
     pooled = (p * n_last + p_mid * n_mid) / (n_last + n_mid)
@@ -431,7 +441,7 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     if max(last) == 0:
         verdict = "flat at 0"
     elif spread > allowed_spread:
-        verdict = "still climbing" if last[-1] - last[0] > allowed_spread else "spread beyond binomial error"
+        verdict = "still climbing" if last[-1] - last[0] > allowed_pair else "spread beyond binomial error"
     elif len(last) < 3:
         verdict = "too short"
     else:

@@ -131,9 +131,9 @@ def test_a_climbing_curve_is_still_climbing():
     out = stats.levelling(curve(0.027, 0.16, 0.333, every=10_000), 75)
     assert out["verdict"] == "still climbing"
     assert out["last_third_steps"] == [20_000, 30_000] and out["middle_third_steps"] == [10_000]
-    # 0.173 apart, beyond 1.96 sqrt(2 p (1 - p) / 75) at p = (0.16 + 0.333) / 2
+    # 0.173 apart, beyond q(0.95, 2) sqrt(p (1 - p) / 75) = 1.96 sqrt(2 p (1 - p) / 75) at p = (0.16 + 0.333) / 2
     p = (0.16 + 0.333) / 2
-    assert out["allowed_spread"] == pytest.approx(1.96 * math.sqrt(2 * p * (1 - p) / 75))
+    assert out["allowed_spread"] == pytest.approx(1.96 * math.sqrt(2 * p * (1 - p) / 75), rel=1e-4)
     assert out["spread"] == pytest.approx(0.173) and out["spread"] > out["allowed_spread"]
 
 
@@ -142,11 +142,12 @@ def test_a_plateau_within_binomial_error_is_levelled_by_hand():
     assert out["last_third_steps"] == [80_000, 100_000, 120_000]
     assert out["middle_third_steps"] == [40_000, 60_000]
     assert out["verdict"] == "levelled since the middle third", out
-    # by hand: last third p = 1.43 / 3, spread 0.06 within 1.96 sqrt(2 p (1 - p) / 75) = 0.1599;
+    # by hand: last third p = 1.43 / 3, spread 0.06 within q(0.95, 3) sqrt(p (1 - p) / 75) =
+    # 3.3145 * 0.05767 = 0.1912;
     # middle third 0.425; pooled (225 and 150 episodes) 171 / 375 = 0.456, so the allowed climb is
     # 1.96 sqrt(0.456 * 0.544 * (1/225 + 1/150)) = 0.1029 > 0.0517
     assert out["last_third_mean"] == pytest.approx(1.43 / 3)
-    assert (out["spread"], out["allowed_spread"]) == pytest.approx((0.06, 0.15986), abs=1e-4)
+    assert (out["spread"], out["allowed_spread"]) == pytest.approx((0.06, 0.19115), abs=1e-4)
     assert (out["middle_third_mean"], out["climb"]) == pytest.approx((0.425, 0.05167), abs=1e-4)
     assert out["allowed_climb"] == pytest.approx(0.10290, abs=1e-4)
     # a curve that rose into its last third (0.14 -> 0.423, beyond 0.09) and agrees within it
@@ -155,7 +156,7 @@ def test_a_plateau_within_binomial_error_is_levelled_by_hand():
 
 
 def test_spread_and_flat_and_short_curves():
-    # 0.3 vs 0.6 at 75 episodes is beyond 1.96 sqrt(2 p (1 - p) / 75) ~ 0.16
+    # 0.3 vs 0.6 at 75 episodes is beyond q(0.95, 3) sqrt(p (1 - p) / 75) ~ 0.19
     assert stats.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)["verdict"] == "spread beyond binomial error"
     assert stats.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
     assert stats.levelling(curve(0, 0, 0, 0, 0, 0), 75)["verdict"] == "flat at 0"
@@ -167,13 +168,32 @@ def test_spread_and_flat_and_short_curves():
 
 def test_levelling_reads_the_episodes_and_sorts_the_curve():
     c = curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49)
-    # the same curve from 100x the episodes: 0.06 apart is beyond 1.96 sqrt(2 p (1 - p) / 7500) = 0.016,
+    # the same curve from 100x the episodes: 0.06 apart is beyond q(0.95, 3) sqrt(p (1 - p) / 7500) = 0.019,
     # and its last third does not rise from first to last (0.49 < 0.5): spread, not a climb
     many = stats.levelling(c, 7500)
     assert many["verdict"] == "spread beyond binomial error"
-    assert many["allowed_spread"] == pytest.approx(0.15986 / 10, abs=1e-4)
+    assert many["allowed_spread"] == pytest.approx(0.19115 / 10, abs=1e-4)
     assert stats.levelling(list(reversed(c)), 75) == stats.levelling(c, 75)
     assert "last third" in stats.LEVELLING and stats.Z95 == 1.96
+
+
+def test_the_range_bound_is_the_studentized_ranges_quantile():
+    # two evaluations: the two-sample bound 1.96 sqrt 2; more: the studentized range's quantile
+    assert stats.range_quantile(2) == pytest.approx(1.96 * math.sqrt(2), abs=1e-3)
+    assert [round(stats.range_quantile(k), 2) for k in (3, 4, 5, 6)] == [3.31, 3.63, 3.86, 4.03]
+
+
+@pytest.mark.parametrize("k", [3, 5])
+def test_a_flat_curve_fails_the_levelling_rule_about_5_percent_of_the_time(k):
+    """Binomial draws around a flat 40%: the rule's false 'not levelled' rate is near its 5%,
+    whatever the number k of evaluations in the last third (a pairwise 1.96 sqrt 2 bound on the
+    range would fail 12% of flat curves at k = 3 and 29% at k = 5)."""
+    rng = np.random.default_rng(0)
+    head = [(s, 0.4) for s in range(1, 2 * k)]  # steps 1 .. 2k - 1: the last third is the k draws
+    fails = sum(stats.levelling(head + [(2 * k + i, x / 75) for i, x in enumerate(rng.binomial(75, 0.4, k))],
+                                75)["verdict"] not in ("levelled since the middle third", "levelled in the last third")
+                for _ in range(4000))
+    assert 0.03 < fails / 4000 < 0.075
 
 
 # --------------------------------------------------------------------------------------------
