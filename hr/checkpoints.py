@@ -157,6 +157,20 @@ class Manager:
         ))
         return template.with_state(out["agent"]), dict(out["loop"])
 
+    def unreadable(self, step: int) -> str | None:
+        """Why the checkpoint of ``step`` cannot be restored (None: it can): both of its items are
+        read in full (no template needed), so a folder that has the step's name but lost files
+        or holds damaged ones is found before a run resumes from it."""
+        with _held_stderr() as held:
+            try:
+                self._mgr.restore(step, args=ocp.args.Composite(
+                    agent=ocp.args.StandardRestore(), loop=ocp.args.JsonRestore()))
+            except Exception as e:  # noqa: BLE001 - what orbax raises for damage is not one type
+                held.discard = True
+                first = (str(e).strip().splitlines() or [""])[0][:200]
+                return f"{type(e).__name__}: {first}" if first else type(e).__name__
+        return None
+
     def raw_state(self, step: int):
         """The saved agent state of ``step`` as plain arrays (no template needed)."""
         return self._mgr.restore(step, args=ocp.args.Composite(
@@ -175,6 +189,31 @@ class Manager:
                 # A failed save's threads are done now: what they wrote last goes too.
                 held.discard = bool(self._failed)
                 self._remove_partial()
+
+
+def latest_step(directory: str | os.PathLike) -> int | None:
+    """The newest complete checkpoint in ``directory`` (:meth:`Manager.latest_step`); None when
+    there is none or no such folder (which is not made)."""
+    if not Path(directory).is_dir():
+        return None
+    mgr = Manager(directory)
+    try:
+        return mgr.latest_step()
+    finally:
+        mgr.close()
+
+
+def unreadable(directory: str | os.PathLike, step: int) -> str | None:
+    """Why ``directory`` holds no restorable checkpoint of ``step`` (None: it does): it must be
+    the newest complete one (:func:`latest_step`) and read in full (:meth:`Manager.unreadable`)."""
+    latest = latest_step(directory)
+    if latest != step:
+        return f"its newest checkpoint is of step {latest}" if latest is not None else "it has no checkpoint"
+    mgr = Manager(directory)
+    try:
+        return mgr.unreadable(step)
+    finally:
+        mgr.close()
 
 
 def same_state(a, b) -> bool:

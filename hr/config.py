@@ -394,3 +394,32 @@ NEUTRAL_SETTINGS: dict[str, dict] = {
     },
     "train": {"eval_from": 1, "eval_at": []},
 }
+
+
+# The training loop's schedule of logs (pure, no JAX): hr.train writes it, and what checks or
+# describes a run's logs without training (the sweep's verify_run and extension check, a study
+# config's validate and scope) reads it here.
+
+
+def evaluation_steps(steps: int, eval_interval: int, eval_from: int = 1,
+                     eval_at: Sequence[int] = ()) -> list[int]:
+    """The steps a run of ``steps`` steps evaluates at (its ``eval.csv`` rows), in order: step 1
+    when ``eval_from <= 1``, every ``eval_interval`` steps from ``eval_from`` on (none when
+    ``eval_interval`` is 0), and the steps of ``eval_at``; what :func:`hr.train.train` does."""
+    evals = [int(s) for s in eval_at if 1 <= int(s) <= steps]
+    if eval_interval > 0:
+        first = max(eval_from, 2)
+        start = -(-first // eval_interval) * eval_interval
+        evals += ([1] if eval_from <= 1 and steps >= 1 else []) + list(range(start, steps + 1, eval_interval))
+    return sorted(set(evals))
+
+
+def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1,
+                 eval_at: Sequence[int] = ()) -> tuple[list[int], list[int]]:
+    """The steps of the rows a finished run's ``train.csv`` and ``eval.csv`` hold, from its
+    settings (what :func:`hr.train.train` writes: every ``log_interval`` and the last step; the
+    evaluations of :func:`evaluation_steps`), so a finished run's logs can be checked."""
+    train_steps = list(range(log_interval, steps + 1, log_interval))
+    if not train_steps or train_steps[-1] != steps:
+        train_steps.append(steps)
+    return train_steps, evaluation_steps(steps, eval_interval, eval_from, eval_at)

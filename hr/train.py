@@ -41,13 +41,14 @@ import numpy as np
 from hr import locks, sampling
 from hr import progress as hr_progress
 from hr.agents.base import Agent, AgentConfig, HierarchicalConfig
-from hr.checkpoints import Manager
+from hr.checkpoints import Manager, latest_step
 from hr.config import (
     NEUTRAL_SETTINGS,
     ConfigError,
     build,
     catches_interrupts,
     exit_status,
+    logged_steps,  # noqa: F401 - re-exported: hr.train.logged_steps is the loop's schedule
     naming_file,
     parse_override,
     read_yaml,
@@ -377,7 +378,7 @@ def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     """Evaluations: step 1 (unless ``eval_from`` is later) and every ``eval_interval`` steps from
     ``eval_from`` on (figures that read only late evaluations need not pay for early ones), and
     the steps of ``eval_at`` (an early step a table reads, say, with the interval schedule kept
-    for the late ones)."""
+    for the late ones). :func:`hr.config.evaluation_steps` lists the same steps without JAX."""
     if step in cfg.eval_at:
         return True
     if cfg.eval_interval <= 0:
@@ -385,22 +386,6 @@ def _is_eval_step(step: int, cfg: TrainConfig) -> bool:
     if step == 1:
         return cfg.eval_from <= 1
     return step >= cfg.eval_from and step % cfg.eval_interval == 0
-
-
-def logged_steps(steps: int, log_interval: int, eval_interval: int, eval_from: int = 1,
-                 eval_at: Sequence[int] = ()) -> tuple[list[int], list[int]]:
-    """The steps of the rows a finished run's ``train.csv`` and ``eval.csv`` hold, from its
-    settings (what :func:`train` writes: every ``log_interval`` and the last step; the
-    evaluations of :func:`_is_eval_step`), so a finished run's logs can be checked."""
-    train_steps = list(range(log_interval, steps + 1, log_interval))
-    if not train_steps or train_steps[-1] != steps:
-        train_steps.append(steps)
-    evals = [int(s) for s in eval_at if 1 <= int(s) <= steps]
-    if eval_interval > 0:
-        first = max(eval_from, 2)
-        start = -(-first // eval_interval) * eval_interval
-        evals += ([1] if eval_from <= 1 else []) + list(range(start, steps + 1, eval_interval))
-    return train_steps, sorted(set(evals))
 
 
 def _events(cfg: TrainConfig, rotation: int) -> Callable[[int], bool]:
@@ -509,14 +494,7 @@ def _check_logs_reach(out: Path, step: int, cfg: TrainConfig) -> None:
 
 
 def _latest_checkpoint(out: Path) -> int | None:
-    if not (out / "checkpoints").is_dir():
-        return None
-
-    mgr = Manager(out / "checkpoints")
-    try:
-        return mgr.latest_step()
-    finally:
-        mgr.close()
+    return latest_step(out / "checkpoints")
 
 
 def train(

@@ -567,9 +567,15 @@ def test_an_extended_run_is_the_longer_run_bit_for_bit(short_run, tmp_path, caps
     assert report.ok and len(report.ran) == 1, str(report)
     assert f"extends the finished run {short.id} from its step 30" in capsys.readouterr().err
     summary = report.ran[0].summary
-    assert summary["resumed_from"] == 30 and summary["extended_from"] == {"id": short.id, "step": 30}
+    assert summary["resumed_from"] == 30
+    # Steps 1-30 were trained by the short run: its provenance, and the code is this tree's.
+    short_prov = json.loads((sweep.run_dir(root, short) / "provenance.json").read_text())
+    assert summary["extended_from"] == {
+        "id": short.id, "step": 30, "code_changed": False,
+        **{k: short_prov[k] for k in ("commit", "dirty", "dirty_files", "versions", "device")}}
     d = sweep.run_dir(root, long)
-    assert json.loads((d / "provenance.json").read_text())["extended_from"] == {"id": short.id, "step": 30}
+    assert json.loads((d / "provenance.json").read_text())["extended_from"] == summary["extended_from"]
+    assert not list(d.glob(".extend-*"))
     assert sweep.verify_run(d) is None and sweep.run_status(root, short) == "finished"
     assert snapshot(sweep.run_dir(root, short)) == before  # the short run is only read
 
@@ -615,6 +621,110 @@ def test_no_extension_when_the_schedules_differ_or_the_checkpoint_is_gone(short_
     assert extend.extension_source(extend_runs(base), other, sweep.verify_run) is None
 
 
+def copied_short_run(short_run, root: Path, **provenance) -> Path:
+    """A copy of the short run in ``root``, its provenance.json changed by ``provenance``."""
+    import shutil
+
+    _, src_root, short = short_run
+    src = shutil.copytree(sweep.run_dir(src_root, short), root / short.id)
+    prov = json.loads((src / "provenance.json").read_text())
+    (src / "provenance.json").write_text(json.dumps({**prov, **provenance}))
+    return src
+
+
+def test_an_extension_names_another_commit_and_replaces_a_partial_session(short_run, tmp_path, capsys):
+    """Steps 1-30 trained at another commit: the seed's line names it and extended_from records
+    it (the code counts as changed: the commit is unknown here); a session of the longer run
+    cut short before step 30 (its checkpoint of step 10, rows up to 40) is replaced by the seed,
+    nothing of it left."""
+    from hr.checkpoints import Manager
+
+    base, _, short = short_run
+    root = tmp_path / "runs"
+    src = copied_short_run(short_run, root, commit="abc1234" + "0" * 33, dirty=False, dirty_files=[])
+    long = extend_runs(base)
+    d = sweep.run_dir(root, long)
+    d.mkdir(parents=True)
+
+    class Fake:
+        def state(self):
+            return {"w": [0.0, 1.0]}
+
+    m = Manager(d / "checkpoints")
+    m.save(10, Fake(), {"step": 10, "shard": 0})
+    m.close()
+    pd.DataFrame({"step": [10, 20, 30, 40], "train/loss": 9.0}).to_csv(d / "train.csv", index=False)
+    pd.DataFrame({"step": [1, 5, 30], "eval/overall_success": 9.0}).to_csv(d / "eval.csv", index=False)
+
+    report = sweep.run_sweep([long], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    err = capsys.readouterr().err
+    assert (f"extends the finished run {short.id} from its step 30, in place of its own checkpoint of "
+            "step 10 (its first 30 steps were trained at commit abc1234)") in err
+    summary = report.ran[0].summary
+    assert summary["resumed_from"] == 30
+    ext = summary["extended_from"]
+    assert (ext["id"], ext["step"], ext["commit"], ext["code_changed"]) == (short.id, 30, "abc1234" + "0" * 33, True)
+    assert json.loads((d / "provenance.json").read_text())["extended_from"] == ext
+    assert sorted(p.name for p in (d / "checkpoints").iterdir() if p.name.isdigit()) == ["30", "60"]
+    assert not list(d.glob(".extend-*"))
+    assert list(pd.read_csv(d / "train.csv").step) == [10, 20, 30, 40, 50, 60]
+    assert list(pd.read_csv(d / "eval.csv").step) == [1, 5, 30, 60]
+    for name in ("train.csv", "eval.csv"):  # rows 1-30 are the short run's, byte for byte
+        rows = (d / name).read_text().splitlines()
+        assert rows[:len((src / name).read_text().splitlines())] == (src / name).read_text().splitlines()
+    assert sweep.verify_run(d) is None
+
+
+def test_a_seed_that_does_not_restore_trains_from_the_start(short_run, tmp_path, monkeypatch, capsys):
+    """A copied checkpoint that is damaged (read back before it is used) or incomplete (the
+    checkpoint manager does not see it) is not resumed from: the run trains from step 0 and its
+    summary has no extended_from."""
+    import shutil
+
+    from hr.sweep import extend
+
+    base, _, short = short_run
+    long = extend_runs(base)
+
+    def damaged(src, dst):
+        shutil.copytree(src, dst)
+        for p in (Path(dst) / "agent").rglob("*"):
+            if p.is_file():
+                p.write_bytes(b"")
+
+    root = tmp_path / "damaged"
+    copied_short_run(short_run, root)
+    monkeypatch.setattr(extend, "_copy_checkpoint", damaged)
+    report = sweep.run_sweep([long], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    assert "trains from the start, not from the finished run" in capsys.readouterr().err
+    summary = report.ran[0].summary
+    assert summary["resumed_from"] is None and "extended_from" not in summary
+    d = sweep.run_dir(root, long)
+    assert "extended_from" not in json.loads((d / "provenance.json").read_text())
+    assert not (d / extend.EXTENDED).exists() and not list(d.glob(".extend-*"))
+    monkeypatch.undo()
+
+    real_seed = extend.seed
+
+    def incomplete(d, short, src):  # the copy lands as a checkpoint that was never finished
+        record = real_seed(d, short, src)
+        os.rename(d / "checkpoints" / "30", d / "checkpoints" / "30.orbax-checkpoint-tmp-0")
+        return record
+
+    root = tmp_path / "incomplete"
+    copied_short_run(short_run, root)
+    monkeypatch.setattr(extend, "seed", incomplete)
+    report = sweep.run_sweep([long], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    summary = report.ran[0].summary
+    assert summary["resumed_from"] is None and "extended_from" not in summary
+    d = sweep.run_dir(root, long)
+    assert not (d / extend.EXTENDED).exists()
+    assert list(pd.read_csv(d / "eval.csv").step) == [1, 5, 30, 60] and sweep.verify_run(d) is None
+
+
 def test_schedule_refusal_names_what_differs_before_the_short_runs_end():
     from hr.sweep.extend import schedule_refusal
 
@@ -651,7 +761,9 @@ def test_a_seed_cut_short_leaves_no_checkpoint(short_run, tmp_path, monkeypatch)
         extend.seed(d, short, src)
     assert not (d / "checkpoints" / "30").exists() and not list(d.glob(".extend-*"))
     monkeypatch.undo()
-    assert extend.seed(d, short, src) == {"id": short.id, "step": 30}
+    record = extend.seed(d, short, src)
+    assert (record["id"], record["step"]) == (short.id, 30) and record == json.loads((d / extend.EXTENDED).read_text())
+    assert record["commit"] == json.loads((src / "provenance.json").read_text())["commit"]
     assert (d / "checkpoints" / "30" / "agent").is_dir()
     assert (d / "train.csv").read_bytes() == (src / "train.csv").read_bytes()
     assert snapshot(src) == before

@@ -35,7 +35,7 @@ import pandas as pd
 
 from hr import locks, provenance
 from hr import progress as hr_progress
-from hr.config import ConfigError, build
+from hr.config import ConfigError, build, logged_steps
 from hr.envs.generate import generate
 from hr.locks import LockedError as _Busy
 from hr.provenance import shown_path
@@ -93,12 +93,10 @@ def _steps_of(path: Path) -> list[int] | None:
 
 def _verify_old_format(d: Path, train: Mapping[str, Any]) -> str | None:
     """A done.json written before it recorded the logs: the logs must hold exactly the steps
-    the run's settings write (:func:`hr.train.logged_steps`). Settings without ``steps``,
+    the run's settings write (:func:`hr.config.logged_steps`). Settings without ``steps``,
     ``log_interval`` and ``eval_interval`` (a custom training function's) cannot be checked."""
     if not all(isinstance(train.get(k), int) for k in ("steps", "log_interval", "eval_interval")):
         return None
-    from hr.train import logged_steps  # JAX: lazily, after a worker's thread flags (module docstring)
-
     want = dict(zip(("train.csv", "eval.csv"), logged_steps(
         train["steps"], train["log_interval"], train["eval_interval"], int(train.get("eval_from", 1)),
         train.get("eval_at") or ())))
@@ -700,9 +698,12 @@ def run_sweep(
 def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     """The per-run function of a sweep: :func:`hr.train.train` with the run's settings, its
     folder as ``out`` (train.csv, eval.csv, checkpoints/), resuming from its newest checkpoint.
-    A run with no checkpoint of its own starts from the last one of a finished run in the
-    same root that is the same but shorter (:mod:`hr.sweep.extend`), and says so in one line;
-    its summary (done.json, provenance.json) then has ``extended_from: {id, step}``.
+    A run with no checkpoint of its own, or only ones before the last step ``N`` of a finished
+    run in the same root that is the same but shorter, starts from that run's checkpoint of
+    ``N`` (:mod:`hr.sweep.extend`) and says so in one line (naming the commit that trained the
+    first ``N`` steps when it is not this one); its summary (done.json, provenance.json) then
+    has ``extended_from``: ``{id, step}``, that run's provenance and ``code_changed``, when the
+    training did resume from that step (or from a later checkpoint of a session that did).
     ``stop_after`` ends the session early as if killed there (tests); the run is then not
     finished and this raises."""
     # JAX: lazily, after a worker's thread flags (module docstring)
@@ -710,23 +711,33 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     from hr.methods import AGENTS
     from hr.sweep import extend
 
-    if train._latest_checkpoint(d) is None:
+    current = provenance.git_commit()  # the tree this session trains with
+    own = train._latest_checkpoint(d)
+    extended = _read_extended(d / extend.EXTENDED)
+    if own is None or (extended is not None and own < extended["step"]):
+        # A seed whose checkpoint never landed, or one this folder no longer descends from.
         with contextlib.suppress(FileNotFoundError):
-            (d / extend.EXTENDED).unlink()  # from a seed whose checkpoint never landed
-        found = extend.extension_source(run, d.parent, verify_run)
-        if found is not None:
-            short, src, why = found
-            n = int(short.train["steps"])
-            if why is None:
-                extend.seed(d, short, src)
-                hr_progress.note(f"run {run.id} ({run.label}) extends the finished run {short.id} "
-                                 f"from its step {n:,}", desc="sweep")
+            (d / extend.EXTENDED).unlink()
+        extended = None
+    found = extend.extension_source(run, d.parent, verify_run)
+    if found is not None:
+        short, src, why = found
+        n = int(short.train["steps"])
+        start = "the start" if own is None else f"its own checkpoint of step {own:,}"
+        if why is None and (own is None or own < n):
+            try:
+                extended = extend.seed(d, short, src)
+            except extend.SeedRefused as e:
+                hr_progress.note(f"run {run.id} ({run.label}) trains from {start}, not from the "
+                                 f"finished run {short.id} of {n:,} steps: {e}", desc="sweep")
             else:
-                hr_progress.note(f"run {run.id} ({run.label}) trains from the start, not from the "
-                                 f"finished run {short.id} of {n:,} steps: {why}", desc="sweep")
-    extended = None
-    with contextlib.suppress(FileNotFoundError, ValueError):
-        extended = json.loads((d / extend.EXTENDED).read_text())
+                replaced = "" if own is None else f", in place of its own checkpoint of step {own:,}"
+                hr_progress.note(f"run {run.id} ({run.label}) extends the finished run {short.id} "
+                                 f"from its step {n:,}{replaced}"
+                                 f"{extend.trained_at(extended, current)}", desc="sweep")
+        elif why is not None and own is None:
+            hr_progress.note(f"run {run.id} ({run.label}) trains from the start, not from the "
+                             f"finished run {short.id} of {n:,} steps: {why}", desc="sweep")
 
     values = {**run.train, **dict(run.execution), "env": run.data.dataset_name,
               "data": run.data.folder, "agent": run.agent, "shards": run.num_shards,
@@ -734,10 +745,26 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     cfg = build(train.TrainConfig, values)
     agent_cfg = build(AGENTS[run.agent].Config, dict(run.agent_config))
     res = train.train(cfg, agent_cfg, stop_after=stop_after)
+    if extended is not None and (res.resumed_from is None or res.resumed_from < extended["step"]):
+        # Not resumed from the seed after all (its checkpoint was not the newest complete one).
+        with contextlib.suppress(FileNotFoundError):
+            (d / extend.EXTENDED).unlink()
+        extended = None
     if res.steps < cfg.steps:
         raise RuntimeError(f"training stopped at step {res.steps} of {cfg.steps}")
     last = res.eval_rows[-1] if res.eval_rows else {}
+    if extended is not None:
+        extended = {**extended, "code_changed": extend.code_changed(extended, current)}
     return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
             "final_success": float(last["eval/overall_success"]) if last else None,
             **({"extended_from": extended} if extended else {})}
 
+
+def _read_extended(path: Path) -> dict | None:
+    """The record of a seed (:data:`hr.sweep.extend.EXTENDED`), None when there is none or it
+    is unreadable."""
+    try:
+        record = json.loads(path.read_text())
+        return record if isinstance(record, dict) and isinstance(record.get("step"), int) else None
+    except (OSError, ValueError):
+        return None
