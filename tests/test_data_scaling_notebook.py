@@ -174,6 +174,23 @@ def test_an_early_step_of_eval_at_is_allowed_and_the_scope_lists_the_real_evalua
         build(DataScalingConfig, {**values, "early_step": 30_000})
 
 
+def test_an_early_step_the_runs_do_not_evaluate_is_refused():
+    """early_step must be an evaluation of the runs' schedule (hr.config.evaluation_steps): a
+    multiple of eval_interval before eval_from is not one; eval_at must be a list."""
+    values = {"steps": 120_000, "eval_interval": 20_000, "early_step": 20_000, "sizes": [1]}
+    with pytest.raises(ConfigError, match=r"'early_step' .*: 80,000, 100,000, 120,000\), got 20,000"):
+        build(DataScalingConfig, {**values, "train_overrides": {"eval_from": 80_000}})
+    with pytest.raises(ConfigError, match="'train_overrides.eval_at' must be a list of steps, got 20000"):
+        build(DataScalingConfig, {**values, "train_overrides": {"eval_at": 20_000}})
+    cfg = build(DataScalingConfig, {**values, "train_overrides": {"eval_from": 60_000, "eval_at": [20_000]}})
+    assert cfg.evaluated_steps(120_000) == [20_000, 60_000, 80_000, 100_000, 120_000]
+    assert "evaluated at 20K, 60K, 80K, 100K and 120K with" in data_scaling.preset_scope(cfg)
+    # Step 1 is evaluated (eval_from 1) but not listed in the scope: no figure reads it.
+    cfg = build(DataScalingConfig, {**values, "early_step": 1, "train_overrides": {}})
+    assert cfg.evaluated_steps(120_000)[:2] == [1, 20_000]
+    assert "evaluated at 20K, 40K, 60K, 80K, 100K and 120K with" in data_scaling.preset_scope(cfg)
+
+
 def test_bad_override_of_a_method_fails_before_any_work(tmp_path):
     cfg = build(DataScalingConfig, {"agent_overrides": {"fbc": {"alpha": 3}}, "dataset_root": str(tmp_path)})
     with pytest.raises(ConfigError, match="fbc on puzzle-3x3.*'alpha'"):

@@ -18,7 +18,7 @@ import pandas as pd
 
 from hr import methods as method_table
 from hr import plotting, readings, stats, tables
-from hr.config import build, require
+from hr.config import build, evaluation_steps, require
 from hr.methods import AGENTS
 from hr.presets import load_preset, notebook_defaults
 from hr.sweep import Run, expand
@@ -145,11 +145,17 @@ class DataScalingConfig:
         require(self.seeds >= 1, "seeds", f"must be >= 1, got {self.seeds}")
         require(self.steps is None or self.steps >= 1, "steps", f"must be >= 1, got {self.steps}")
         require(self.eval_interval >= 1, "eval_interval", f"must be >= 1, got {self.eval_interval}")
-        extra = self.train_overrides.get("eval_at", ()) if isinstance(self.train_overrides, Mapping) else ()
-        require(self.early_step >= 1 and (self.early_step % self.eval_interval == 0 or self.early_step in extra),
-                "early_step", f"must be a multiple of eval_interval ({self.eval_interval}) or a step of "
-                f"train_overrides.eval_at ({list(extra)}), got {self.early_step}")
+        require(isinstance(self.train_overrides, Mapping), "train_overrides",
+                f"must be a mapping, got {self.train_overrides!r}")
+        at = self.train_overrides.get("eval_at", [])
+        require(isinstance(at, list | tuple) and all(isinstance(x, int) and not isinstance(x, bool) for x in at),
+                "train_overrides.eval_at", f"must be a list of steps, got {at!r}")
+        for k in ("eval_from", "eval_interval"):
+            v = self.train_overrides.get(k, 1)
+            require(isinstance(v, int) and not isinstance(v, bool) and v >= (1 if k == "eval_from" else 0),
+                    f"train_overrides.{k}", f"must be a step >= {1 if k == 'eval_from' else 0}, got {v!r}")
         require(self.last_k >= 1, "last_k", f"must be >= 1, got {self.last_k}")
+        require(self.early_step >= 1, "early_step", f"must be >= 1, got {self.early_step}")
         if self.steps is not None:
             need = max(3, self.last_k)
             require(self.steps // self.eval_interval >= need, "steps",
@@ -158,6 +164,17 @@ class DataScalingConfig:
                     f"average the last {self.last_k}")
             require(self.early_step <= self.steps, "early_step",
                     f"must be at most steps ({self.steps}), got {self.early_step}")
+        # Table results_1 reads the runs' evaluation of early_step: one they make.
+        horizon = self.steps if self.steps is not None else self.early_step + 3 * max(
+            self.train_overrides.get("eval_interval", self.eval_interval), 1)
+        evals = self.evaluated_steps(horizon)
+        if self.early_step not in evals:
+            shown = evals if len(evals) <= 8 else [*evals[:6], "...", evals[-1]]
+            listed = ", ".join(s if isinstance(s, str) else f"{s:,}" for s in shown) or "none"
+            require(False, "early_step",
+                    f"must be a step the runs evaluate at (eval_interval, and train_overrides' "
+                    f"eval_from and eval_at: {listed}" + (" ..." if self.steps is None else "")
+                    + f"), got {self.early_step:,}")
         require(self.eval_episodes >= 1, "eval_episodes", "must be >= 1")
         require(self.batch_size is None or self.batch_size >= 1, "batch_size", "must be >= 1 (or None: the paper's)")
         require(self.hidden is None or (len(self.hidden) > 0 and all(w > 0 for w in self.hidden)),
@@ -191,6 +208,15 @@ class DataScalingConfig:
             unknown = [m for m in v.get("methods", ()) if m not in AGENTS]
             require(not unknown, f"variants.{label}.methods",
                     f"has unknown agent(s) {unknown}; known: {', '.join(AGENTS)}")
+
+    def evaluated_steps(self, steps: int) -> list[int]:
+        """The steps a grid run of ``steps`` steps evaluates at (:func:`hr.config.evaluation_steps`
+        of its schedule: ``eval_interval``, or ``train_overrides``' own, from
+        ``train_overrides.eval_from``, and ``train_overrides.eval_at``), step 1 included when
+        ``eval_from`` is 1."""
+        o = self.train_overrides
+        return evaluation_steps(steps, o.get("eval_interval", self.eval_interval), o.get("eval_from", 1),
+                                o.get("eval_at", ()))
 
     def resources(self) -> dict:
         return dict(self.ray_resources)
@@ -301,8 +327,7 @@ def preset_scope(cfg: DataScalingConfig, runs=None) -> str:
         # The interval schedule from eval_from, and the extra steps of eval_at (step 1's
         # evaluation, at eval_from 1, is not listed: no figure reads it).
         start, at = cfg.train_overrides.get("eval_from", 1), cfg.train_overrides.get("eval_at", ())
-        evals = sorted({s for s in range(cfg.eval_interval, cfg.steps + 1, cfg.eval_interval) if s >= start}
-                       | {s for s in at if s <= cfg.steps})
+        evals = [s for s in cfg.evaluated_steps(cfg.steps) if s != 1 or 1 in at]
         ev = f"evaluated at {_listed(short(s) for s in evals)}" if len(evals) <= 6 else \
             (f"evaluated at {_listed(short(s) for s in at)} and" if at else "evaluated") + \
             f" every {short(cfg.eval_interval)}" + (f" from {short(start)}" if start > cfg.eval_interval else "")
