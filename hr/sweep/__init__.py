@@ -22,11 +22,13 @@ nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
 ``error.txt``
     the traceback of the latest failure (removed when the run finishes);
 ``extended.json``
-    ``{"id", "step"}`` of the finished shorter run this one started from (:mod:`hr.sweep.extend`:
-    a run with no checkpoint of its own starts from the final checkpoint of a finished run in
-    the same root that is the same but for fewer ``steps``, when its logs up to there are the
-    longer run's; recorded as ``extended_from`` in ``done.json``'s summary and in
-    ``provenance.json``).
+    ``{"id", "step"}`` of the finished shorter run this one started from, with that run's
+    provenance (``commit``, ``dirty``, ``dirty_files``, ``versions``, ``device``)
+    (:mod:`hr.sweep.extend`: a run with no checkpoint of its own, or only ones before that
+    step, starts from the final checkpoint of a finished run in the same root that is the same
+    but for fewer ``steps``, when its logs up to there are the longer run's; recorded, with
+    ``code_changed``, as ``extended_from`` in ``done.json``'s summary and in
+    ``provenance.json`` when the training resumed from it).
 
 :func:`run_sweep` (i) skips finished runs, (ii) generates the datasets the other runs need and
 that do not exist yet, once per dataset folder (:func:`ensure_datasets`, through
