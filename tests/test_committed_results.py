@@ -27,8 +27,13 @@ pytestmark = pytest.mark.skipif(bool(os.environ.get("HR_SKIP_RESULTS")), reason=
 # 4ee0de4 with the new presets uncommitted, their provenance was then taken at the end of the run,
 # when notebooks, presets and study modules (not hr/train.py, hr/agents or their inputs) had
 # uncommitted edits.
+# And SHARSA at 1M extended to 240K (data_scaling's calibration_budget, issue 32): its session
+# started at 43ca310; the worktree was checked out at c499716 under it (commits 222122d-c499716:
+# the extension's provenance and checks, the schedule moved to hr.config, the levelling rule),
+# after its training process had imported the code it trained with.
 KNOWN_DIRTY = {"runs/07c17e736fb0cc86/provenance.json", "runs/522c4723cbbc6152/provenance.json",
-               "runs/cf0415a782e466f9/provenance.json", "runs/a882a2c2f2bf9381/provenance.json"}
+               "runs/cf0415a782e466f9/provenance.json", "runs/a882a2c2f2bf9381/provenance.json",
+               "runs/22e39c5e5673cd07/provenance.json"}
 
 NOTEBOOKS = sorted(RESULTS.glob("*/*/*.ipynb"))
 TABLES = sorted(p for p in RESULTS.glob("*/*/*.tex"))
