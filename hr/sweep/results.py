@@ -8,7 +8,7 @@ from collections.abc import Iterable, Sequence
 import pandas as pd
 
 from hr.sweep.execute import finished_dir, run_dir
-from hr.sweep.runs import Run
+from hr.sweep.runs import NEUTRAL_SETTINGS, Run
 
 __all__ = ['load_evals', 'load_train', 'hyperparameter_table']
 
@@ -64,7 +64,9 @@ def load_train(runs: Sequence[Run], root: str | os.PathLike = "cache/runs",
 def hyperparameter_table(runs: Sequence[Run]):
     """The settings of the runs as the paper's tables show them, from the resolved configs:
     ``(common, per_method)`` frames; ``common`` holds the settings with one value across every
-    run (one column), ``per_method`` those that differ, one column per ``(task, method)``."""
+    run (one column), ``per_method`` those that differ, one column per ``(task, method)``. A
+    training setting at its neutral value in every run (:data:`NEUTRAL_SETTINGS`: one added
+    after runs were made, e.g. ``eval_at`` empty) changes nothing and is left out."""
     cols = {}
     for r in runs:
         name = f"{r.task} / {r.agent}{f' [{r.variant}]' if r.variant else ''}"
@@ -74,6 +76,9 @@ def hyperparameter_table(runs: Sequence[Run]):
                 "data.episode_length": r.data.episode_length}
         cols.setdefault(name, {k: str(v) if isinstance(v, list | tuple) else v for k, v in flat.items()})
     df = pd.DataFrame(cols)
+    neutral = {f"train.{k}": str(v) if isinstance(v, list | tuple) else v
+               for k, v in NEUTRAL_SETTINGS["train"].items()}
+    df = df.drop(index=[k for k, v in neutral.items() if k in df.index and (df.loc[k] == v).all()])
     sizes = sorted({r.size for r in runs})
     one = df.apply(lambda row: row.dropna().astype(str).nunique() <= 1 and row.notna().all(), axis=1)
     common = df[one].iloc[:, :1].rename(columns={df.columns[0]: "value"}) if len(df.columns) else df
