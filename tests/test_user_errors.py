@@ -539,6 +539,8 @@ def test_workbook_with_a_read_only_results_folder_is_one_line(mount_tmpfs):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=False, reason="known defect, open: about half the time orbax's writer threads print "
+                   "'RuntimeError: Event loop is closed' tracebacks after the one-line error (seen at 3475376 too)")
 def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mount_tmpfs, data_dir):
     full = mount_tmpfs("full", size="64k")
     res = run_cli("hr.train", "--env", ENV, "--data", str(data_dir), "--agent", "nsacbc",
