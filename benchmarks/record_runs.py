@@ -32,6 +32,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
+from hr.evaluation import goal_columns  # noqa: E402
 from hr.stats import LEVELLING, levelling  # noqa: E402
 
 
@@ -70,7 +71,7 @@ def summarise(folder: Path, load_log: Path | None = None) -> dict:
     prov = folder / "provenance.json"  # a finished sweep run's start and end
     prov = json.loads(prov.read_text()) if prov.is_file() else {}
     eval_rows = [{k: float(v) for k, v in r.items()} for r in evals]
-    goals = sum(k.startswith("eval/task") for k in (evals[0] if evals else {}))
+    goals = len(goal_columns(evals[0] if evals else {}))
     episodes = int(cfg["train"]["eval_episodes"]) * max(goals, 1)
     start = prov.get("started_at")
     if start is None and (folder / "config.json").is_file():  # still going: the folder's start

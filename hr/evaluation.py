@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import multiprocessing as mp
+import re
 import time
 from collections.abc import Callable, Sequence
 
@@ -34,6 +35,15 @@ from hr.tasks import Task
 
 # policy(observations [E, obs], goals [E, goal], keys [E, 2] uint32) -> actions [E, act]
 Policy = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+
+
+_GOAL_COLUMN = re.compile(r"^eval/task\d+_success$")
+
+
+def goal_columns(columns) -> list[str]:
+    """The per-goal success columns (``eval/taskN_success``, as :meth:`EvalResult.metrics` names
+    them) among ``columns``: one per evaluation goal."""
+    return [c for c in columns if _GOAL_COLUMN.match(str(c))]
 
 
 @dataclasses.dataclass

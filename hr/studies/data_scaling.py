@@ -11,7 +11,6 @@ the grid's runs for :mod:`hr.sweep`.
 from __future__ import annotations
 
 import dataclasses
-import re
 from collections.abc import Mapping
 
 import pandas as pd
@@ -19,6 +18,7 @@ import pandas as pd
 from hr import methods as method_table
 from hr import plotting, readings, stats, tables
 from hr.config import build, evaluation_steps, require
+from hr.evaluation import goal_columns
 from hr.methods import AGENTS
 from hr.presets import load_preset, notebook_defaults
 from hr.sweep import Run, expand
@@ -524,7 +524,6 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
 # --------------------------------------------------------------------------------------------
 
 LEVELLED = ("levelled since the middle third", "levelled in the last third")  # meet the criterion
-_GOAL = re.compile(r"^eval/task\d+_success$")
 
 
 def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
@@ -539,7 +538,7 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
     rows = []
     for _, g in evals.groupby("run", sort=False):
-        goals = sum(bool(_GOAL.match(c)) and g[c].notna().any() for c in g.columns)
+        goals = sum(g[c].notna().any() for c in goal_columns(g.columns))
         episodes = int(eval_episodes) * max(goals, 1)
         curve = list(zip(g["step"].astype(int), g["success"].astype(float)))
         lv = stats.levelling(curve, episodes)
