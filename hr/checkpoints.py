@@ -19,6 +19,7 @@ import shutil
 import sys
 import tempfile
 import threading
+import traceback
 from pathlib import Path
 
 import jax
@@ -86,6 +87,32 @@ def _hold_stderr():
         buf.close()
 
 
+def _is_closed_loop_wakeup(unraisable) -> bool:
+    """Whether an unraisable exception is a tensorstore write finishing after the asyncio loop
+    that awaited it was closed: what a failed save's other writes report, one traceback each,
+    whenever they end (during the save, or later, at exit)."""
+    exc = unraisable.exc_value
+    if not (isinstance(exc, RuntimeError) and str(exc) == "Event loop is closed"):
+        return False
+    frames = traceback.extract_tb(exc.__traceback__)
+    return bool(frames) and frames[-1].filename.endswith(os.path.join("asyncio", "base_events.py"))
+
+
+def _quiet_closed_loop_wakeups() -> None:
+    """From a failed save on, the late wake-ups of its writes (:func:`_is_closed_loop_wakeup`)
+    are dropped; every other unraisable exception still goes to the hook that was there."""
+    previous = sys.unraisablehook
+    if getattr(previous, "_hr_quiet", False):
+        return
+
+    def hook(unraisable):
+        if not _is_closed_loop_wakeup(unraisable):
+            previous(unraisable)
+
+    hook._hr_quiet = True
+    sys.unraisablehook = hook
+
+
 def _abstract(tree):
     return jax.tree_util.tree_map(ocp.utils.to_shape_dtype_struct, tree)
 
@@ -141,6 +168,7 @@ class Manager:
                 self._mgr.wait_until_finished()
             except Exception as e:
                 self._failed.add(step)
+                _quiet_closed_loop_wakeups()
                 with contextlib.suppress(Exception):  # its writer threads may still be at work
                     self._mgr.wait_until_finished()
                 self._remove_partial()

@@ -14,7 +14,9 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
+import types
 from pathlib import Path
 
 import pytest
@@ -538,9 +540,43 @@ def test_workbook_with_a_read_only_results_folder_is_one_line(mount_tmpfs):
     assert tree(ro) == before
 
 
+def test_a_failed_saves_late_write_wakeups_are_dropped_and_nothing_else(monkeypatch):
+    """A failed save's other tensorstore writes end later, each waking the asyncio loop that
+    awaited it, which orbax has closed by then: tensorstore reports each as an unraisable
+    exception (a bare traceback on stderr, at any time up to exit). After a failed save those
+    are dropped; any other unraisable exception still reaches the hook that was there."""
+    import asyncio
+
+    import tensorstore as ts
+
+    from hr import checkpoints
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(u.exc_value))
+    loop = asyncio.new_event_loop()
+    loop.close()
+
+    def late_writes():
+        promise, future = ts.Promise.new()
+        future.add_done_callback(lambda f: loop.call_soon_threadsafe(print))  # as asyncio's wrapper does
+        threading.Thread(target=promise.set_result, args=(None,)).start()
+        deadline = time.monotonic() + 10
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.1)  # the callback runs after done() turns true
+
+    late_writes()
+    assert [str(e) for e in seen] == ["Event loop is closed"]  # what a bare hook prints today
+    checkpoints._quiet_closed_loop_wakeups()
+    checkpoints._quiet_closed_loop_wakeups()  # once only, however many saves fail
+    late_writes()
+    assert len(seen) == 1
+    sys.unraisablehook(types.SimpleNamespace(exc_value=RuntimeError("Event loop is closed")))  # not asyncio's
+    sys.unraisablehook(types.SimpleNamespace(exc_value=ValueError("other")))
+    assert [str(e) for e in seen] == ["Event loop is closed", "Event loop is closed", "other"]
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="known defect, open: about half the time orbax's writer threads print "
-                   "'RuntimeError: Event loop is closed' tracebacks after the one-line error (seen at 3475376 too)")
 def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mount_tmpfs, data_dir):
     full = mount_tmpfs("full", size="64k")
     res = run_cli("hr.train", "--env", ENV, "--data", str(data_dir), "--agent", "nsacbc",
