@@ -19,7 +19,8 @@ tables (:mod:`hr.tables`), the figures' bands and whiskers (:mod:`hr.plotting`) 
   and where it plateaus (the smallest size no larger size is shown above).
 - **Levelling** (:func:`levelling`, the criterion in :data:`LEVELLING`): whether one run's
   learning curve has levelled off, its last third's evaluations agreeing within their binomial
-  95% error (:data:`Z95`); a rule on one curve, not on seeds.
+  95% error (:data:`Z95`), or is past its rise (no climb beyond its evaluations' own spread); a
+  rule on one curve, not on seeds.
 
 Nothing here knows a study, a table or a figure.
 """
@@ -37,7 +38,7 @@ import scipy.stats
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
-           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile"]
+           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -399,11 +400,33 @@ LEVELLING = (
     "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
     "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
     "third' when it is significantly above (the curve rose into its last third, and a climb "
-    "smaller than one evaluation's error there cannot be ruled out). Otherwise 'still climbing' "
-    "(the last third's last evaluation is above its first by more than 1.96 sqrt(2 p (1 - p) / n), "
-    "the two-evaluation error) or 'spread beyond binomial error'. A curve at 0 throughout its last "
+    "smaller than one evaluation's error there cannot be ruled out). A last third spread beyond "
+    "that bound is 'still climbing' when its last evaluation is above its first by more than "
+    "1.96 sqrt(2 p (1 - p) / n) (the two-evaluation error), or when its mean is above the middle "
+    "third's by a one-sided two-sample t test at 5% on the evaluations themselves (pooled "
+    "variance of one evaluation, never below p (1 - p) / n; df = k_last + k_mid - 2), the "
+    "checkpoint-to-checkpoint variation standing in for the binomial error; otherwise it is 'past "
+    "its rise (spread beyond binomial error)': it meets the criterion (not stopped mid-climb), "
+    "and a study reads it through the mean of its last evaluations. With fewer than three "
+    "evaluations in the last third a spread is 'spread beyond binomial error'. A curve at 0 throughout its last "
     "third is 'flat at 0' (it never started), not levelled; one with no evaluation in its middle "
     "third is 'too short', and so is one with fewer than three in its last third that agree.")
+
+
+PAST_RISE = "past its rise (spread beyond binomial error)"
+
+
+def _climb_beyond_variation(last: list[float], mid: list[float], p: float, episodes: int) -> dict:
+    """The last third's climb over the middle third as a two-sample t statistic on the
+    evaluations (pooled variance of one evaluation, floored at the binomial p (1 - p) / n) and
+    its one-sided 5% critical value."""
+    df = len(last) + len(mid) - 2
+    ss = sum((v - np.mean(last)) ** 2 for v in last) + sum((v - np.mean(mid)) ** 2 for v in mid)
+    var = max(ss / df if df else 0.0, p * (1 - p) / episodes)
+    se = math.sqrt(var * (1 / len(last) + 1 / len(mid)))
+    climb = float(np.mean(last) - np.mean(mid))
+    return {"climb_t": climb / se if se > 0 else 0.0,
+            "allowed_climb_t": float(scipy.stats.t.ppf(1 - ALPHA, df)) if df else math.inf}
 
 
 def range_quantile(k: int) -> float:
@@ -416,8 +439,8 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     """Whether a learning curve has levelled off, by :data:`LEVELLING`. ``curve``: (step,
     success in [0, 1]) per evaluation; ``episodes``: the episodes of one evaluation. Returns the
     verdict (``levelled since the middle third``, ``levelled in the last third``, ``still
-    climbing``, ``spread beyond binomial error``, ``flat at 0``, ``too short``) and the numbers
-    it was judged from."""
+    climbing``, :data:`PAST_RISE`, ``spread beyond binomial error``, ``flat at 0``, ``too
+    short``) and the numbers it was judged from."""
     curve = sorted((int(s), float(v)) for s, v in curve)
     if not curve:
         return {"verdict": "too short"}
@@ -441,7 +464,13 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     if max(last) == 0:
         verdict = "flat at 0"
     elif spread > allowed_spread:
-        verdict = "still climbing" if last[-1] - last[0] > allowed_pair else "spread beyond binomial error"
+        out.update(_climb_beyond_variation(last, mid, p, episodes))
+        if last[-1] - last[0] > allowed_pair or out["climb_t"] > out["allowed_climb_t"]:
+            verdict = "still climbing"
+        elif len(last) < 3:
+            verdict = "spread beyond binomial error"
+        else:
+            verdict = PAST_RISE
     elif len(last) < 3:
         verdict = "too short"
     else:

@@ -8,7 +8,7 @@ import papermill
 import pytest
 import yaml
 
-from hr import readings, workbook
+from hr import readings, stats, workbook
 from hr.config import ConfigError, build
 from hr.studies import data_scaling
 from hr.studies.data_scaling import DataScalingConfig
@@ -353,22 +353,26 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     rows = [{"run": run, "method": m, "variant": "", "task": "puzzle-3x3", "size": 100_100, "seed": 0, "step": st,
              "success": v, **goals}
             for run, m, curve in (("a", "sharsa", (0.027, 0.16, 0.333)),
-                                  ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)))
+                                  ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)),
+                                  ("c", "nsacbc", (0.0, 0.17, 0.55, 0.40, 0.73, 0.47)))
             for st, v in zip(range(10_000, 70_000, 10_000), curve)]
     table = data_scaling.levelling_table(pd.DataFrame(rows), eval_episodes=15)
-    assert list(table.run) == ["a", "b"] and "variant" not in table.columns
+    assert list(table.run) == ["a", "b", "c"] and "variant" not in table.columns
     assert (table.episodes == 75).all()
-    assert list(table.verdict) == ["still climbing", "levelled since the middle third"]
+    assert list(table.verdict) == ["still climbing", "levelled since the middle third", stats.PAST_RISE]
+    assert list(table.levelled) == [False, True, True]
     assert table.loc[0, "last_third_steps"] == "20000 30000" and table.loc[0, "last_third_success"] == "0.1600 0.3330"
     summary = data_scaling.levelling_summary(table)
-    assert summary.startswith("- **levelling** (hr.stats.levelling, table `levelling`): 1 of 2 runs meet the "
-                              "criterion (levelled 1 since the middle third); the others: 1 still climbing.")
-    assert "puzzle-3x3 SHARSA 0/1; puzzle-3x3 SAC+BC 1/1" in summary
+    assert summary.startswith("- **levelling** (hr.stats.levelling, table `levelling`): 2 of 3 runs meet the "
+                              "criterion (1 levelled since the middle third, 1 past its rise (spread beyond "
+                              "binomial error)); the others: 1 still climbing.")
+    assert "puzzle-3x3 SHARSA 0/1; puzzle-3x3 SAC+BC 1/1; puzzle-3x3 n-SAC+BC 1/1" in summary
     md = data_scaling.levelling_markdown(table)
-    assert "1 of 2 runs meet the criterion" in md and "| 20,000: 16.0, 30,000: 33.3 | still climbing |" in md
-    assert md.count("\n| puzzle-3x3 |") == 2
+    assert "2 of 3 runs meet the criterion" in md and "| 20,000: 16.0, 30,000: 33.3 | still climbing |" in md
+    assert md.count("\n| puzzle-3x3 |") == 3
+    assert md.splitlines()[-3].endswith("| 0.90 / 2.35 |")  # run c's climb t against t(0.95, 3)
     text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.3]}), levelling=table)
-    assert "1 of 2 runs meet the criterion" in text
+    assert "2 of 3 runs meet the criterion" in text
     # a variant, when a run has one, is a column of its own
     named = data_scaling.levelling_table(pd.DataFrame(rows).assign(variant="[256]x2"), eval_episodes=15)
     assert list(named.columns[:3]) == ["task", "method", "variant"] and set(named.variant) == {"[256]x2"}

@@ -523,7 +523,8 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
 # The levelling table: each run's learning curve judged by hr.stats.levelling.
 # --------------------------------------------------------------------------------------------
 
-LEVELLED = ("levelled since the middle third", "levelled in the last third")  # meet the criterion
+# meet the criterion (not stopped mid-climb)
+LEVELLED = ("levelled since the middle third", "levelled in the last third", stats.PAST_RISE)
 
 
 def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
@@ -533,7 +534,8 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     success of its last third's evaluations (space-separated), the verdict of
     :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
     it was judged from (NaN where the verdict needed none)."""
-    numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb"]
+    numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb",
+               "climb_t", "allowed_climb_t"]
     with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
     rows = []
@@ -564,7 +566,7 @@ def levelling_markdown(table: pd.DataFrame) -> str:
 
     head = ["task", "method", *(["variant"] if variant else []), "size", "seed", "episodes",
             "last third (step: success %)", "verdict", "last-third mean (%)", "spread / allowed (points)",
-            "climb over the middle third / allowed (points)"]
+            "climb over the middle third / allowed (points)", "climb t / one-sided 5% (spread runs)"]
     md = [f"*Table levelling: each run's learning curve judged by hr.stats.levelling; "
           f"{int(table['levelled'].sum())} of {len(table)} runs meet the criterion.*", "",
           "| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
@@ -575,7 +577,8 @@ def levelling_markdown(table: pd.DataFrame) -> str:
                  tables.size_label(r["size"]), str(int(r["seed"])), str(int(r["episodes"])), last, r["verdict"],
                  pct(r["last_third_mean"]),
                  "" if pd.isna(r["spread"]) else f"{pct(r['spread'])} / {pct(r['allowed_spread'])}",
-                 "" if pd.isna(r["climb"]) else f"{pct(r['climb'])} / {pct(r['allowed_climb'])}"]
+                 "" if pd.isna(r["climb"]) else f"{pct(r['climb'])} / {pct(r['allowed_climb'])}",
+                 "" if pd.isna(r["climb_t"]) else f"{r['climb_t']:.2f} / {r['allowed_climb_t']:.2f}"]
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(md + ["", stats.LEVELLING, ""])
 
@@ -586,12 +589,12 @@ def levelling_summary(table: pd.DataFrame) -> str:
     if table.empty:
         return "- **levelling** (hr.stats.levelling): no runs."
     counts = table["verdict"].value_counts()
-    ok = [f"{counts[v]} {v.removeprefix('levelled ')}" for v in LEVELLED if v in counts]
+    ok = [f"{counts[v]} {v}" for v in LEVELLED if v in counts]
     rest = [f"{n} {v}" for v, n in counts.items() if v not in LEVELLED]
     per = "; ".join(f"{task} {method_table.label(m)} {int(g['levelled'].sum())}/{len(g)}"
                     for (task, m), g in table.groupby(["task", "method"], sort=False))
     return (f"- **levelling** (hr.stats.levelling, table `levelling`): {int(table['levelled'].sum())} of "
-            f"{len(table)} runs meet the criterion" + (f" (levelled {', '.join(ok)})" if ok else "")
+            f"{len(table)} runs meet the criterion" + (f" ({', '.join(ok)})" if ok else "")
             + (f"; the others: {', '.join(rest)}" if rest else "") + f". Per task and method: {per}.")
 
 
