@@ -31,7 +31,7 @@ def test_cpu_preset_is_the_notebook_default():
 
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_budget", "calibration_long",
-                                    "calibration_alpha"])
+                                    "calibration_alpha", "calibration_easy"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -95,6 +95,18 @@ def test_calibration_long_preset_is_sharsa_first_on_1m_of_puzzle_4x4():
             for r in runs} == {(200_000, 25_000, 25_000, 64)}
     last_third = [s for s in range(25_000, 200_001, 25_000) if 3 * s >= 2 * 200_000]
     assert last_third == [150_000, 175_000, 200_000]
+
+
+def test_calibration_easy_preset_is_sacbc_at_the_largest_and_smallest_size_of_cube_single():
+    """Issue #32, step 3, the easier task: SAC+BC on cube-single at 1M then 0.03M (33x; shards
+    of 10 episodes, nested), step 1's budget and setting, the last third three evaluations."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy"))
+    runs = data_scaling.study_runs(cfg)
+    assert [(r.agent, r.task, r.num_shards, r.size, r.seed) for r in runs] == [
+        ("sacbc", "cube-single", 100, 1_001_000, 0), ("sacbc", "cube-single", 3, 30_030, 0)]
+    assert {r.agent_config["alpha"] for r in runs} == {1.0}  # cube-double's, as the comment says
+    assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["batch_size"])
+            for r in runs} == {(120_000, 20_000, 20_000, 64)}
 
 
 def test_calibration_alpha_preset_is_a_grid_of_nsacbc_alphas_on_the_calibration_shard():
