@@ -676,6 +676,33 @@ def test_an_extension_names_another_commit_and_replaces_a_partial_session(short_
     assert sweep.verify_run(d) is None
 
 
+def test_a_seed_recorded_before_origins_were_finishes_with_the_short_runs_origin(short_run, tmp_path):
+    """A seed record of an older version holds only the short run's id and step: the run, resumed
+    after it trained its last step, finishes and takes the commit, versions and device from the
+    short run's own provenance (the folder beside it)."""
+    _, _, short = short_run
+    root = tmp_path / "runs"
+    src = copied_short_run(short_run, root)
+    long = extend_runs(short_run[0])
+    assert sweep.run_sweep([long], root, progress=False).ok
+    d = sweep.run_dir(root, long)
+    for name in ("done.json", "provenance.json"):  # stopped after its last step, before it finished
+        (d / name).unlink()
+    (d / "extended.json").write_text(json.dumps({"id": short.id, "step": 30}) + "\n")
+    report = sweep.run_sweep([long], root, progress=False)
+    assert report.ok and len(report.ran) == 1, str(report)
+    ext = report.ran[0].summary["extended_from"]
+    short_prov = json.loads((src / "provenance.json").read_text())
+    assert (ext["id"], ext["step"], ext["code_changed"]) == (short.id, 30, False)
+    assert {k: ext[k] for k in ("commit", "versions", "device")} == {
+        k: short_prov[k] for k in ("commit", "versions", "device")}
+    # without the short run's folder its origin is unknown, and the code counts as changed
+    from hr.sweep import extend
+
+    assert extend.code_changed({"id": short.id, "step": 30}, {"commit": short_prov["commit"], "dirty": False,
+                                                              "dirty_files": []})
+
+
 def test_a_seed_that_does_not_restore_trains_from_the_start(short_run, tmp_path, monkeypatch, capsys):
     """A copied checkpoint that is damaged (read back before it is used) or incomplete (the
     checkpoint manager does not see it) is not resumed from: the run trains from step 0 and its

@@ -714,6 +714,8 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     current = provenance.git_commit()  # the tree this session trains with
     own = train._latest_checkpoint(d)
     extended = _read_extended(d / extend.EXTENDED)
+    if extended is not None and "commit" not in extended:  # a seed recorded before origins were
+        extended = {**extended, **extend.origin(d.parent / str(extended.get("id")))}
     if own is None or (extended is not None and own < extended["step"]):
         # A seed whose checkpoint never landed, or one this folder no longer descends from.
         with contextlib.suppress(FileNotFoundError):

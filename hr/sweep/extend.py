@@ -163,7 +163,8 @@ def code_changed(record: Mapping[str, Any], current: Mapping[str, Any]) -> bool:
     """Whether the training code (:data:`hr.provenance.RUN_CODE`) that trained the first steps
     (``record``: :func:`origin`'s) differs from the tree ``current`` (a
     :func:`hr.provenance.git_commit` record)."""
-    start = {k: record.get(k) for k in ("commit", "dirty", "dirty_files")}
+    start = {"commit": record.get("commit") or "unknown", "dirty": bool(record.get("dirty")),
+             "dirty_files": list(record.get("dirty_files") or [])}
     return (provenance.code_changed(start, dict(current), code=provenance.RUN_CODE)
             or bool(record.get("changed_during_run")))
 
