@@ -38,7 +38,7 @@ import scipy.stats
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
-           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE"]
+           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE", "PAST_RISE_EVALS"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -401,19 +401,22 @@ LEVELLING = (
     "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
     "third' when it is significantly above (the curve rose into its last third, and a climb "
     "smaller than one evaluation's error there cannot be ruled out). A last third spread beyond "
-    "that bound is 'still climbing' when its last evaluation is above its first by more than "
-    "1.96 sqrt(2 p (1 - p) / n) (the two-evaluation error), or when its mean is above the middle "
-    "third's by a one-sided two-sample t test at 5% on the evaluations themselves (pooled "
-    "variance of one evaluation, never below p (1 - p) / n; df = k_last + k_mid - 2), the "
-    "checkpoint-to-checkpoint variation standing in for the binomial error; otherwise it is 'past "
-    "its rise (spread beyond binomial error)': it meets the criterion (not stopped mid-climb), "
-    "and a study reads it through the mean of its last evaluations. With fewer than three "
-    "evaluations in the last third a spread is 'spread beyond binomial error'. A curve at 0 throughout its last "
+    "that bound is 'still climbing' when its least-squares trend over the steps is upward and "
+    "either its last evaluation is above its first by more than 1.96 sqrt(2 p (1 - p) / n) (the "
+    "two-evaluation error) or its mean is above the middle third's by a one-sided two-sample t "
+    "test at 5% on the evaluations themselves (pooled variance of one evaluation, never below "
+    "p (1 - p) / n; df = k_last + k_mid - 2: the checkpoint-to-checkpoint variation standing in "
+    "for the binomial error). Otherwise it is 'past its rise (spread beyond binomial error)': "
+    "flat or falling through its last third, or rising no more than its evaluations vary; it "
+    "meets the criterion (not stopped mid-climb), and a study reads it through the mean of its "
+    "last evaluations; it needs at least four evaluations in the last third (with fewer, their "
+    "spread measures too little: 'spread beyond binomial error'). A curve at 0 throughout its last "
     "third is 'flat at 0' (it never started), not levelled; one with no evaluation in its middle "
     "third is 'too short', and so is one with fewer than three in its last third that agree.")
 
 
 PAST_RISE = "past its rise (spread beyond binomial error)"
+PAST_RISE_EVALS = 4  # the fewest last-third evaluations whose own spread can stand in for the binomial error
 
 
 def _climb_beyond_variation(last: list[float], mid: list[float], p: float, episodes: int) -> dict:
@@ -465,9 +468,12 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
         verdict = "flat at 0"
     elif spread > allowed_spread:
         out.update(_climb_beyond_variation(last, mid, p, episodes))
-        if last[-1] - last[0] > allowed_pair or out["climb_t"] > out["allowed_climb_t"]:
+        steps = [s for s, _ in curve if 3 * s >= 2 * end]
+        out["last_third_trend"] = float(np.polyfit(steps, last, 1)[0]) * (steps[-1] - steps[0])
+        rises = last[-1] - last[0] > allowed_pair
+        if out["last_third_trend"] > 0 and (rises or out["climb_t"] > out["allowed_climb_t"]):
             verdict = "still climbing"
-        elif len(last) < 3:
+        elif len(last) < PAST_RISE_EVALS:
             verdict = "spread beyond binomial error"
         else:
             verdict = PAST_RISE

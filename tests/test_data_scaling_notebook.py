@@ -366,8 +366,10 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
              "success": v, **goals}
             for run, m, curve in (("a", "sharsa", (0.027, 0.16, 0.333)),
                                   ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)),
-                                  ("c", "nsacbc", (0.0, 0.17, 0.55, 0.40, 0.73, 0.47)))
-            for st, v in zip(range(10_000, 70_000, 10_000), curve)]
+                                  # SHARSA's 1M calibration run to 240K, at half its steps
+                                  ("c", "nsacbc", (0.0, 0.17, 0.21, 0.27, 0.55, 0.40, 0.44, 0.73, 0.52,
+                                                   0.60, 0.48, 0.47)))
+            for st, v in zip(range(10_000, 130_000, 10_000), curve)]
     table = data_scaling.levelling_table(pd.DataFrame(rows), eval_episodes=15)
     assert list(table.run) == ["a", "b", "c"] and "variant" not in table.columns
     assert (table.episodes == 75).all()
@@ -382,7 +384,7 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     md = data_scaling.levelling_markdown(table)
     assert "2 of 3 runs meet the criterion" in md and "| 20,000: 16.0, 30,000: 33.3 | still climbing |" in md
     assert md.count("\n| puzzle-3x3 |") == 3
-    assert md.splitlines()[-3].endswith("| 0.90 / 2.35 |")  # run c's climb t against t(0.95, 3)
+    assert md.splitlines()[-3].endswith("| 1.94 / 1.89 |")  # run c's climb t against t(0.95, 7): its trend is down
     text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.3]}), levelling=table)
     assert "2 of 3 runs meet the criterion" in text
     # a variant, when a run has one, is a column of its own

@@ -157,16 +157,24 @@ def test_a_plateau_within_binomial_error_is_levelled_by_hand():
 
 def test_spread_and_flat_and_short_curves():
     # 0.3 vs 0.6 at 75 episodes is beyond q(0.95, 3) sqrt(p (1 - p) / 75) ~ 0.19
-    past = stats.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)
+    # three evaluations in the last third are too few to call a spread past its rise
+    assert stats.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)["verdict"] == "spread beyond binomial error"
+    past = stats.levelling(curve(0.0, 0.1, 0.2, 0.3, 0.5, 0.6, 0.55, 0.6, 0.3, 0.6, 0.45, 0.5, every=10_000), 75)
     assert past["verdict"] == stats.PAST_RISE == "past its rise (spread beyond binomial error)"
-    # by hand: last third 0.6, 0.3, 0.6 (mean 0.5), middle 0.5, 0.6 (mean 0.55); sums of squares
-    # 0.06 + 0.005 over df 3 = 0.021667 (above the floor 0.25 / 75); se = sqrt(0.021667 (1/3 + 1/2))
-    # = 0.13437, t = -0.05 / 0.13437 = -0.3721 against t(0.95, 3) = 2.3534
-    assert (past["climb_t"], past["allowed_climb_t"]) == pytest.approx((-0.3721, 2.3534), abs=1e-4)
-    # spread beyond the range bound (0.2 > 0.189) and no rise first to last (0.5 -> 0.48), but
-    # far above the middle third for the evaluations' own spread: t = 0.3167 / 0.08244 = 3.84
-    rose = stats.levelling(curve(0.05, 0.1, 0.12, 0.5, 0.3, 0.48), 75)
-    assert rose["verdict"] == "still climbing" and rose["climb_t"] == pytest.approx(3.841, abs=1e-3)
+    # by hand: last third 0.6, 0.3, 0.6, 0.45, 0.5 (80K-120K, mean 0.49, range 0.3 > 0.223), middle
+    # 0.3, 0.5, 0.6, 0.55 (mean 0.4875); sums of squares 0.062 + 0.05188 over df 7 = 0.016268
+    # (above the floor 0.49 * 0.51 / 75); se = sqrt(0.016268 (1/5 + 1/4)) = 0.08556, t = 0.0025 /
+    # 0.08556 = 0.0292 against t(0.95, 7) = 1.8946; trend -0.02 over the last third
+    assert (past["climb_t"], past["allowed_climb_t"]) == pytest.approx((0.0292, 1.8946), abs=1e-4)
+    assert past["last_third_trend"] == pytest.approx(-0.02)
+    # rose into the last third far beyond the evaluations' own spread (t = 5.03), then flat or
+    # falling through it (trend -0.06): past its rise
+    rose = stats.levelling(curve(0.0, 0.1, 0.1, 0.1, 0.1, 0.12, 0.1, 0.6, 0.3, 0.62, 0.35, 0.5, every=10_000), 75)
+    assert rose["verdict"] == stats.PAST_RISE and rose["climb_t"] > 5 and rose["last_third_trend"] < 0
+    # the same rise with the last third trending up (0.3, 0.35, 0.6, 0.45, 0.6: +0.28): still climbing
+    climbing = stats.levelling(curve(0.0, 0.1, 0.1, 0.1, 0.1, 0.12, 0.1, 0.3, 0.35, 0.6, 0.45, 0.6,
+                                     every=10_000), 75)
+    assert climbing["verdict"] == "still climbing" and climbing["last_third_trend"] == pytest.approx(0.28)
     # two evaluations in the last third, spread and not rising: too few to call it past its rise
     assert stats.levelling(curve(0.1, 0.6, 0.3, every=10_000), 75)["verdict"] == "spread beyond binomial error"
     assert stats.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
@@ -181,9 +189,10 @@ def test_levelling_reads_the_episodes_and_sorts_the_curve():
     c = curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49)
     # the same curve from 100x the episodes: 0.06 apart is beyond q(0.95, 3) sqrt(p (1 - p) / 7500) = 0.019,
     # and its last third does not rise from first to last (0.49 < 0.5) nor above the middle third
-    # by the t test (t = 0.0517 / 0.0304 = 1.70 < 2.35): past its rise, not a climb
+    # by the t test (t = 0.0517 / 0.0304 = 1.70 < 2.35), but three evaluations are too few to
+    # measure their own spread
     many = stats.levelling(c, 7500)
-    assert many["verdict"] == stats.PAST_RISE and many["climb_t"] == pytest.approx(1.70, abs=0.01)
+    assert many["verdict"] == "spread beyond binomial error" and many["climb_t"] == pytest.approx(1.70, abs=0.01)
     assert many["allowed_spread"] == pytest.approx(0.19115 / 10, abs=1e-4)
     assert stats.levelling(list(reversed(c)), 75) == stats.levelling(c, 75)
     assert "last third" in stats.LEVELLING and stats.Z95 == 1.96

@@ -535,7 +535,7 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
     it was judged from (NaN where the verdict needed none)."""
     numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb",
-               "climb_t", "allowed_climb_t"]
+               "climb_t", "allowed_climb_t", "last_third_trend"]
     with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
     rows = []
