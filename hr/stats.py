@@ -19,8 +19,8 @@ tables (:mod:`hr.tables`), the figures' bands and whiskers (:mod:`hr.plotting`) 
   and where it plateaus (the smallest size no larger size is shown above).
 - **Levelling** (:func:`levelling`, the criterion in :data:`LEVELLING`): whether one run's
   learning curve has levelled off, its last third's evaluations agreeing within their binomial
-  95% error (:data:`Z95`), or is past its rise (no climb beyond its evaluations' own spread); a
-  rule on one curve, not on seeds.
+  95% error (:data:`Z95`), or is past its rise (varying beyond that error, with no upward trend
+  through its last third); a rule on one curve, not on seeds.
 
 Nothing here knows a study, a table or a figure.
 """
@@ -388,48 +388,43 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
 Z95 = 1.96  # 95% two-sided normal quantile (the binomial error of one evaluation)
 
 LEVELLING = (
-    "Levelling criterion (hr.stats.levelling): a run's curve has levelled off "
-    "when the evaluations of its last third (steps >= 2/3 of its last evaluated step; at least "
-    "three evaluations) agree within their binomial 95% error: their range (largest minus "
-    "smallest) is at most q(0.95, k) sqrt(p (1 - p) / n), q being the studentized range's 95% "
-    "quantile for k evaluations (large-sample: 2.77 for 2, 3.31 for 3, 3.86 for 5; for two it is "
-    "1.96 sqrt 2), p their pooled success and n the episodes of one evaluation, so that a flat "
-    "curve fails it 5% of the time whatever k. 'levelled' also says whether the plateau reaches "
-    "back into the middle third "
+    "Levelling criterion (hr.stats.levelling): a run meets it (it was not stopped mid-climb) when "
+    "its curve is 'levelled since the middle third', 'levelled in the last third' or 'past its "
+    "rise'. Levelled: the evaluations of its last third (steps >= 2/3 of its last evaluated step; "
+    "at least three evaluations) agree within their binomial 95% error: their range (largest "
+    "minus smallest) is at most the range bound q(0.95, k) sqrt(p (1 - p) / n), q being the "
+    "studentized range's 95% quantile for k evaluations (large-sample: 2.77 for 2, 3.31 for 3, "
+    "3.86 for 5; for two it is 1.96 sqrt 2), p their pooled success and n the episodes of one "
+    "evaluation, so that a flat curve with binomial noise alone exceeds the range bound 5% of the "
+    "time whatever k. 'levelled' also says whether the plateau reaches back into the middle third "
     "(evaluations at steps in [1/3, 2/3) of the last step): 'levelled since the middle third' "
     "when the last third's pooled success is at most 1.96 sqrt(p (1 - p) (1/N_last + 1/N_mid)) "
     "above the middle third's (pooled p, N the episodes of each third), 'levelled in the last "
     "third' when it is significantly above (the curve rose into its last third, and a climb "
-    "smaller than one evaluation's error there cannot be ruled out). A last third spread beyond "
-    "that bound is 'still climbing' when its least-squares trend over the steps is upward and "
-    "either its last evaluation is above its first by more than 1.96 sqrt(2 p (1 - p) / n) (the "
-    "two-evaluation error) or its mean is above the middle third's by a one-sided two-sample t "
-    "test at 5% on the evaluations themselves (pooled variance of one evaluation, never below "
-    "p (1 - p) / n; df = k_last + k_mid - 2: the checkpoint-to-checkpoint variation standing in "
-    "for the binomial error). Otherwise it is 'past its rise (spread beyond binomial error)': "
-    "flat or falling through its last third, or rising no more than its evaluations vary; it "
-    "meets the criterion (not stopped mid-climb), and a study reads it through the mean of its "
-    "last evaluations; it needs at least four evaluations in the last third (with fewer, their "
-    "spread measures too little: 'spread beyond binomial error'). A curve at 0 throughout its last "
-    "third is 'flat at 0' (it never started), not levelled; one with no evaluation in its middle "
-    "third is 'too short', and so is one with fewer than three in its last third that agree.")
+    "smaller than one evaluation's error there cannot be ruled out). A last third whose range "
+    "exceeds the range bound varies more than binomial error (from checkpoint to checkpoint, or "
+    "because it climbs): with at least four evaluations it is 'past its rise' when its "
+    "least-squares trend over its steps (the fitted change from its first step to its last) is "
+    "flat or down, and 'still climbing' when it is up; with fewer, 'still climbing' when its last "
+    "evaluation is above its first by more than 1.96 sqrt(2 p (1 - p) / n) (the two-evaluation "
+    "error), else 'spread beyond binomial error' (it does not meet the criterion). A study should "
+    "read such a run through the mean of several last evaluations (last_k). A curve at 0 "
+    "throughout its last third is 'flat at 0' (it never started), not levelled; one with no "
+    "evaluation in its middle third is 'too short', and so is one with fewer than three in its "
+    "last third that agree.")
 
 
-PAST_RISE = "past its rise (spread beyond binomial error)"
-PAST_RISE_EVALS = 4  # the fewest last-third evaluations whose own spread can stand in for the binomial error
+PAST_RISE = "past its rise (varies beyond binomial error)"
+PAST_RISE_EVALS = 4  # the fewest last-third evaluations whose trend tells a rise from variation
+_FLAT = 1e-9  # a trend this small (success units over the last third) is flat: rounding, not a rise
 
 
-def _climb_beyond_variation(last: list[float], mid: list[float], p: float, episodes: int) -> dict:
-    """The last third's climb over the middle third as a two-sample t statistic on the
-    evaluations (pooled variance of one evaluation, floored at the binomial p (1 - p) / n) and
-    its one-sided 5% critical value."""
-    df = len(last) + len(mid) - 2
-    ss = sum((v - np.mean(last)) ** 2 for v in last) + sum((v - np.mean(mid)) ** 2 for v in mid)
-    var = max(ss / df if df else 0.0, p * (1 - p) / episodes)
-    se = math.sqrt(var * (1 / len(last) + 1 / len(mid)))
-    climb = float(np.mean(last) - np.mean(mid))
-    return {"climb_t": climb / se if se > 0 else 0.0,
-            "allowed_climb_t": float(scipy.stats.t.ppf(1 - ALPHA, df)) if df else math.inf}
+def _trend(steps: list[int], values: list[float]) -> float:
+    """The least-squares line's change over ``steps`` (its slope times their span); 0 when the
+    steps do not vary."""
+    x, y = np.asarray(steps, float), np.asarray(values, float)
+    sxx = float(((x - x.mean()) ** 2).sum())
+    return float(((x - x.mean()) * (y - y.mean())).sum()) / sxx * (x[-1] - x[0]) if sxx > 0 else 0.0
 
 
 def range_quantile(k: int) -> float:
@@ -467,16 +462,11 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     if max(last) == 0:
         verdict = "flat at 0"
     elif spread > allowed_spread:
-        out.update(_climb_beyond_variation(last, mid, p, episodes))
-        steps = [s for s, _ in curve if 3 * s >= 2 * end]
-        out["last_third_trend"] = float(np.polyfit(steps, last, 1)[0]) * (steps[-1] - steps[0])
-        rises = last[-1] - last[0] > allowed_pair
-        if out["last_third_trend"] > 0 and (rises or out["climb_t"] > out["allowed_climb_t"]):
-            verdict = "still climbing"
-        elif len(last) < PAST_RISE_EVALS:
-            verdict = "spread beyond binomial error"
+        out["last_third_trend"] = _trend(out["last_third_steps"], last)
+        if len(last) >= PAST_RISE_EVALS:
+            verdict = "still climbing" if out["last_third_trend"] > _FLAT else PAST_RISE
         else:
-            verdict = PAST_RISE
+            verdict = "still climbing" if last[-1] - last[0] > allowed_pair else "spread beyond binomial error"
     elif len(last) < 3:
         verdict = "too short"
     else:

@@ -367,7 +367,7 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
             for run, m, curve in (("a", "sharsa", (0.027, 0.16, 0.333)),
                                   ("b", "sacbc", (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)),
                                   # SHARSA's 1M calibration run to 240K, at half its steps
-                                  ("c", "nsacbc", (0.0, 0.17, 0.21, 0.27, 0.55, 0.40, 0.44, 0.73, 0.52,
+                                  ("c", "sharsa", (0.0, 0.17, 0.21, 0.27, 0.55, 0.40, 0.44, 0.73, 0.52,
                                                    0.60, 0.48, 0.47)))
             for st, v in zip(range(10_000, 130_000, 10_000), curve)]
     table = data_scaling.levelling_table(pd.DataFrame(rows), eval_episodes=15)
@@ -378,13 +378,13 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     assert table.loc[0, "last_third_steps"] == "20000 30000" and table.loc[0, "last_third_success"] == "0.1600 0.3330"
     summary = data_scaling.levelling_summary(table)
     assert summary.startswith("- **levelling** (hr.stats.levelling, table `levelling`): 2 of 3 runs meet the "
-                              "criterion (1 levelled since the middle third, 1 past its rise (spread beyond "
+                              "criterion (1 levelled since the middle third, 1 past its rise (varies beyond "
                               "binomial error)); the others: 1 still climbing.")
-    assert "puzzle-3x3 SHARSA 0/1; puzzle-3x3 SAC+BC 1/1; puzzle-3x3 n-SAC+BC 1/1" in summary
+    assert "puzzle-3x3 SHARSA 1/2; puzzle-3x3 SAC+BC 1/1" in summary
     md = data_scaling.levelling_markdown(table)
     assert "2 of 3 runs meet the criterion" in md and "| 20,000: 16.0, 30,000: 33.3 | still climbing |" in md
     assert md.count("\n| puzzle-3x3 |") == 3
-    assert md.splitlines()[-3].endswith("| 1.94 / 1.89 |")  # run c's climb t against t(0.95, 7): its trend is down
+    assert md.splitlines()[-3].endswith("| -22.4 |")  # run c's last-third trend: down
     text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.3]}), levelling=table)
     assert "2 of 3 runs meet the criterion" in text
     # a variant, when a run has one, is a column of its own

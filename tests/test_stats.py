@@ -160,21 +160,24 @@ def test_spread_and_flat_and_short_curves():
     # three evaluations in the last third are too few to call a spread past its rise
     assert stats.levelling(curve(0.1, 0.5, 0.6, 0.6, 0.3, 0.6), 75)["verdict"] == "spread beyond binomial error"
     past = stats.levelling(curve(0.0, 0.1, 0.2, 0.3, 0.5, 0.6, 0.55, 0.6, 0.3, 0.6, 0.45, 0.5, every=10_000), 75)
-    assert past["verdict"] == stats.PAST_RISE == "past its rise (spread beyond binomial error)"
-    # by hand: last third 0.6, 0.3, 0.6, 0.45, 0.5 (80K-120K, mean 0.49, range 0.3 > 0.223), middle
-    # 0.3, 0.5, 0.6, 0.55 (mean 0.4875); sums of squares 0.062 + 0.05188 over df 7 = 0.016268
-    # (above the floor 0.49 * 0.51 / 75); se = sqrt(0.016268 (1/5 + 1/4)) = 0.08556, t = 0.0025 /
-    # 0.08556 = 0.0292 against t(0.95, 7) = 1.8946; trend -0.02 over the last third
-    assert (past["climb_t"], past["allowed_climb_t"]) == pytest.approx((0.0292, 1.8946), abs=1e-4)
+    assert past["verdict"] == stats.PAST_RISE == "past its rise (varies beyond binomial error)"
+    # by hand: last third 0.6, 0.3, 0.6, 0.45, 0.5 at 80K-120K (range 0.3 > 3.86 sqrt(0.49 * 0.51 /
+    # 75) = 0.223); steps centred -20K .. 20K (sum of squares 1000 in 1K units), cross products
+    # -20 * 0.11 - 10 * -0.19 + 0 + 10 * -0.04 + 20 * 0.01 = -0.5, slope -0.0005 per 1K, trend
+    # -0.0005 * 40 = -0.02: flat or down
     assert past["last_third_trend"] == pytest.approx(-0.02)
-    # rose into the last third far beyond the evaluations' own spread (t = 5.03), then flat or
-    # falling through it (trend -0.06): past its rise
+    # rose into the last third, then down through it (0.6, 0.3, 0.62, 0.35, 0.5: trend -0.06)
     rose = stats.levelling(curve(0.0, 0.1, 0.1, 0.1, 0.1, 0.12, 0.1, 0.6, 0.3, 0.62, 0.35, 0.5, every=10_000), 75)
-    assert rose["verdict"] == stats.PAST_RISE and rose["climb_t"] > 5 and rose["last_third_trend"] < 0
+    assert rose["verdict"] == stats.PAST_RISE and rose["last_third_trend"] == pytest.approx(-0.06)
     # the same rise with the last third trending up (0.3, 0.35, 0.6, 0.45, 0.6: +0.28): still climbing
     climbing = stats.levelling(curve(0.0, 0.1, 0.1, 0.1, 0.1, 0.12, 0.1, 0.3, 0.35, 0.6, 0.45, 0.6,
                                      every=10_000), 75)
     assert climbing["verdict"] == "still climbing" and climbing["last_third_trend"] == pytest.approx(0.28)
+    # a last third with no trend but rounding's (0.6, 0.3, 0.6, 0.3, 0.6 and 0.5, 0.2, ... give
+    # -1e-16 and +7.5e-19 by least squares) is flat either way
+    for hi, lo in ((0.6, 0.3), (0.5, 0.2)):
+        zigzag = stats.levelling(curve(0.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1, hi, lo, hi, lo, hi, every=10_000), 75)
+        assert zigzag["verdict"] == stats.PAST_RISE and abs(zigzag["last_third_trend"]) < 1e-9
     # two evaluations in the last third, spread and not rising: too few to call it past its rise
     assert stats.levelling(curve(0.1, 0.6, 0.3, every=10_000), 75)["verdict"] == "spread beyond binomial error"
     assert stats.levelling(curve(0.1, 0.2, 0.3, 0.3, 0.4, 0.6), 75)["verdict"] == "still climbing"
@@ -188,11 +191,10 @@ def test_spread_and_flat_and_short_curves():
 def test_levelling_reads_the_episodes_and_sorts_the_curve():
     c = curve(0.1, 0.4, 0.45, 0.5, 0.44, 0.49)
     # the same curve from 100x the episodes: 0.06 apart is beyond q(0.95, 3) sqrt(p (1 - p) / 7500) = 0.019,
-    # and its last third does not rise from first to last (0.49 < 0.5) nor above the middle third
-    # by the t test (t = 0.0517 / 0.0304 = 1.70 < 2.35), but three evaluations are too few to
-    # measure their own spread
+    # and its last third does not rise from first to last (0.49 < 0.5), but three evaluations are
+    # too few for a trend to tell a rise from variation: spread, not past its rise
     many = stats.levelling(c, 7500)
-    assert many["verdict"] == "spread beyond binomial error" and many["climb_t"] == pytest.approx(1.70, abs=0.01)
+    assert many["verdict"] == "spread beyond binomial error"
     assert many["allowed_spread"] == pytest.approx(0.19115 / 10, abs=1e-4)
     assert stats.levelling(list(reversed(c)), 75) == stats.levelling(c, 75)
     assert "last third" in stats.LEVELLING and stats.Z95 == 1.96
@@ -215,6 +217,26 @@ def test_a_flat_curve_fails_the_levelling_rule_about_5_percent_of_the_time(k):
                                 75)["verdict"] not in ("levelled since the middle third", "levelled in the last third")
                 for _ in range(4000))
     assert 0.03 < fails / 4000 < 0.075
+
+
+def test_past_its_rise_passes_varying_plateaus_and_few_rising_curves():
+    """Evaluations varying beyond binomial error from checkpoint to checkpoint (each one's true
+    rate drawn around the curve with sd 0.08, then 75 binomial episodes), 12 evaluations: most
+    plateaus that the range bound refuses are past their rise, and a curve still rising from 0.1
+    to 0.5 is rarely called so (it is 'still climbing' when its last-third trend is up)."""
+    rng = np.random.default_rng(0)
+    steps = [20_000 * (i + 1) for i in range(12)]
+
+    def verdicts(means, n=1000):
+        true = np.clip(means + rng.normal(0, 0.08, (n, 12)), 0, 1)
+        return [stats.levelling(list(zip(steps, rng.binomial(75, t) / 75)), 75)["verdict"] for t in true]
+
+    flat = verdicts(np.full(12, 0.45))
+    rising = verdicts(np.linspace(0.1, 0.5, 12))
+    refused = [v for v in flat if v not in ("levelled since the middle third", "levelled in the last third")]
+    assert 0.4 < refused.count(stats.PAST_RISE) / len(refused) < 0.65  # about half: those trending down
+    assert rising.count(stats.PAST_RISE) / len(rising) < 0.1
+    assert rising.count("still climbing") / len(rising) > 0.5
 
 
 # --------------------------------------------------------------------------------------------

@@ -535,7 +535,7 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
     it was judged from (NaN where the verdict needed none)."""
     numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb",
-               "climb_t", "allowed_climb_t", "last_third_trend"]
+               "last_third_trend"]
     with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
     rows = []
@@ -566,7 +566,7 @@ def levelling_markdown(table: pd.DataFrame) -> str:
 
     head = ["task", "method", *(["variant"] if variant else []), "size", "seed", "episodes",
             "last third (step: success %)", "verdict", "last-third mean (%)", "spread / allowed (points)",
-            "climb over the middle third / allowed (points)", "climb t / one-sided 5% (spread runs)"]
+            "climb over the middle third / allowed (points)", "last-third trend (points; spread runs)"]
     md = [f"*Table levelling: each run's learning curve judged by hr.stats.levelling; "
           f"{int(table['levelled'].sum())} of {len(table)} runs meet the criterion.*", "",
           "| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
@@ -578,7 +578,7 @@ def levelling_markdown(table: pd.DataFrame) -> str:
                  pct(r["last_third_mean"]),
                  "" if pd.isna(r["spread"]) else f"{pct(r['spread'])} / {pct(r['allowed_spread'])}",
                  "" if pd.isna(r["climb"]) else f"{pct(r['climb'])} / {pct(r['allowed_climb'])}",
-                 "" if pd.isna(r["climb_t"]) else f"{r['climb_t']:.2f} / {r['allowed_climb_t']:.2f}"]
+                 "" if pd.isna(r["last_third_trend"]) else f"{100 * r['last_third_trend']:+.1f}"]
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(md + ["", stats.LEVELLING, ""])
 
