@@ -38,7 +38,9 @@ import scipy.stats
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
-           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE", "PAST_RISE_EVALS"]
+           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
+           "PAST_RISE_EVALS", "LEVELLED",
+           "least_squares_slope"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -303,10 +305,17 @@ def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple]:
         x, y = x[keep], y[keep]
         if len(np.unique(x)) < 2:
             continue
-        dx = x - x.mean()
-        # rounded to 1e-12: what floating point leaves below that is noise, not a slope
-        slopes.append(round(float(np.sum(dx * (y - y.mean())) / np.sum(dx * dx)), 12) + 0.0)
+        slopes.append(least_squares_slope(x, y))
     return np.asarray(slopes, float), tuple(sorted(set(points["size"].tolist())))
+
+
+def least_squares_slope(x, y) -> float:
+    """The least-squares slope of ``y`` on ``x``, rounded to 1e-12 (what floating point leaves
+    below that is noise, not a slope); 0 when ``x`` does not vary."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    dx = x - x.mean()
+    sxx = float(np.sum(dx * dx))
+    return round(float(np.sum(dx * (y - y.mean()))) / sxx, 12) + 0.0 if sxx > 0 else 0.0
 
 
 def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Scaling:
@@ -416,15 +425,8 @@ LEVELLING = (
 
 PAST_RISE = "past its rise (varies beyond binomial error)"
 PAST_RISE_EVALS = 4  # the fewest last-third evaluations whose trend tells a rise from variation
-_FLAT = 1e-9  # a trend this small (success units over the last third) is flat: rounding, not a rise
-
-
-def _trend(steps: list[int], values: list[float]) -> float:
-    """The least-squares line's change over ``steps`` (its slope times their span); 0 when the
-    steps do not vary."""
-    x, y = np.asarray(steps, float), np.asarray(values, float)
-    sxx = float(((x - x.mean()) ** 2).sum())
-    return float(((x - x.mean()) * (y - y.mean())).sum()) / sxx * (x[-1] - x[0]) if sxx > 0 else 0.0
+# The verdicts that meet the criterion (not stopped mid-climb).
+LEVELLED = ("levelled since the middle third", "levelled in the last third", PAST_RISE)
 
 
 def range_quantile(k: int) -> float:
@@ -462,9 +464,10 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
     if max(last) == 0:
         verdict = "flat at 0"
     elif spread > allowed_spread:
-        out["last_third_trend"] = _trend(out["last_third_steps"], last)
+        steps = out["last_third_steps"]
+        out["last_third_trend"] = least_squares_slope(steps, last) * (steps[-1] - steps[0])
         if len(last) >= PAST_RISE_EVALS:
-            verdict = "still climbing" if out["last_third_trend"] > _FLAT else PAST_RISE
+            verdict = "still climbing" if out["last_third_trend"] > 0 else PAST_RISE
         else:
             verdict = "still climbing" if last[-1] - last[0] > allowed_pair else "spread beyond binomial error"
     elif len(last) < 3:

@@ -524,7 +524,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
 # --------------------------------------------------------------------------------------------
 
 # meet the criterion (not stopped mid-climb)
-LEVELLED = ("levelled since the middle third", "levelled in the last third", stats.PAST_RISE)
+LEVELLED = stats.LEVELLED
 
 
 def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
