@@ -31,7 +31,7 @@ def test_cpu_preset_is_the_notebook_default():
 
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_budget", "calibration_long",
-                                    "calibration_alpha", "calibration_easy"])
+                                    "calibration_alpha", "calibration_easy", "calibration_easy_budget"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -107,6 +107,21 @@ def test_calibration_easy_preset_is_sacbc_at_the_largest_and_smallest_size_of_cu
     assert {r.agent_config["alpha"] for r in runs} == {1.0}  # cube-double's, as the comment says
     assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["batch_size"])
             for r in runs} == {(120_000, 20_000, 20_000, 64)}
+
+
+def test_calibration_easy_budget_preset_is_the_easy_runs_at_twice_the_steps():
+    """The easier task's budget doubled: calibration_easy's two SAC+BC runs at 240K steps, same
+    settings otherwise (so each can extend its finished 120K run), the largest size first."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy_budget"))
+    short = {r.num_shards: r for r in data_scaling.study_runs(
+        build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy")))}
+    runs = data_scaling.study_runs(cfg)
+    assert [(r.agent, r.task, r.num_shards) for r in runs] == [("sacbc", "cube-single", 100), ("sacbc", "cube-single", 3)]
+    for r in runs:
+        s = short[r.num_shards]
+        assert r.train["steps"] == 240_000 and s.train["steps"] == 120_000
+        assert {**r.train, "steps": 0} == {**s.train, "steps": 0}
+        assert r.agent_config == s.agent_config and r.data == s.data and r.seed == s.seed
 
 
 def test_calibration_alpha_preset_is_a_grid_of_nsacbc_alphas_on_the_calibration_shard():
