@@ -116,7 +116,8 @@ def test_calibration_easy_budget_preset_is_the_easy_runs_at_twice_the_steps():
     short = {r.num_shards: r for r in data_scaling.study_runs(
         build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy")))}
     runs = data_scaling.study_runs(cfg)
-    assert [(r.agent, r.task, r.num_shards) for r in runs] == [("sacbc", "cube-single", 100), ("sacbc", "cube-single", 3)]
+    assert [(r.agent, r.task, r.num_shards) for r in runs] == [
+        ("sacbc", "cube-single", 100), ("sacbc", "cube-single", 3)]
     for r in runs:
         s = short[r.num_shards]
         assert r.train["steps"] == 240_000 and s.train["steps"] == 120_000
