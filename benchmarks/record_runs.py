@@ -25,29 +25,15 @@ import argparse
 import csv
 import datetime as _dt
 import json
-import statistics
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _record  # noqa: E402
 
+from hr.costs import training_rate  # noqa: E402
 from hr.evaluation import goal_columns  # noqa: E402
 from hr.stats import LEVELLING, levelling  # noqa: E402
-
-
-def training_rate(train: list[dict], eval_steps: list[int]) -> float | None:
-    """Median steps/s of the logged training intervals that hold no evaluation, no checkpoint
-    restore and no compilation: the first interval of each session (elapsed time restarts at a
-    resume) and an interval that starts at an evaluated step (the evaluation runs after that
-    step's log row) are left out. None when no interval is left."""
-    rates, prev = [], None
-    for row in train:
-        step, elapsed = int(float(row["step"])), float(row["time/elapsed_s"])
-        if prev is not None and elapsed > prev[1] and prev[0] not in eval_steps:
-            rates.append(float(row["time/steps_per_s"]))
-        prev = (step, elapsed)
-    return statistics.median(rates) if rates else None
 
 
 def _load_during(load_log: Path | None, start: str | None, end: str | None) -> float | None:

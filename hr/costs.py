@@ -1,4 +1,6 @@
-"""What each committed ``cpu`` study cost, read from its results: the README's cost table.
+"""What each committed ``cpu`` study cost, read from its results (the README's cost table), and
+what a sweep's unfinished runs will cost, projected from the archived runs' measured rates
+(:func:`project`, ``python -m hr.sweep --preset P --estimate``).
 
 A sweep study's ``provenance.json`` lists its runs (``run_ids``); each archived run's
 ``done.json`` has its wall time, one run on one core (runs go two at a time on the 2 cores), so
@@ -13,11 +15,15 @@ on one core, two at a time).
 from __future__ import annotations
 
 import argparse
+import csv
 import json
+import statistics
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from hr import provenance
+from hr.config import evaluation_steps
 
 STUDIES = ("toy_horizon", "data_scaling", "sharsa_ablations", "model_size", "flat_ablations", "singletask")
 
@@ -57,6 +63,120 @@ def markdown(costs: list[StudyCost]) -> str:
     rows += [f"| `{c.notebook}` | {c.runs} ({c.new_runs}) | {c.core_hours:.1f} | {c.note} |" for c in costs]
     rows.append(f"| all six | {sum(c.new_runs for c in costs)} | {sum(c.core_hours for c in costs):.1f} | |")
     return "\n".join(rows)
+
+
+# --------------------------------------------------------------------------------------------
+# Projected cost of runs not yet trained
+# --------------------------------------------------------------------------------------------
+
+def training_rate(train: Iterable[Mapping], eval_steps: Iterable[int]) -> float | None:
+    """Median steps/s of the logged training intervals (``train.csv`` rows) that hold no
+    evaluation, no checkpoint restore and no compilation: the first interval of each session
+    (elapsed time restarts at a resume) and an interval that starts at an evaluated step (the
+    evaluation runs after that step's log row) are left out. None when no interval is left."""
+    evals = {int(s) for s in eval_steps}
+    rates, prev = [], None
+    for row in train:
+        step, elapsed = int(float(row["step"])), float(row["time/elapsed_s"])
+        if prev is not None and elapsed > prev[1] and prev[0] not in evals:
+            rates.append(float(row["time/steps_per_s"]))
+        prev = (step, elapsed)
+    return statistics.median(rates) if rates else None
+
+
+def cost_key(run: Mapping) -> tuple:
+    """What a run's cost per step and per evaluation depends on (a sweep run's ``run.json``, or
+    :meth:`hr.sweep.runs.Run.to_json`): the agent, the task, the batch, the networks and the
+    episodes per goal of an evaluation; not the dataset's size, the seed or other
+    hyperparameters (which change the same computation's numbers, not its shape)."""
+    a, t = run["agent_config"], run["train"]
+    return (run["agent"], run["task"], int(t.get("batch_size", 0)), a.get("network", "mlp"),
+            tuple(a.get("actor_hidden") or ()), tuple(a.get("value_hidden") or ()),
+            int(t.get("eval_episodes", 0)))
+
+
+@dataclass(frozen=True)
+class Measured:
+    steps_per_s: float  # median over the runs of each run's training_rate
+    eval_s: float | None  # median seconds of one evaluation over all their evaluations
+    runs: int  # archived runs measured
+
+
+def measured_costs(archive: Path | None = None) -> dict[tuple, Measured]:
+    """:class:`Measured` per :func:`cost_key`, from the finished runs archived in ``archive``
+    (default: the checkout's ``results/runs``), trained on CPU. The rates are those the runs
+    had, most of them beside another run on the 2 cores (a sweep's two workers)."""
+    archive = Path(archive) if archive is not None else provenance.repo_root() / "results" / "runs"
+    rates: dict[tuple, list[float]] = {}
+    evals: dict[tuple, list[float]] = {}
+    for done in sorted(archive.glob("*/done.json")):
+        folder = done.parent
+        try:
+            run = json.loads((folder / "run.json").read_text())
+            train = list(csv.DictReader((folder / "train.csv").open()))
+            rows = list(csv.DictReader((folder / "eval.csv").open())) if (folder / "eval.csv").is_file() else []
+        except (OSError, ValueError, KeyError):
+            continue
+        if run.get("device", {}).get("platform", "cpu") != "cpu":
+            continue
+        rate = training_rate(train, [int(float(r["step"])) for r in rows])
+        if rate is None:
+            continue
+        key = cost_key(run)
+        rates.setdefault(key, []).append(rate)
+        evals.setdefault(key, []).extend(float(r["time/eval_s"]) for r in rows if r.get("time/eval_s"))
+    return {k: Measured(statistics.median(v), statistics.median(evals[k]) if evals[k] else None, len(v))
+            for k, v in rates.items()}
+
+
+@dataclass(frozen=True)
+class Projection:
+    label: str  # what the runs share (agent, variant, task)
+    runs: int
+    evaluations: int  # per run
+    measured_runs: int  # archived runs the rates come from (0: none has these settings)
+    core_hours: float | None  # all the runs' training and evaluation, one run on one core
+
+
+def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projection]:
+    """The cost of ``runs`` (:class:`hr.sweep.runs.Run`, the unfinished ones of a sweep),
+    grouped by agent, variant and task: steps over the measured training rate plus evaluations
+    times the measured seconds of one, for the runs' :func:`cost_key`. A group no archived run
+    measured has ``core_hours`` None."""
+    groups: dict[tuple, list] = {}
+    for r in runs:
+        groups.setdefault((r.agent, r.variant, r.task, cost_key(r.to_json())), []).append(r)
+    out = []
+    for (agent, variant, task, key), rs in groups.items():
+        m = measured.get(key)
+        hours, rounds = 0.0, set()
+        for r in rs:
+            t = r.train
+            n = len(evaluation_steps(int(t["steps"]), int(t.get("eval_interval", 0)),
+                                     int(t.get("eval_from", 1)), t.get("eval_at", ())))
+            rounds.add(n)
+            if m is not None:
+                hours += (int(t["steps"]) / m.steps_per_s + n * (m.eval_s or 0.0)) / 3600
+        v = f" [{variant}]" if variant else ""
+        out.append(Projection(f"{agent}{v} {task}", len(rs), max(rounds), m.runs if m else 0,
+                              hours if m is not None else None))
+    return out
+
+
+def projection_text(projections: Sequence[Projection], workers: int = 1) -> str:
+    """The projection as lines of text, with the total and its wall time at ``workers`` runs at
+    a time."""
+    lines = []
+    for p in projections:
+        cost = (f"{p.core_hours:.1f} core-hours (rates of {p.measured_runs} archived run(s))"
+                if p.core_hours is not None else "not projected: no archived run has these settings")
+        lines.append(f"  {p.runs:3d} x {p.label}, {p.evaluations} evaluations each: {cost}")
+    known = [p.core_hours for p in projections if p.core_hours is not None]
+    missing = sum(p.runs for p in projections if p.core_hours is None)
+    total = sum(known)
+    lines.append(f"  total: {total:.1f} core-hours, {total / max(workers, 1):.1f} h of wall time at "
+                 f"{workers} run(s) at a time" + (f"; {missing} run(s) not projected" if missing else ""))
+    return "\n".join(lines)
 
 
 def main(argv=None) -> None:

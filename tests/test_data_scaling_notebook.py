@@ -31,7 +31,8 @@ def test_cpu_preset_is_the_notebook_default():
 
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_budget", "calibration_long",
-                                    "calibration_alpha", "calibration_easy", "calibration_easy_budget"])
+                                    "calibration_alpha", "calibration_easy", "calibration_easy_budget",
+                                    "calibration_sacbc_alpha", "cpu_levelled"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -138,6 +139,42 @@ def test_calibration_alpha_preset_is_a_grid_of_nsacbc_alphas_on_the_calibration_
     assert {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"], r.train["batch_size"])
             for r in runs} == {(r.train["steps"], r.train["eval_from"], r.train["eval_interval"],
                                 r.train["batch_size"]) for r in kept}
+
+
+def test_calibration_sacbc_alpha_preset_is_a_grid_of_sacbc_alphas_with_step_1s_run_in_it():
+    """SAC+BC's inherited puzzle alpha (0.3) and its half-decade neighbours on the 0.1M shard at
+    step 1's budget; the 0.3 run is step 1's SAC+BC run at 0.1M, the same run id."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_sacbc_alpha"))
+    step1 = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration"))
+    runs = data_scaling.study_runs(cfg)
+    assert [(r.agent, r.agent_config["alpha"]) for r in runs] == [("sacbc", 0.3), ("sacbc", 1.0), ("sacbc", 0.1)]
+    kept = [r for r in data_scaling.study_runs(step1)
+            if r.variant == "[256]x4 batch 64" and r.num_shards == 1 and r.agent == "sacbc"]
+    assert runs[0].id == kept[0].id
+
+
+def test_cpu_levelled_preset_is_the_calibrated_study():
+    """Issue #32's study: 4 sizes spanning 33x, 4 seeds, the calibrated budget, evaluations at
+    the early step results_1 reads and where the levelling check and the points need them."""
+    from hr.config import evaluation_steps
+
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "cpu_levelled"))
+    runs = data_scaling.study_runs(cfg)
+    sizes = sorted({r.size for r in runs})
+    assert len(sizes) >= 4 and sizes[-1] / sizes[0] >= 30
+    assert {r.seed for r in runs} == {0, 1, 2, 3}
+    assert {(r.train["steps"], r.train["batch_size"], r.train["eval_episodes"]) for r in runs} == {(240_000, 64, 15)}
+    (steps,) = {tuple(evaluation_steps(r.train["steps"], r.train["eval_interval"], r.train["eval_from"],
+                                       r.train["eval_at"])) for r in runs}
+    assert steps == (48_000, 120_000, 140_000, 160_000, 180_000, 200_000, 220_000, 240_000)
+    assert cfg.early_step in steps and cfg.early_step * 5 == cfg.steps  # the paper's 1M of 5M
+    assert [s for s in steps if 3 * s >= 2 * cfg.steps] == [160_000, 180_000, 200_000, 220_000, 240_000]
+    assert [s for s in steps if 3 * s >= cfg.steps and 3 * s < 2 * cfg.steps] == [120_000, 140_000]
+    assert cfg.last_k == 3 and steps[-cfg.last_k:] == (200_000, 220_000, 240_000)
+    # SHARSA's runs are the same whichever methods join later (their ids hash their own settings)
+    more = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),
+                                     "methods": ["sharsa", "sacbc", "nsacbc"]})
+    assert {r.id for r in runs} <= {r.id for r in data_scaling.study_runs(more)}
 
 
 def test_paper_preset_is_the_papers_grid():

@@ -12,7 +12,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from hr import workbook
+from hr import costs, workbook
 from hr.config import ConfigError, catches_interrupts, exit_status, parse_override
 from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
 from hr.sweep import damage, run_status, run_sweep
@@ -33,6 +33,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
     ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
     ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("--estimate", action="store_true",
+                    help="only project the unfinished runs' cost from the archived runs' measured rates")
     ap.add_argument("--allow-slow", action="store_true",
                     help="start runs projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
@@ -61,6 +63,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         for r in runs:
             why = damage(root, r) if status[r.id] == "damaged" else None
             print(f"  {status[r.id]:8s} {r.id} {r.label}" + (f": {why} (run again by a sweep)" if why else ""))
+        return 0
+    if args.estimate:
+        todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+        print(f"projected cost of the {len(todo)} unfinished run(s), at the training rates and evaluation "
+              f"times of the CPU runs archived in {archive or 'results/runs'} with the same agent, task, "
+              "batch, networks and episodes per goal:")
+        print(costs.projection_text(costs.project(todo, costs.measured_costs(archive)), cfg.workers))
         return 0
     try:
         if not args.allow_slow:

@@ -1,0 +1,50 @@
+# The calibrated data-scaling study (issue #32), replacing the `cpu` preset once its runs have
+# finished: each setting below is decided by a calibration recorded in results/benchmarks/
+# (data_scaling_*.md, seed 0; one seed chooses settings and claims nothing).
+# - Tasks: puzzle-3x3, the longer-horizon task (puzzle-4x4 reads near 0 for 125K steps even at 1M,
+#   data_scaling_long_task.md), and cube-single, the easier one for figure flat_easy (being
+#   calibrated: data_scaling_easy_task.md).
+# - Sizes: 3, 10, 30 and 100 shards of 10 play episodes of 1001 rows (0.03M to 1M transitions,
+#   33x, data seed 0; a size is the first shards of the larger ones).
+# - Budget: 240K steps of batch 64 with [256]x4 networks (data_scaling_budget.md: at 240K SHARSA
+#   and SAC+BC meet the levelling criterion at 0.1M and 1M; 120K left SHARSA at 1M climbing).
+# - Evaluations (15 episodes per goal, 75 an evaluation) only where something reads them: 48K
+#   (a fifth of training, the paper's 1M of 5M: table results_1) and every 20K from 120K to 240K,
+#   so that the levelling check has the middle third's 120K and 140K and five rounds in the last
+#   third (160K-240K); a run's point is the mean of its last three (200K, 220K, 240K).
+# - 4 seeds a point (the paper's count), so that a difference can be claimed (Welch's t, 5%).
+# Methods join as their settings are calibrated (their run ids do not change SHARSA's): SHARSA
+# now (nothing of it is tuned per task); SAC+BC and n-SAC+BC once their alphas on puzzle-3x3 are
+# chosen (calibration_sacbc_alpha, calibration_alpha); SAC+BC on cube-single once its budget is
+# (calibration_easy_budget). Flow BC is left out for cost.
+# Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
+# runs' rates (mostly two at a time on the 2 cores): SHARSA's 16 runs ~22.9 core-hours; with
+# SAC+BC (15.9) and n-SAC+BC (13.3) on puzzle-3x3 and SAC+BC on cube-single (10.6), ~62.5
+# core-hours, 1.6x the ~40 the issue allows, about 31 hours of two runs at a time. Spread over
+# sessions (a run is ~45-90 min on one core; a run stopped midway resumes only on the same machine,
+# so start a run only with time left to finish it):
+#
+#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --max-runs 2
+#   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
+preset: cpu_levelled
+tasks: [puzzle-3x3]
+methods: [sharsa]
+easy_tasks: []
+sizes: [3, 10, 30, 100]
+seeds: 4
+steps: 240000
+eval_interval: 20000
+early_step: 48000
+eval_episodes: 15
+last_k: 3
+batch_size: 64
+hidden: [256, 256, 256, 256]
+train_overrides: {eval_from: 120000, eval_at: [48000], save_interval: 10000}
+episodes_per_shard: 10
+episode_length: 1001
+data_seed: 0
+backend: local
+workers: 2
+threads_per_run: 1
+generate_workers: 2
+eval_workers: 1
