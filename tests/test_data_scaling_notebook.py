@@ -32,7 +32,7 @@ def test_cpu_preset_is_the_notebook_default():
 
 @pytest.mark.parametrize("preset", ["ci", "cpu", "paper", "calibration", "calibration_budget", "calibration_long",
                                     "calibration_alpha", "calibration_easy", "calibration_easy_budget",
-                                    "calibration_sacbc_alpha", "cpu_levelled"])
+                                    "calibration_sacbc_alpha", "calibration_easy_alpha", "cpu_levelled"])
 def test_presets_are_valid_and_resolve_to_runs(preset):
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", preset))
     runs = data_scaling.study_runs(cfg)
@@ -151,6 +151,17 @@ def test_calibration_sacbc_alpha_preset_is_a_grid_of_sacbc_alphas_with_step_1s_r
     kept = [r for r in data_scaling.study_runs(step1)
             if r.variant == "[256]x4 batch 64" and r.num_shards == 1 and r.agent == "sacbc"]
     assert runs[0].id == kept[0].id
+
+
+def test_calibration_easy_alpha_preset_is_a_grid_of_sacbc_alphas_on_cube_single_at_1m():
+    """SAC+BC's inherited cube alpha (1) and its half-decade neighbours at calibration_easy's
+    largest size and budget; the alpha-1 run is calibration_easy's 1M run, the same run id."""
+    cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy_alpha"))
+    easy = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy"))
+    runs = data_scaling.study_runs(cfg)
+    assert [(r.agent, r.task, r.num_shards, r.agent_config["alpha"]) for r in runs] == [
+        ("sacbc", "cube-single", 100, 1.0), ("sacbc", "cube-single", 100, 3.0), ("sacbc", "cube-single", 100, 0.3)]
+    assert runs[0].id == next(r.id for r in data_scaling.study_runs(easy) if r.num_shards == 100)
 
 
 def test_cpu_levelled_preset_is_the_calibrated_study():

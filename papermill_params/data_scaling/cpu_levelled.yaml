@@ -15,8 +15,8 @@
 # - 4 seeds a point (the paper's count), so that a difference can be claimed (Welch's t, 5%).
 # Methods join as their settings are calibrated (their run ids do not change SHARSA's): SHARSA
 # now (nothing of it is tuned per task); SAC+BC and n-SAC+BC once their alphas on puzzle-3x3 are
-# chosen (calibration_sacbc_alpha, calibration_alpha); SAC+BC on cube-single once its budget is
-# (calibration_easy_budget). Flow BC is left out for cost.
+# chosen (calibration_sacbc_alpha, calibration_alpha); SAC+BC on cube-single once its budget and
+# alpha are (calibration_easy_budget, calibration_easy_alpha). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
 # runs' rates (mostly two at a time on the 2 cores): SHARSA's 16 runs ~22.9 core-hours; with
 # SAC+BC (15.9) and n-SAC+BC (13.3) on puzzle-3x3 and SAC+BC on cube-single (10.6), ~62.5

@@ -1,0 +1,36 @@
+# Calibration of data_scaling's cpu study (issue #32, step 4, the easier task): SAC+BC's alpha (the
+# BC coefficient: larger is closer to the data's actions) on cube-single, where this repository
+# inherits cube-double's value 1 (table policy_hyp; the paper tuned no cube-single). Seed 0 at the
+# largest size, 100 shards of 10 play episodes (1M, data seed 0: calibration_easy's data),
+# [256]x4 at batch 64, 120K steps, evaluations every 20K from 20K (75 episodes each): the budget
+# and setting of calibration_easy, whose SAC+BC run at 1M is this grid's alpha 1 (the same
+# settings, the same run, already archived). A half-decade grid around the inherited value, the
+# upper side first:
+#
+#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset calibration_easy_alpha [--max-runs N]
+preset: calibration_easy_alpha
+tasks: [cube-single]
+methods: [sacbc]
+easy_tasks: []
+sizes: [100]
+seeds: 1
+steps: 120000
+eval_interval: 20000
+early_step: 20000
+eval_episodes: 15
+last_k: 3
+batch_size: 64
+hidden: [256, 256, 256, 256]
+train_overrides: {eval_from: 20000, save_interval: 10000}
+variants:
+  "alpha 1": {agent: {alpha: 1.0}}
+  "alpha 3": {agent: {alpha: 3.0}}
+  "alpha 0.3": {agent: {alpha: 0.3}}
+episodes_per_shard: 10
+episode_length: 1001
+data_seed: 0
+backend: local
+workers: 1
+threads_per_run: 1
+generate_workers: 1
+eval_workers: 1
