@@ -138,6 +138,34 @@ class Projection:
     core_hours: float | None  # all the runs' training and evaluation, one run on one core
 
 
+def run_hours(run, measured: Mapping[tuple, Measured]) -> float | None:
+    """One run's projected hours on one core (training and evaluations; see :func:`project`),
+    None when no archived run measured its :func:`cost_key`."""
+    m = measured.get(cost_key(run.to_json()))
+    if m is None:
+        return None
+    t = run.train
+    n = len(evaluation_steps(int(t["steps"]), int(t.get("eval_interval", 0)), int(t.get("eval_from", 1)),
+                             t.get("eval_at", ())))
+    return (int(t["steps"]) / m.steps_per_s + n * (m.eval_s or 0.0)) / 3600
+
+
+def runs_within(runs: Sequence, measured: Mapping[tuple, Measured], hours: float, workers: int) -> int:
+    """How many of ``runs``, started in their order ``workers`` at a time (each as soon as a
+    worker is free), are projected to finish within ``hours`` of wall time: the longest such
+    prefix, which ends before the first run that would finish later or that no archived run
+    measured. For a machine that will not outlive the session: a run stopped midway resumes only
+    where its checkpoints are."""
+    free = [0.0] * max(workers, 1)
+    for i, r in enumerate(runs):
+        h = run_hours(r, measured)
+        start = min(free)
+        if h is None or start + h > hours:
+            return i
+        free[free.index(start)] = start + h
+    return len(runs)
+
+
 def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projection]:
     """The cost of ``runs`` (:class:`hr.sweep.runs.Run`, the unfinished ones of a sweep),
     grouped by agent, variant and task: steps over the measured training rate plus evaluations
@@ -149,17 +177,12 @@ def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projecti
     out = []
     for (agent, variant, task, key), rs in groups.items():
         m = measured.get(key)
-        hours, rounds = 0.0, set()
-        for r in rs:
-            t = r.train
-            n = len(evaluation_steps(int(t["steps"]), int(t.get("eval_interval", 0)),
-                                     int(t.get("eval_from", 1)), t.get("eval_at", ())))
-            rounds.add(n)
-            if m is not None:
-                hours += (int(t["steps"]) / m.steps_per_s + n * (m.eval_s or 0.0)) / 3600
+        rounds = max(len(evaluation_steps(int(r.train["steps"]), int(r.train.get("eval_interval", 0)),
+                                          int(r.train.get("eval_from", 1)), r.train.get("eval_at", ())))
+                     for r in rs)
         v = f" [{variant}]" if variant else ""
-        out.append(Projection(f"{agent}{v} {task}", len(rs), max(rounds), m.runs if m else 0,
-                              hours if m is not None else None))
+        out.append(Projection(f"{agent}{v} {task}", len(rs), rounds, m.runs if m else 0,
+                              sum(run_hours(r, measured) for r in rs) if m is not None else None))
     return out
 
 

@@ -72,10 +72,34 @@ def test_projection_is_steps_over_the_median_rate_plus_evaluations_at_their_medi
     assert "1 run(s) not projected" in text
 
 
+def test_runs_within_is_the_prefix_that_finishes_in_time_two_at_a_time(tmp_path):
+    run = _archived(tmp_path, "a", [(5000, 1, 100), (10000, 60, 200)], [25])
+    measured = costs.measured_costs(tmp_path)
+    one = (120_000 / 60 + 7 * 25) / 3600  # 0.604 h a run: 120K steps at 60 steps/s, 7 evaluations of 25 s
+    planned = [_planned(run, eval_at=(5000,)) for _ in range(3)]
+    assert costs.run_hours(planned[0], measured) == pytest.approx(one)
+    # two start at once and end at 0.604 h; the third starts then and ends at 1.208 h
+    assert costs.runs_within(planned, measured, hours=1.0, workers=2) == 2
+    assert costs.runs_within(planned, measured, hours=1.3, workers=2) == 3
+    assert costs.runs_within(planned, measured, hours=1.3, workers=1) == 2
+    assert costs.runs_within(planned, measured, hours=0.5, workers=2) == 0
+    unknown = _planned({**run, "agent": "sharsa"})
+    assert costs.runs_within([planned[0], unknown, planned[1]], measured, hours=9, workers=2) == 1
+
+
 def test_sweep_estimate_lists_the_unfinished_runs_cost_and_trains_nothing(tmp_path, capsys):
     root = tmp_path / "runs"
     assert cli.main(["--preset", "ci", f"runs_root={root}", f"runs_archive={tmp_path / 'archive'}",
                      "--estimate"]) == 0
     out = capsys.readouterr().out
     assert "projected cost of the" in out and "total:" in out
+    assert not root.exists() or not any(root.iterdir())
+
+
+def test_sweep_within_starts_nothing_when_no_run_is_projected_to_fit(tmp_path, capsys):
+    root = tmp_path / "runs"
+    # the ci preset's runs (the smallest agents) are not among an empty archive's measurements
+    assert cli.main(["--preset", "ci", f"runs_root={root}", f"runs_archive={tmp_path / 'archive'}",
+                     "--within", "5"]) == 0
+    assert "--within 5: 0 of the" in capsys.readouterr().out
     assert not root.exists() or not any(root.iterdir())

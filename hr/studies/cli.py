@@ -9,6 +9,7 @@ it is started as a program; the engine itself knows no study.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from collections.abc import Sequence
 
@@ -33,6 +34,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
     ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
     ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("--within", type=float, default=None, metavar="HOURS",
+                    help="start only the unfinished runs projected (as --estimate) to finish within HOURS "
+                         "of wall time, dataset generation not counted")
     ap.add_argument("--estimate", action="store_true",
                     help="only project the unfinished runs' cost from the archived runs' measured rates")
     ap.add_argument("--allow-slow", action="store_true",
@@ -64,6 +68,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             why = damage(root, r) if status[r.id] == "damaged" else None
             print(f"  {status[r.id]:8s} {r.id} {r.label}" + (f": {why} (run again by a sweep)" if why else ""))
         return 0
+    if args.within is not None:
+        todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+        fit = costs.runs_within(todo, costs.measured_costs(archive), args.within, cfg.workers)
+        print(f"--within {args.within:g}: {fit} of the {len(todo)} unfinished run(s) are projected to finish "
+              f"within {args.within:g} h at {cfg.workers} run(s) at a time")
+        if not fit:
+            return 0
+        cfg = dataclasses.replace(cfg, max_runs=fit)
     if args.estimate:
         todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
         print(f"projected cost of the {len(todo)} unfinished run(s), at the training rates and evaluation "

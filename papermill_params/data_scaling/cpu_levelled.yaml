@@ -22,9 +22,9 @@
 # SAC+BC (15.9) and n-SAC+BC (13.3) on puzzle-3x3 and SAC+BC on cube-single (10.6), ~62.5
 # core-hours, 1.6x the ~40 the issue allows, about 31 hours of two runs at a time. Spread over
 # sessions (a run is ~45-90 min on one core; a run stopped midway resumes only on the same machine,
-# so start a run only with time left to finish it):
+# so start only the runs projected to finish in the hours left, --within):
 #
-#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --max-runs 2
+#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --within 2.5
 #   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
 preset: cpu_levelled
 tasks: [puzzle-3x3]
