@@ -84,15 +84,29 @@ def training_rate(train: Iterable[Mapping], eval_steps: Iterable[int]) -> float 
     return statistics.median(rates) if rates else None
 
 
+# Settings that change a step's numbers but not its computation (or only when, what and how often
+# a run logs, saves and evaluates, which the projection counts itself): left out of cost_key.
+COST_NEUTRAL = {
+    "agent_config": frozenset({"lr", "weight_decay", "discount", "tau", "alpha", "low_alpha", "high_alpha",
+                               "value_goals", "actor_goals", "gc_negative", "target_entropy",
+                               "target_entropy_multiplier", "actor_init_scale", "expectile", "value_expectile",
+                               "q_agg", "value_loss"}),
+    "train": frozenset({"steps", "seed", "eval_interval", "eval_from", "eval_at", "save_interval",
+                        "log_interval", "out", "data", "shards", "progress"}),
+}
+
+
 def cost_key(run: Mapping) -> tuple:
     """What a run's cost per step and per evaluation depends on (a sweep run's ``run.json``, or
-    :meth:`hr.sweep.runs.Run.to_json`): the agent, the task, the batch, the networks and the
-    episodes per goal of an evaluation; not the dataset's size, the seed or other
-    hyperparameters (which change the same computation's numbers, not its shape)."""
-    a, t = run["agent_config"], run["train"]
-    return (run["agent"], run["task"], int(t.get("batch_size", 0)), a.get("network", "mlp"),
-            tuple(a.get("actor_hidden") or ()), tuple(a.get("value_hidden") or ()),
-            int(t.get("eval_episodes", 0)))
+    :meth:`hr.sweep.runs.Run.to_json`): its agent, task, and every agent and training setting
+    but those of :data:`COST_NEUTRAL` (the dataset's size and the seed are not in it either), so
+    that a setting not known to be neutral (10 critics, a transformer, another batch) keys
+    apart and is not projected from runs that lack it."""
+    def kept(section):
+        return json.dumps({k: v for k, v in (run.get(section) or {}).items() if k not in COST_NEUTRAL[section]},
+                          sort_keys=True)
+
+    return run["agent"], run["task"], kept("agent_config"), kept("train")
 
 
 @dataclass(frozen=True)
@@ -102,29 +116,43 @@ class Measured:
     runs: int  # archived runs measured
 
 
+def _measure(folder: Path) -> tuple[tuple, float, list[float]] | None:
+    """``(cost_key, training rate, evaluation seconds)`` of one archived run, or None when it
+    cannot say (unreadable, trained on an accelerator, no training interval). A run extended
+    from a shorter one (``done.json``'s ``extended_from``) counts only its own steps: the rows up
+    to the shorter run's last step are that run's, archived and counted on their own."""
+    try:
+        run = json.loads((folder / "run.json").read_text())
+        done = json.loads((folder / "done.json").read_text())
+        prov = json.loads((folder / "provenance.json").read_text()) if (folder / "provenance.json").is_file() else {}
+        if (prov.get("device") or {}).get("platform", "cpu") != "cpu":
+            return None
+        since = float(((done.get("summary") or {}).get("extended_from") or {}).get("step", 0))
+        train = [r for r in csv.DictReader((folder / "train.csv").open()) if float(r["step"]) > since]
+        rows = ([r for r in csv.DictReader((folder / "eval.csv").open()) if float(r["step"]) > since]
+                if (folder / "eval.csv").is_file() else [])
+        rate = training_rate(train, [int(float(r["step"])) for r in rows])
+        seconds = [float(r["time/eval_s"]) for r in rows if r.get("time/eval_s")]
+        key = cost_key(run)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return None if rate is None else (key, rate, seconds)
+
+
 def measured_costs(archive: Path | None = None) -> dict[tuple, Measured]:
     """:class:`Measured` per :func:`cost_key`, from the finished runs archived in ``archive``
-    (default: the checkout's ``results/runs``), trained on CPU. The rates are those the runs
-    had, most of them beside another run on the 2 cores (a sweep's two workers)."""
+    (default: the checkout's ``results/runs``), trained on CPU (their ``provenance.json``'s
+    device). The rates are those the runs had, most of them beside another run on the 2 cores
+    (a sweep's two workers)."""
     archive = Path(archive) if archive is not None else provenance.repo_root() / "results" / "runs"
     rates: dict[tuple, list[float]] = {}
     evals: dict[tuple, list[float]] = {}
     for done in sorted(archive.glob("*/done.json")):
-        folder = done.parent
-        try:
-            run = json.loads((folder / "run.json").read_text())
-            train = list(csv.DictReader((folder / "train.csv").open()))
-            rows = list(csv.DictReader((folder / "eval.csv").open())) if (folder / "eval.csv").is_file() else []
-        except (OSError, ValueError, KeyError):
-            continue
-        if run.get("device", {}).get("platform", "cpu") != "cpu":
-            continue
-        rate = training_rate(train, [int(float(r["step"])) for r in rows])
-        if rate is None:
-            continue
-        key = cost_key(run)
-        rates.setdefault(key, []).append(rate)
-        evals.setdefault(key, []).extend(float(r["time/eval_s"]) for r in rows if r.get("time/eval_s"))
+        m = _measure(done.parent)
+        if m is not None:
+            key, rate, seconds = m
+            rates.setdefault(key, []).append(rate)
+            evals.setdefault(key, []).extend(seconds)
     return {k: Measured(statistics.median(v), statistics.median(evals[k]) if evals[k] else None, len(v))
             for k, v in rates.items()}
 
@@ -150,20 +178,30 @@ def run_hours(run, measured: Mapping[tuple, Measured]) -> float | None:
     return (int(t["steps"]) / m.steps_per_s + n * (m.eval_s or 0.0)) / 3600
 
 
-def runs_within(runs: Sequence, measured: Mapping[tuple, Measured], hours: float, workers: int) -> int:
-    """How many of ``runs``, started in their order ``workers`` at a time (each as soon as a
-    worker is free), are projected to finish within ``hours`` of wall time: the longest such
-    prefix, which ends before the first run that would finish later or that no archived run
-    measured. For a machine that will not outlive the session: a run stopped midway resumes only
-    where its checkpoints are."""
-    free = [0.0] * max(workers, 1)
-    for i, r in enumerate(runs):
-        h = run_hours(r, measured)
+def finish_times(hours: Sequence[float], workers: int) -> list[float]:
+    """When each of runs of ``hours`` ends, started in order ``workers`` at a time, each as soon
+    as a worker is free."""
+    free, out = [0.0] * max(workers, 1), []
+    for h in hours:
         start = min(free)
-        if h is None or start + h > hours:
-            return i
         free[free.index(start)] = start + h
-    return len(runs)
+        out.append(start + h)
+    return out
+
+
+def runs_within(runs: Sequence, measured: Mapping[tuple, Measured], hours: float, workers: int) -> int:
+    """How many of ``runs``, started in their order ``workers`` at a time (:func:`finish_times`),
+    are projected to finish within ``hours`` of wall time: the longest such prefix, which ends
+    before the first run that would finish later or that no archived run measured. For a
+    machine that will not outlive the session: a run stopped midway resumes only where its
+    checkpoints are."""
+    known = []
+    for r in runs:
+        h = run_hours(r, measured)
+        if h is None:
+            break
+        known.append(h)
+    return next((i for i, end in enumerate(finish_times(known, workers)) if end > hours), len(known))
 
 
 def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projection]:
@@ -186,19 +224,20 @@ def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projecti
     return out
 
 
-def projection_text(projections: Sequence[Projection], workers: int = 1) -> str:
-    """The projection as lines of text, with the total and its wall time at ``workers`` runs at
-    a time."""
+def projection_text(projections: Sequence[Projection], wall_hours: float | None = None,
+                    workers: int = 1) -> str:
+    """The projection as lines of text, with the total and, given ``wall_hours`` (the last
+    :func:`finish_times` of the projected runs), its wall time at ``workers`` runs at a time."""
     lines = []
     for p in projections:
         cost = (f"{p.core_hours:.1f} core-hours (rates of {p.measured_runs} archived run(s))"
                 if p.core_hours is not None else "not projected: no archived run has these settings")
         lines.append(f"  {p.runs:3d} x {p.label}, {p.evaluations} evaluations each: {cost}")
-    known = [p.core_hours for p in projections if p.core_hours is not None]
+    total = sum(p.core_hours for p in projections if p.core_hours is not None)
     missing = sum(p.runs for p in projections if p.core_hours is None)
-    total = sum(known)
-    lines.append(f"  total: {total:.1f} core-hours, {total / max(workers, 1):.1f} h of wall time at "
-                 f"{workers} run(s) at a time" + (f"; {missing} run(s) not projected" if missing else ""))
+    wall = f", {wall_hours:.1f} h of wall time at {workers} run(s) at a time" if wall_hours is not None else ""
+    lines.append(f"  total: {total:.1f} core-hours{wall}, each run from step 0 (a run's own checkpoints, or "
+                 "a shorter run it extends, shorten it)" + (f"; {missing} run(s) not projected" if missing else ""))
     return "\n".join(lines)
 
 

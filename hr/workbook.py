@@ -247,7 +247,9 @@ def archived_cpu_rate() -> tuple[float, str]:
             record = json.loads(done.read_text())
         except (OSError, ValueError):
             continue
-        if run.get("device", {}).get("platform", "cpu") == "cpu" and record.get("wall_time_s"):
+        prov = done.parent / "provenance.json"  # the device a run trained on
+        device = json.loads(prov.read_text()).get("device") or {} if prov.is_file() else {}
+        if device.get("platform", "cpu") == "cpu" and record.get("wall_time_s"):
             # a run extended from a shorter one (hr.sweep.extend) trained only the steps after it
             extended = (record.get("summary") or {}).get("extended_from") or {}
             steps += float(run["train"]["steps"]) - float(extended.get("step", 0))

@@ -13,14 +13,17 @@ from hr.studies import cli
 AGENT = {"actor_hidden": [256, 256], "value_hidden": [256, 256], "network": "mlp", "alpha": 0.3}
 
 
-def _archived(root, name, rate_rows, eval_seconds, batch=64, agent="sacbc", task="puzzle-3x3"):
-    """An archived run: train.csv rows (step, steps/s, elapsed), eval.csv rows at 20K steps."""
+def _archived(root, name, rate_rows, eval_seconds, batch=64, agent="sacbc", task="puzzle-3x3",
+              agent_config=AGENT, platform="cpu", extended_from=None):
+    """An archived run: train.csv rows (step, steps/s, elapsed), eval.csv rows every 20K steps."""
     folder = root / name
     folder.mkdir(parents=True)
-    run = {"agent": agent, "task": task, "agent_config": AGENT,
+    run = {"agent": agent, "task": task, "agent_config": agent_config,
            "train": {"batch_size": batch, "eval_episodes": 15, "steps": 120_000}}
     (folder / "run.json").write_text(json.dumps(run))
-    (folder / "done.json").write_text(json.dumps({"wall_time_s": 1.0}))
+    summary = {"extended_from": {"step": extended_from}} if extended_from else {}
+    (folder / "done.json").write_text(json.dumps({"wall_time_s": 1.0, "summary": summary}))
+    (folder / "provenance.json").write_text(json.dumps({"device": {"platform": platform}}))
     with (folder / "train.csv").open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["step", "time/steps_per_s", "time/elapsed_s"])
@@ -56,17 +59,28 @@ def test_projection_is_steps_over_the_median_rate_plus_evaluations_at_their_medi
     run = _archived(tmp_path, "a", [(5000, 1, 100), (10000, 40, 200), (15000, 60, 300)], [10, 20])
     _archived(tmp_path, "b", [(5000, 1, 100), (10000, 70, 200)], [30, 40])
     _archived(tmp_path, "c", [(5000, 1, 100), (10000, 999, 200)], [1], batch=256)  # other settings
+    _archived(tmp_path, "d", [(5000, 1, 100), (10000, 999, 200)], [1], platform="gpu")  # not a CPU run
+    _archived(tmp_path, "e", [(5000, 1, 100), (10000, 999, 200)], [1],
+              agent_config={**AGENT, "num_qs": 10})  # 10 critics: another cost
+    # extended from a shorter run at 25K: its rows to 25K are that run's (and its 20K evaluation);
+    # its own are a resume (compiles: out) and one interval at 70 steps/s, and the 40K evaluation
+    _archived(tmp_path, "g", [(5000, 1, 100), (10000, 999, 200), (25000, 999, 300), (30000, 1, 10),
+                              (35000, 70, 110)], [999, 40], extended_from=25000)
     measured = costs.measured_costs(tmp_path)
     key = costs.cost_key(run)
-    assert measured[key] == costs.Measured(steps_per_s=60.0, eval_s=25.0, runs=2)  # medians of 50, 70; 10..40
-    # 120K steps at 60 steps/s, 6 evaluations (20K .. 120K) plus one at 5K, 25 s each
+    # runs a, b and g: medians of (50, 70, 70) steps/s and of 10, 20, 30, 40, 40 s (g's copied rows
+    # would read 999; "c", "d" and "e" are other settings or another device)
+    assert measured[key] == costs.Measured(steps_per_s=70.0, eval_s=30.0, runs=3)
+    assert costs.cost_key({**run, "agent_config": {**AGENT, "num_qs": 10}}) != key
+    assert costs.cost_key({**run, "agent_config": {**AGENT, "alpha": 3.0}}) == key  # alpha: same computation
+    # 120K steps at 70 steps/s, 6 evaluations (20K .. 120K) plus one at 5K, 30 s each
     (p,) = costs.project([_planned(run, eval_at=(5000,)), _planned(run, eval_at=(5000,))], measured)
-    assert p.runs == 2 and p.evaluations == 7 and p.measured_runs == 2
-    assert p.core_hours == pytest.approx(2 * (120_000 / 60 + 7 * 25) / 3600)
+    assert p.runs == 2 and p.evaluations == 7 and p.measured_runs == 3
+    assert p.core_hours == pytest.approx(2 * (120_000 / 70 + 7 * 30) / 3600)
     other = {**run, "agent": "sharsa"}
     (q,) = costs.project([_planned(other)], measured)
     assert q.core_hours is None and q.measured_runs == 0
-    text = costs.projection_text([p, q], workers=2)
+    text = costs.projection_text([p, q], wall_hours=p.core_hours / 2, workers=2)
     assert "not projected: no archived run has these settings" in text
     assert f"total: {p.core_hours:.1f} core-hours, {p.core_hours / 2:.1f} h of wall time at 2 run(s)" in text
     assert "1 run(s) not projected" in text
@@ -85,6 +99,7 @@ def test_runs_within_is_the_prefix_that_finishes_in_time_two_at_a_time(tmp_path)
     assert costs.runs_within(planned, measured, hours=0.5, workers=2) == 0
     unknown = _planned({**run, "agent": "sharsa"})
     assert costs.runs_within([planned[0], unknown, planned[1]], measured, hours=9, workers=2) == 1
+    assert costs.finish_times([one] * 3, 2) == pytest.approx([one, one, 2 * one])
 
 
 def test_sweep_estimate_lists_the_unfinished_runs_cost_and_trains_nothing(tmp_path, capsys):
@@ -101,5 +116,38 @@ def test_sweep_within_starts_nothing_when_no_run_is_projected_to_fit(tmp_path, c
     # the ci preset's runs (the smallest agents) are not among an empty archive's measurements
     assert cli.main(["--preset", "ci", f"runs_root={root}", f"runs_archive={tmp_path / 'archive'}",
                      "--within", "5"]) == 0
-    assert "--within 5: 0 of the" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "--within 5: the first 0 of 4 unfinished run(s)" in out and "cannot be projected" in out
     assert not root.exists() or not any(root.iterdir())
+
+
+def test_sweep_within_passes_the_runs_that_fit_to_the_sweep(tmp_path, capsys, monkeypatch):
+    """With every run measured at 1 h, --within 1.5 at the ci preset's workers starts the
+    prefix that ends by 1.5 h (one round of `workers` runs), and --max-runs caps it first."""
+    seen = {}
+
+    monkeypatch.setattr(cli.costs, "measured_costs", lambda archive=None: {})
+    monkeypatch.setattr(cli.costs, "run_hours", lambda run, measured: 1.0)
+
+    def fake_sweep(runs, root, **kw):
+        seen["max_runs"] = kw["max_runs"]
+        return SimpleNamespace(failed=[], __str__=lambda self: "done")
+
+    monkeypatch.setattr(cli, "run_sweep", fake_sweep)
+    args = ["--preset", "ci", f"runs_root={tmp_path / 'runs'}", f"runs_archive={tmp_path / 'archive'}"]
+    _, runs = cli.notebook_runs("data_scaling", "ci", {})
+    from hr import workbook
+
+    workers = workbook.load_preset("data_scaling", "ci").get("workers", 1)
+    assert len(runs) > workers > 1
+    assert cli.main([*args, "--within", "1.5", "--allow-slow"]) == 0
+    assert seen["max_runs"] == workers  # the next round would end at 2 h
+    assert cli.main([*args, "--within", "1.5", "--max-runs", "1", "--allow-slow"]) == 0
+    assert seen["max_runs"] == 1
+    assert "the first 1 of 1 unfinished run(s) (--max-runs)" in capsys.readouterr().out
+
+
+def test_status_does_not_go_with_within_or_estimate(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--preset", "ci", "--status", "--estimate"])
+    assert "--status lists the runs" in capsys.readouterr().err

@@ -179,8 +179,10 @@ def test_cpu_levelled_preset_is_the_calibrated_study():
                                        r.train["eval_at"])) for r in runs}
     assert steps == (48_000, 120_000, 140_000, 160_000, 180_000, 200_000, 220_000, 240_000)
     assert cfg.early_step in steps and cfg.early_step * 5 == cfg.steps  # the paper's 1M of 5M
-    assert [s for s in steps if 3 * s >= 2 * cfg.steps] == [160_000, 180_000, 200_000, 220_000, 240_000]
-    assert [s for s in steps if 3 * s >= cfg.steps and 3 * s < 2 * cfg.steps] == [120_000, 140_000]
+    check = stats.levelling([(s, 0.5) for s in steps], 75)  # the thirds as the levelling check takes them
+    assert check["last_third_steps"] == [160_000, 180_000, 200_000, 220_000, 240_000]
+    assert check["middle_third_steps"] == [120_000, 140_000]
+    assert len(check["last_third_steps"]) >= stats.PAST_RISE_EVALS
     assert cfg.last_k == 3 and steps[-cfg.last_k:] == (200_000, 220_000, 240_000)
     # SHARSA's runs are the same whichever methods join later (their ids hash their own settings)
     more = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),

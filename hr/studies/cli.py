@@ -43,6 +43,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="start runs projected to take days even without a GPU")
     ap.add_argument("overrides", nargs="*", help="key=value parameters of the notebooks")
     args = ap.parse_intermixed_args(argv)
+    if args.status and (args.within is not None or args.estimate):
+        ap.error("--status lists the runs; it does not go with --within or --estimate")
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         if args.max_runs is not None:
@@ -68,20 +70,27 @@ def main(argv: Sequence[str] | None = None) -> int:
             why = damage(root, r) if status[r.id] == "damaged" else None
             print(f"  {status[r.id]:8s} {r.id} {r.label}" + (f": {why} (run again by a sweep)" if why else ""))
         return 0
+    measured = costs.measured_costs(archive) if args.within is not None or args.estimate else {}
     if args.within is not None:
         todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
-        fit = costs.runs_within(todo, costs.measured_costs(archive), args.within, cfg.workers)
-        print(f"--within {args.within:g}: {fit} of the {len(todo)} unfinished run(s) are projected to finish "
-              f"within {args.within:g} h at {cfg.workers} run(s) at a time")
+        fit = costs.runs_within(todo, measured, args.within, cfg.workers)
+        blind = next((r for r in todo[fit:fit + 1] if costs.run_hours(r, measured) is None), None)
+        print(f"--within {args.within:g}: the first {fit} of {len(todo)} unfinished run(s) "
+              f"{'(--max-runs) ' if cfg.max_runs is not None else ''}are projected to finish within "
+              f"{args.within:g} h at {cfg.workers} run(s) at a time"
+              + (f"; the next, {blind.label}, cannot be projected: no archived run has its settings"
+                 if blind is not None else ""))
         if not fit:
             return 0
         cfg = dataclasses.replace(cfg, max_runs=fit)
     if args.estimate:
         todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
         print(f"projected cost of the {len(todo)} unfinished run(s), at the training rates and evaluation "
-              f"times of the CPU runs archived in {archive or 'results/runs'} with the same agent, task, "
-              "batch, networks and episodes per goal:")
-        print(costs.projection_text(costs.project(todo, costs.measured_costs(archive)), cfg.workers))
+              f"times of the CPU runs archived in {archive or 'results/runs'} with the same agent, task "
+              "and cost-relevant settings (hr.costs.cost_key):")
+        hours = [costs.run_hours(r, measured) for r in todo]
+        wall = costs.finish_times([h for h in hours if h is not None], cfg.workers)
+        print(costs.projection_text(costs.project(todo, measured), max(wall, default=0.0), cfg.workers))
         return 0
     try:
         if not args.allow_slow:

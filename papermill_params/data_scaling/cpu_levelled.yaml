@@ -18,11 +18,11 @@
 # chosen (calibration_sacbc_alpha, calibration_alpha); SAC+BC on cube-single once its budget and
 # alpha are (calibration_easy_budget, calibration_easy_alpha). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
-# runs' rates (mostly two at a time on the 2 cores): SHARSA's 16 runs ~22.9 core-hours; with
-# SAC+BC (15.9) and n-SAC+BC (13.3) on puzzle-3x3 and SAC+BC on cube-single (10.6), ~62.5
-# core-hours, 1.6x the ~40 the issue allows, about 31 hours of two runs at a time. Spread over
-# sessions (a run is ~45-90 min on one core; a run stopped midway resumes only on the same machine,
-# so start only the runs projected to finish in the hours left, --within):
+# runs' rates (mostly two at a time on the 2 cores; each run from step 0): SHARSA's 16 runs ~22.2
+# core-hours; with SAC+BC (15.8) and n-SAC+BC (13.7) on puzzle-3x3 and SAC+BC on cube-single
+# (10.6), ~62.3 core-hours, 1.6x the ~40 the issue allows, about 31 hours of two runs at a time.
+# Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
+# same machine, so start only the runs projected to finish in the hours left, --within):
 #
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --within 2.5
 #   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
