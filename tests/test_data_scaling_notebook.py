@@ -184,9 +184,11 @@ def test_cpu_levelled_preset_is_the_calibrated_study():
     assert check["middle_third_steps"] == [120_000, 140_000]
     assert len(check["last_third_steps"]) >= stats.PAST_RISE_EVALS
     assert cfg.last_k == 3 and steps[-cfg.last_k:] == (200_000, 220_000, 240_000)
-    # SHARSA's runs are the same whichever methods join later (their ids hash their own settings)
+    # n-SAC+BC at the calibrated alpha (results/benchmarks/data_scaling_alpha.md)
+    assert {r.agent_config["alpha"] for r in runs if r.agent == "nsacbc"} == {1.0}
+    # the runs are the same whichever methods join later (their ids hash their own settings)
     more = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),
-                                     "methods": ["sharsa", "sacbc", "nsacbc"]})
+                                     "methods": ["sharsa", "nsacbc", "sacbc"]})
     assert {r.id for r in runs} <= {r.id for r in data_scaling.study_runs(more)}
 
 
