@@ -26,6 +26,7 @@
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
+#   pip install -e . -c constraints.txt   # one MuJoCo (and JAX) for every run of the study
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --within 2.5
 #   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
 preset: cpu_levelled
