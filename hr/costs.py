@@ -166,16 +166,20 @@ class Projection:
     core_hours: float | None  # all the runs' training and evaluation, one run on one core
 
 
+def evaluations(run) -> int:
+    """The evaluations a run makes (its ``eval.csv`` rows, :func:`hr.config.evaluation_steps`)."""
+    t = run.train
+    return len(evaluation_steps(int(t["steps"]), int(t.get("eval_interval", 0)), int(t.get("eval_from", 1)),
+                                t.get("eval_at", ())))
+
+
 def run_hours(run, measured: Mapping[tuple, Measured]) -> float | None:
     """One run's projected hours on one core (training and evaluations; see :func:`project`),
     None when no archived run measured its :func:`cost_key`."""
     m = measured.get(cost_key(run.to_json()))
     if m is None:
         return None
-    t = run.train
-    n = len(evaluation_steps(int(t["steps"]), int(t.get("eval_interval", 0)), int(t.get("eval_from", 1)),
-                             t.get("eval_at", ())))
-    return (int(t["steps"]) / m.steps_per_s + n * (m.eval_s or 0.0)) / 3600
+    return (int(run.train["steps"]) / m.steps_per_s + evaluations(run) * (m.eval_s or 0.0)) / 3600
 
 
 def finish_times(hours: Sequence[float], workers: int) -> list[float]:
@@ -215,9 +219,7 @@ def project(runs: Sequence, measured: Mapping[tuple, Measured]) -> list[Projecti
     out = []
     for (agent, variant, task, key), rs in groups.items():
         m = measured.get(key)
-        rounds = max(len(evaluation_steps(int(r.train["steps"]), int(r.train.get("eval_interval", 0)),
-                                          int(r.train.get("eval_from", 1)), r.train.get("eval_at", ())))
-                     for r in rs)
+        rounds = max(evaluations(r) for r in rs)
         v = f" [{variant}]" if variant else ""
         out.append(Projection(f"{agent}{v} {task}", len(rs), rounds, m.runs if m else 0,
                               sum(run_hours(r, measured) for r in rs) if m is not None else None))
