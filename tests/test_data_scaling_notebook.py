@@ -186,10 +186,14 @@ def test_cpu_levelled_preset_is_the_calibrated_study():
     assert cfg.last_k == 3 and steps[-cfg.last_k:] == (200_000, 220_000, 240_000)
     # n-SAC+BC at the calibrated alpha (results/benchmarks/data_scaling_alpha.md)
     assert {r.agent_config["alpha"] for r in runs if r.agent == "nsacbc"} == {1.0}
-    # the runs are the same whichever methods join later (their ids hash their own settings)
+    # SAC+BC at the inherited puzzle alpha, the best of its grid (data_scaling_sacbc_alpha.md)
+    assert {(r.task, r.agent_config["alpha"]) for r in runs if r.agent == "sacbc"} == {("puzzle-3x3", 0.3)}
+    # the runs are the same whichever methods and tasks join later (their ids hash their own settings)
     more = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),
-                                     "methods": ["sharsa", "nsacbc", "sacbc"]})
-    assert {r.id for r in runs} <= {r.id for r in data_scaling.study_runs(more)}
+                                     "easy_tasks": ["cube-single"], "easy_methods": ["sacbc"]})
+    assert {r.id for r in runs} < {r.id for r in data_scaling.study_runs(more)}
+    fewer = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"), "methods": ["sharsa"]})
+    assert {r.id for r in data_scaling.study_runs(fewer)} < {r.id for r in runs}
 
 
 def test_paper_preset_is_the_papers_grid():

@@ -13,16 +13,17 @@
 #   so that the levelling check has the middle third's 120K and 140K and five rounds in the last
 #   third (160K-240K); a run's point is the mean of its last three (200K, 220K, 240K).
 # - 4 seeds a point (the paper's count), so that a difference can be claimed (Welch's t, 5%).
-# Methods join as their settings are calibrated (their run ids do not change SHARSA's): SHARSA
-# (nothing of it is tuned per task) and n-SAC+BC with alpha 1 (data_scaling_alpha.md: the best
-# of 0.1, 0.3, 1, 3 on 0.1M, mean of the last three 9.8% against 4.9% or less) now; SAC+BC on
-# puzzle-3x3 once its alpha is chosen (calibration_sacbc_alpha); SAC+BC on cube-single once its
-# budget and alpha are (calibration_easy_budget, calibration_easy_alpha). Flow BC is left out
-# for cost.
+# Methods join as their settings are calibrated (their run ids do not change the others'): SHARSA
+# (nothing of it is tuned per task); n-SAC+BC with alpha 1 (data_scaling_alpha.md: the best of
+# 0.1, 0.3, 1, 3 on 0.1M, mean of the last three 9.8% against 4.9% or less); SAC+BC on puzzle-3x3
+# with the inherited alpha 0.3 (data_scaling_sacbc_alpha.md: 14.7% against 9.3% at 1 and 4.0% at
+# 0.1); SAC+BC on cube-single once its budget and alpha are (calibration_easy_budget,
+# calibration_easy_alpha). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
 # runs' rates (mostly two at a time on the 2 cores; each run from step 0): SHARSA's 16 runs ~22.2
-# core-hours and n-SAC+BC's ~15.6; with SAC+BC on puzzle-3x3 (15.8) and on cube-single (10.6),
-# ~64.1 core-hours, 1.6x the ~40 the issue allows, about 32 hours of two runs at a time.
+# core-hours, n-SAC+BC's ~15.6 and SAC+BC's on puzzle-3x3 ~16.5 (54.3, the preset as it stands);
+# with SAC+BC on cube-single (~10.6) ~64.9 core-hours, 1.6x the ~40 the issue allows, about 32
+# hours of two runs at a time.
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
@@ -31,7 +32,7 @@
 #   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
 preset: cpu_levelled
 tasks: [puzzle-3x3]
-methods: [sharsa, nsacbc]
+methods: [sharsa, nsacbc, sacbc]
 agent_overrides: {nsacbc: {alpha: 1.0}}
 easy_tasks: []
 sizes: [3, 10, 30, 100]
