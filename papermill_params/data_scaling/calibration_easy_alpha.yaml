@@ -2,10 +2,12 @@
 # BC coefficient: larger is closer to the data's actions) on cube-single, where this repository
 # inherits cube-double's value 1 (table policy_hyp; the paper tuned no cube-single). Seed 0 at the
 # largest size, 100 shards of 10 play episodes (1M, data seed 0: calibration_easy's data),
-# [256]x4 at batch 64, 120K steps, evaluations every 20K from 20K (75 episodes each): the budget
-# and setting of calibration_easy, whose SAC+BC run at 1M is this grid's alpha 1 (the same
-# settings, the same run, already archived). A half-decade grid around the inherited value, the
-# upper side first:
+# [256]x4 at batch 64, 240K steps, evaluations every 20K from 20K (75 episodes each): the budget
+# and setting of calibration_easy_budget (data_scaling_easy_task.md: 120K left the 1M run still
+# climbing, 240K levels it at 1M and at 0.03M), whose 1M run is this grid's alpha 1 (the same
+# settings, the same run, already archived, MuJoCo 4.2.0 like the study). A half-decade grid
+# around the inherited value, the upper side first (~1 h a run on one core, after ~30 min
+# generating the 1M):
 #
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset calibration_easy_alpha [--max-runs N]
 preset: calibration_easy_alpha
@@ -14,7 +16,7 @@ methods: [sacbc]
 easy_tasks: []
 sizes: [100]
 seeds: 1
-steps: 120000
+steps: 240000
 eval_interval: 20000
 early_step: 20000
 eval_episodes: 15
