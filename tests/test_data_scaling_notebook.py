@@ -238,6 +238,9 @@ def test_paper_preset_is_the_papers_grid():
     ({"task_data": {"puzzle-3x3": {"episodes": 3}}}, "task_data.puzzle-3x3"),
     ({"data_folders": {"cube-single": "x"}}, "data_folders"),
     ({"agent_overrides": {"nope": {}}}, "agent_overrides"),
+    ({"task_agent_overrides": {"cube-single": {"sacbc": {"alpha": 3}}}}, "task_agent_overrides"),
+    ({"task_agent_overrides": {"puzzle-3x3": {"nope": {}}}}, "task_agent_overrides.puzzle-3x3"),
+    ({"task_agent_overrides": {"puzzle-3x3": {"sacbc": 3}}}, "task_agent_overrides.puzzle-3x3"),
     ({"step": 3}, "step"),  # a typo of 'steps'
 ])
 def test_bad_parameters_name_the_parameter(values, name):
@@ -274,6 +277,23 @@ def test_an_early_step_the_runs_do_not_evaluate_is_refused():
     cfg = build(DataScalingConfig, {**values, "early_step": 1, "train_overrides": {}})
     assert cfg.evaluated_steps(120_000)[:2] == [1, 20_000]
     assert "evaluated at 20K, 40K, 60K, 80K, 100K and 120K with" in data_scaling.preset_scope(cfg)
+
+
+def test_an_override_for_one_task_changes_that_tasks_runs_only():
+    """task_agent_overrides sets a method's setting on one task (an alpha tuned per task) over
+    agent_overrides; the other task's runs keep theirs, run ids included."""
+    values = {"tasks": ["puzzle-3x3"], "methods": ["sacbc", "nsacbc"], "easy_tasks": ["cube-single"],
+              "easy_methods": ["sacbc"], "sizes": [1], "seeds": 1, "agent_overrides": {"nsacbc": {"alpha": 1.0}}}
+    plain = {(r.task, r.agent): r for r in data_scaling.study_runs(build(DataScalingConfig, values))}
+    tuned = {(r.task, r.agent): r for r in data_scaling.study_runs(build(DataScalingConfig, {
+        **values, "task_agent_overrides": {"cube-single": {"sacbc": {"alpha": 3.0}},
+                                           "puzzle-3x3": {"nsacbc": {"alpha": 0.3}}}}))}
+    assert plain.keys() == tuned.keys()
+    assert plain["cube-single", "sacbc"].agent_config["alpha"] == 1.0  # inherited (cube-double's)
+    assert tuned["cube-single", "sacbc"].agent_config["alpha"] == 3.0
+    assert tuned["puzzle-3x3", "nsacbc"].agent_config["alpha"] == 0.3  # over agent_overrides' 1
+    assert tuned["puzzle-3x3", "sacbc"].id == plain["puzzle-3x3", "sacbc"].id
+    assert tuned["cube-single", "sacbc"].id != plain["cube-single", "sacbc"].id
 
 
 def test_bad_override_of_a_method_fails_before_any_work(tmp_path):

@@ -92,6 +92,8 @@ class DataScalingConfig:
     """agent settings for every method"""
     agent_overrides: dict = dataclasses.field(default_factory=dict)
     """{method: {setting: value}}"""
+    task_agent_overrides: dict = dataclasses.field(default_factory=dict)
+    """{task: {method: {setting: value}}}, over agent_overrides on that task (an alpha tuned per task)"""
     train_overrides: dict = dataclasses.field(default_factory=lambda: {"eval_from": 10_000})
     """hr.train.TrainConfig settings (eval_from: no step-1 evaluation)"""
     variants: dict = dataclasses.field(default_factory=dict)
@@ -185,7 +187,8 @@ class DataScalingConfig:
         require(self.max_runs is None or self.max_runs >= 0, "max_runs", "must be >= 0")
         for t in self.task_sizes:
             require(t in self.tasks or t in self.easy_tasks, "task_sizes", f"names a task not in the grid: '{t}'")
-        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders)):
+        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders),
+                              ("task_agent_overrides", self.task_agent_overrides)):
             for t in mapping:
                 require(t in self.tasks or t in self.easy_tasks, name, f"names a task not in the grid: '{t}'")
         for t, d in self.task_data.items():
@@ -198,6 +201,11 @@ class DataScalingConfig:
                     f"must be a mapping, got {getattr(self, name)!r}")
         for a in self.agent_overrides:
             require(a in AGENTS, "agent_overrides", f"names an unknown agent '{a}'")
+        for t, per in self.task_agent_overrides.items():
+            require(isinstance(per, Mapping) and all(isinstance(o, Mapping) for o in per.values()),
+                    f"task_agent_overrides.{t}", f"must map methods to settings, got {per!r}")
+            for a in per:
+                require(a in AGENTS, f"task_agent_overrides.{t}", f"names an unknown agent '{a}'")
         require(isinstance(self.variants, Mapping), "variants", f"must be a mapping, got {self.variants!r}")
         for label, v in self.variants.items():
             require(isinstance(v, Mapping) and not set(v) - {"methods", "agent", "train", "seeds"},
@@ -255,12 +263,19 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
                 for r in expand(list(v.get("methods", methods)), [task],
                                 list(cfg.task_sizes.get(task, cfg.sizes)), list(range(v.get("seeds", cfg.seeds))),
                                 variants={label: dict(v.get("agent", {}))}, common_overrides=common,
-                                agent_overrides=cfg.agent_overrides,
+                                agent_overrides=_agent_overrides(cfg, task),
                                 train={**train, **v.get("train", {})}, data=data,
                                 data_folders={task: cfg.data_folders[task]} if task in cfg.data_folders else None,
                                 dataset_root=cfg.dataset_root, execution=execution):
                     runs.setdefault(r.id, r)
     return list(runs.values())
+
+
+def _agent_overrides(cfg: DataScalingConfig, task: str) -> dict:
+    """``agent_overrides`` with ``task_agent_overrides[task]`` over it, per method."""
+    per_task = cfg.task_agent_overrides.get(task, {})
+    return {m: {**cfg.agent_overrides.get(m, {}), **per_task.get(m, {})}
+            for m in dict.fromkeys([*cfg.agent_overrides, *per_task])}
 
 
 def points_label(cfg: DataScalingConfig) -> str:

@@ -37,7 +37,8 @@ def singletask_runs(cfg: StudyConfig) -> list[Run]:
         over = {a: {"alpha": alpha, **dict(cfg.agent_overrides.get(a, {}))} for a in ("sacbc", "nsacbc")}
         over = {**dict(cfg.agent_overrides), **over}
         keep = {k: v for k, v in (("task_sizes", cfg.task_sizes), ("task_data", cfg.task_data),
-                                  ("data_folders", cfg.data_folders))}
+                                  ("data_folders", cfg.data_folders),
+                                  ("task_agent_overrides", cfg.task_agent_overrides))}
         one = dataclasses.replace(cfg, tasks=(task,), easy_tasks=(), agent_overrides=over,
                                   **{k: {t: v for t, v in m.items() if t == task} for k, m in keep.items()})
         for r in study_runs(one):
