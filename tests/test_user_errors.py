@@ -238,8 +238,9 @@ def test_committed_runs_of_the_old_format_are_checked_against_their_settings(tmp
     assert archived, "no archived runs"
     for done in archived:
         assert sweep.verify_run(done.parent) is None, done.parent
-    src = archived[0].parent
-    assert "files" not in json.loads((src / "done.json").read_text())
+    old = [d.parent for d in archived if "files" not in json.loads(d.read_text())]
+    assert old, "no archived run of the old format"
+    src = old[0]
     copy = tmp_path / src.name
     shutil.copytree(src, copy)
     _truncate(copy / name)
