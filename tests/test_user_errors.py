@@ -590,6 +590,30 @@ def test_training_on_a_full_disk_is_one_line_and_leaves_no_partial_checkpoint(mo
     assert (full / "t" / "train.csv").is_file()  # the run resumes once there is room
 
 
+def test_a_failed_checkpoint_write_leaves_no_warning_at_exit(tmp_path):
+    """The full-disk case above, made certain: orbax may leave a write coroutine that is never
+    awaited, in a reference cycle with the error; collected at exit, Python would warn about it
+    after the one error line."""
+    script = tmp_path / "full_disk.py"
+    script.write_text(
+        "import errno, gc, sys\n"
+        "import hr.train as t\n"
+        "async def write_fragment():\n"
+        "    pass\n"
+        "def train(cfg, agent_cfg):\n"
+        "    gc.disable()  # as when no collection comes before exit\n"
+        "    e = OSError(errno.ENOSPC, 'No space left on device', 'checkpoints/20')\n"
+        "    e.pending = [write_fragment(), e]\n"
+        "    raise e\n"
+        "t.check_data, t.train = (lambda cfg: None), train\n"
+        f"sys.exit(t.main(['--env', {ENV!r}, '--data', {str(tmp_path)!r}, '--agent', 'nsacbc',"
+        f" '--out', {str(tmp_path / 't')!r}]))\n")
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr[-3000:]
+    assert res.stderr.strip().splitlines() == [
+        f"error: cannot train in {tmp_path / 't'}: no space left on device (checkpoints/20)"]
+
+
 # --------------------------------------------------------------------------------------------
 # Errors raised inside the notebook, Ctrl-C, a GPU-less paper preset
 
