@@ -155,12 +155,16 @@ def test_calibration_sacbc_alpha_preset_is_a_grid_of_sacbc_alphas_with_step_1s_r
 
 def test_calibration_easy_alpha_preset_is_a_grid_of_sacbc_alphas_on_cube_single_at_1m():
     """SAC+BC's inherited cube alpha (1) and its half-decade neighbours at the largest size and
-    the levelled budget; the alpha-1 run is calibration_easy_budget's 1M run, the same run id."""
+    the levelled budget, then 10 (alpha 3 read best, at the grid's edge); the alpha-1 run is
+    calibration_easy_budget's 1M run, the same run id."""
     cfg = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy_alpha"))
     easy = build(DataScalingConfig, workbook.load_preset("data_scaling", "calibration_easy_budget"))
     runs = data_scaling.study_runs(cfg)
     assert [(r.agent, r.task, r.num_shards, r.agent_config["alpha"]) for r in runs] == [
-        ("sacbc", "cube-single", 100, 1.0), ("sacbc", "cube-single", 100, 3.0), ("sacbc", "cube-single", 100, 0.3)]
+        ("sacbc", "cube-single", 100, 1.0), ("sacbc", "cube-single", 100, 3.0), ("sacbc", "cube-single", 100, 0.3),
+        ("sacbc", "cube-single", 100, 10.0)]
+    # ids of the runs already made do not move with the added alpha
+    assert [r.id for r in runs[1:3]] == ["2bc26ec3e1b12595", "53f180c9415c1b25"]
     assert runs[0].id == next(r.id for r in data_scaling.study_runs(easy) if r.num_shards == 100)
     assert {r.train["steps"] for r in runs} == {240_000}
 

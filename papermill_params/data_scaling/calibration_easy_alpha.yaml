@@ -6,8 +6,9 @@
 # and setting of calibration_easy_budget (data_scaling_easy_task.md: 120K left the 1M run still
 # climbing, 240K levels it at 1M and at 0.03M), whose 1M run is this grid's alpha 1 (the same
 # settings, the same run, already archived, MuJoCo 4.2.0 like the study). A half-decade grid
-# around the inherited value, the upper side first (~1 h a run on one core, after ~30 min
-# generating the 1M):
+# around the inherited value, the upper side first (~1 h a run on one core, after ~30-45 min
+# generating the 1M); alpha 10 (the paper's cube-octuple value) added when alpha 3 read best, at
+# the grid's edge (data_scaling_easy_alpha.md):
 #
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset calibration_easy_alpha [--max-runs N]
 preset: calibration_easy_alpha
@@ -28,6 +29,7 @@ variants:
   "alpha 1": {agent: {alpha: 1.0}}
   "alpha 3": {agent: {alpha: 3.0}}
   "alpha 0.3": {agent: {alpha: 0.3}}
+  "alpha 10": {agent: {alpha: 10.0}}
 episodes_per_shard: 10
 episode_length: 1001
 data_seed: 0
