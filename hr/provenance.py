@@ -88,14 +88,26 @@ def git_commit(root: Path | None = None) -> dict:
     return {"commit": commit, "dirty": bool(files), "dirty_files": files}
 
 
+def _within(path: str, folders: tuple[str, ...]) -> bool:
+    """Whether a repository path is one of ``folders`` (or files) or lies under one."""
+    return any(path == f or path.startswith(f.rstrip("/") + "/") for f in folders)
+
+
 def code_changed(start: dict, end: dict, root: Path | None = None, code: tuple[str, ...] = CODE) -> bool:
     """Whether the code (``code``: :data:`CODE`, or :data:`RUN_CODE` for a training run)
-    differs between two :func:`git_commit` records: a new commit that touches only other files
-    (results, benchmarks, docs) is no change. Unknown commits count as changed."""
+    differs between two :func:`git_commit` records: a new commit, or an uncommitted change, that
+    touches only other files (results, benchmarks, docs; presets for a training run) is no
+    change. Unknown commits, and a dirty record that does not list its files, count as changed."""
     if start == end:
         return False
-    if start.get("dirty") or end.get("dirty") or "unknown" in (start.get("commit"), end.get("commit")):
+    if "unknown" in (start.get("commit"), end.get("commit")):
         return True
+    for record in (start, end):
+        files = record.get("dirty_files") or []
+        if record.get("dirty") and (not files or any(_within(f, code) for f in files)):
+            return True
+    if start.get("commit") == end.get("commit"):
+        return False
     diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *code)
     return diff.returncode != 0
 

@@ -89,4 +89,11 @@ def test_code_changed_only_when_the_code_differs_between_commits(tmp_path):
     assert first["commit"] != second["commit"]
     assert not provenance.code_changed(first, second, tmp_path)  # only a result was committed
     assert provenance.code_changed(second, third, tmp_path)
-    assert provenance.code_changed(first, {**first, "dirty": True}, tmp_path)
+    assert provenance.code_changed(first, {**first, "dirty": True}, tmp_path)  # files not listed
+    preset = {**first, "dirty": True, "dirty_files": ["papermill_params/data_scaling/cpu.yaml"]}
+    assert not provenance.code_changed(first, preset, tmp_path, code=provenance.RUN_CODE)  # not read by a run
+    assert provenance.code_changed(first, preset, tmp_path)  # but a notebook's result reads it
+    assert provenance.code_changed(preset, {**third, "dirty": False}, tmp_path, code=provenance.RUN_CODE)
+    assert provenance.code_changed(first, {**first, "dirty": True, "dirty_files": ["hr/a.py"]}, tmp_path,
+                                   code=provenance.RUN_CODE)
+    assert not provenance.code_changed(preset, second, tmp_path, code=provenance.RUN_CODE)
