@@ -12,14 +12,17 @@ while saving leaves the previous checkpoint intact.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import errno
+import gc
 import os
 import shutil
 import sys
 import tempfile
 import threading
 import traceback
+import warnings
 from pathlib import Path
 
 import jax
@@ -100,10 +103,14 @@ def _is_closed_loop_wakeup(unraisable) -> bool:
 
 def _quiet_closed_loop_wakeups() -> None:
     """From a failed save on, the late wake-ups of its writes (:func:`_is_closed_loop_wakeup`)
-    are dropped; every other unraisable exception still goes to the hook that was there."""
+    are dropped; every other unraisable exception still goes to the hook that was there. Its
+    write coroutines never awaited, in reference cycles with the error, are collected at exit
+    (before the warning filters are gone) under a filter, so that Python does not warn of each."""
     previous = sys.unraisablehook
     if getattr(previous, "_hr_quiet", False):
         return
+    warnings.filterwarnings("ignore", message="coroutine .* was never awaited", category=RuntimeWarning)
+    atexit.register(gc.collect)
 
     def hook(unraisable):
         if not _is_closed_loop_wakeup(unraisable):

@@ -708,18 +708,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, DatasetError, locks.LockedError, OSError, KeyboardInterrupt) as e:
         if isinstance(e, OSError):
             # A failed checkpoint write leaves orbax futures whose error (reported here) asyncio
-            # would log again at exit, and write coroutines never awaited, in reference cycles
-            # with the error: collected at exit, after the warning filters are gone, Python would
-            # warn of each. They are collected before then, under a filter.
-            import atexit
-            import gc
+            # would log again at exit.
             import logging
-            import warnings
 
             logging.getLogger("asyncio").setLevel(logging.CRITICAL)
-            warnings.filterwarnings("ignore", message="coroutine .* was never awaited",
-                                    category=RuntimeWarning)
-            atexit.register(gc.collect)
         return exit_status(e, f"train in {cfg.out}", f"interrupted; {cfg.out} resumes from its "
                            "last checkpoint when the same command is run again",
                            known=(DatasetError, locks.LockedError))

@@ -598,10 +598,12 @@ def test_a_failed_checkpoint_write_leaves_no_warning_at_exit(tmp_path):
     script.write_text(
         "import errno, gc, sys\n"
         "import hr.train as t\n"
+        "from hr import checkpoints\n"
         "async def write_fragment():\n"
         "    pass\n"
         "def train(cfg, agent_cfg):\n"
         "    gc.disable()  # as when no collection comes before exit\n"
+        "    checkpoints._quiet_closed_loop_wakeups()  # what a failed save does\n"
         "    e = OSError(errno.ENOSPC, 'No space left on device', 'checkpoints/20')\n"
         "    e.pending = [write_fragment(), e]\n"
         "    raise e\n"
