@@ -191,12 +191,19 @@ def test_cpu_levelled_preset_is_the_calibrated_study():
     assert cfg.last_k == 3 and steps[-cfg.last_k:] == (200_000, 220_000, 240_000)
     # n-SAC+BC at the calibrated alpha (results/benchmarks/data_scaling_alpha.md)
     assert {r.agent_config["alpha"] for r in runs if r.agent == "nsacbc"} == {1.0}
-    # SAC+BC at the inherited puzzle alpha, the best of its grid (data_scaling_sacbc_alpha.md)
-    assert {(r.task, r.agent_config["alpha"]) for r in runs if r.agent == "sacbc"} == {("puzzle-3x3", 0.3)}
-    # the runs are the same whichever methods and tasks join later (their ids hash their own settings)
-    more = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),
-                                     "easy_tasks": ["cube-single"], "easy_methods": ["sacbc"]})
-    assert {r.id for r in runs} < {r.id for r in data_scaling.study_runs(more)}
+    # SAC+BC at the inherited puzzle alpha, the best of its grid (data_scaling_sacbc_alpha.md), and
+    # on the easier task, cube-single (flat_easy), at the best of its grid (data_scaling_easy_alpha.md)
+    assert {(r.task, r.agent_config["alpha"]) for r in runs if r.agent == "sacbc"} == {("puzzle-3x3", 0.3),
+                                                                                      ("cube-single", 3.0)}
+    assert {(r.task, r.agent) for r in runs} == {("puzzle-3x3", m) for m in ("sharsa", "nsacbc", "sacbc")} | {
+        ("cube-single", "sacbc")}
+    assert len(runs) == 4 * 4 * 4
+    # the runs are the same whichever methods and tasks join (their ids hash their own settings):
+    # the puzzle-3x3 runs archived before cube-single joined keep their ids
+    before = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"),
+                                       "easy_tasks": [], "task_agent_overrides": {}})
+    assert {r.id for r in data_scaling.study_runs(before)} < {r.id for r in runs}
+    assert {"597c89dc70557ccb", "d749d38d0a95b133", "9f2c7e23cad5e612"} <= {r.id for r in runs}
     fewer = build(DataScalingConfig, {**workbook.load_preset("data_scaling", "cpu_levelled"), "methods": ["sharsa"]})
     assert {r.id for r in data_scaling.study_runs(fewer)} < {r.id for r in runs}
 

@@ -2,8 +2,8 @@
 # finished: each setting below is decided by a calibration recorded in results/benchmarks/
 # (data_scaling_*.md, seed 0; one seed chooses settings and claims nothing).
 # - Tasks: puzzle-3x3, the longer-horizon task (puzzle-4x4 reads near 0 for 125K steps even at 1M,
-#   data_scaling_long_task.md), and cube-single, the easier one for figure flat_easy (being
-#   calibrated: data_scaling_easy_task.md).
+#   data_scaling_long_task.md), and cube-single, the easier one for figure flat_easy
+#   (data_scaling_easy_task.md: SAC+BC at 1M levels off inside 240K).
 # - Sizes: 3, 10, 30 and 100 shards of 10 play episodes of 1001 rows (0.03M to 1M transitions,
 #   33x, data seed 0; a size is the first shards of the larger ones).
 # - Budget: 240K steps of batch 64 with [256]x4 networks (data_scaling_budget.md: at 240K SHARSA
@@ -17,13 +17,14 @@
 # (nothing of it is tuned per task); n-SAC+BC with alpha 1 (data_scaling_alpha.md: the best of
 # 0.1, 0.3, 1, 3 on 0.1M, mean of the last three 9.8% against 4.9% or less); SAC+BC on puzzle-3x3
 # with the inherited alpha 0.3 (data_scaling_sacbc_alpha.md: 14.7% against 9.3% at 1 and 4.0% at
-# 0.1); SAC+BC on cube-single once its budget and alpha are (calibration_easy_budget,
-# calibration_easy_alpha). Flow BC is left out for cost.
+# 0.1); SAC+BC on cube-single (the flat_easy contrast) with alpha 3 (data_scaling_easy_alpha.md:
+# at 1M the best of 0.3, 1, 3, 10: mean of the last three 93.8% against 85.3% at 1, 54.2% at 0.3
+# and 39.6% at 10). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
-# runs' rates (mostly two at a time on the 2 cores; each run from step 0): SHARSA's 16 runs ~22.2
-# core-hours, n-SAC+BC's ~15.6 and SAC+BC's on puzzle-3x3 ~16.5 (54.3, the preset as it stands);
-# with SAC+BC on cube-single (~10.6) ~64.9 core-hours, 1.6x the ~40 the issue allows, about 32
-# hours of two runs at a time.
+# runs' rates (mostly two at a time on the 2 cores; each run from step 0), with 3 of the 64 runs
+# finished: SHARSA's 15 left ~20.5 core-hours, n-SAC+BC's ~16.2, SAC+BC's on puzzle-3x3 ~16.1 and
+# on cube-single (16) ~13.6: 66.3 core-hours left, 1.7x the ~40 the issue allows, about 33 hours
+# of two runs at a time.
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
@@ -34,7 +35,9 @@ preset: cpu_levelled
 tasks: [puzzle-3x3]
 methods: [sharsa, nsacbc, sacbc]
 agent_overrides: {nsacbc: {alpha: 1.0}}
-easy_tasks: []
+easy_tasks: [cube-single]
+easy_methods: [sacbc]
+task_agent_overrides: {cube-single: {sacbc: {alpha: 3.0}}}
 sizes: [3, 10, 30, 100]
 seeds: 4
 steps: 240000
