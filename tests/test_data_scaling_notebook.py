@@ -259,6 +259,18 @@ def test_bad_parameters_name_the_parameter(values, name):
         build(DataScalingConfig, values)
 
 
+def test_leaving_a_task_out_of_a_preset_says_which_entry_to_drop_too():
+    """cpu_levelled tunes cube-single's SAC+BC alpha; running only its puzzle-3x3 runs
+    (easy_tasks=[]) is refused with the way out, which gives the same puzzle-3x3 runs."""
+    preset = workbook.load_preset("data_scaling", "cpu_levelled")
+    with pytest.raises(ConfigError, match=r"'task_agent_overrides' names a task not in the grid: 'cube-single'"
+                                          r".*drop its entry too, e\.g\. task_agent_overrides=\{\}"):
+        build(DataScalingConfig, {**preset, "easy_tasks": []})
+    only = build(DataScalingConfig, {**preset, "easy_tasks": [], "task_agent_overrides": {}})
+    full = data_scaling.study_runs(build(DataScalingConfig, preset))
+    assert {r.id for r in data_scaling.study_runs(only)} == {r.id for r in full if r.task == "puzzle-3x3"}
+
+
 def test_an_early_step_of_eval_at_is_allowed_and_the_scope_lists_the_real_evaluations():
     """A preset that evaluates an early step (the table's) and the last third (the levelling
     check's) only: eval_at for the one, eval_from for the other."""

@@ -185,12 +185,13 @@ class DataScalingConfig:
         require(self.workers >= 1, "workers", f"must be >= 1, got {self.workers}")
         require(self.generate_workers >= 1, "generate_workers", "must be >= 1")
         require(self.max_runs is None or self.max_runs >= 0, "max_runs", "must be >= 0")
-        for t in self.task_sizes:
-            require(t in self.tasks or t in self.easy_tasks, "task_sizes", f"names a task not in the grid: '{t}'")
-        for name, mapping in (("task_data", self.task_data), ("data_folders", self.data_folders),
+        for name, mapping in (("task_sizes", self.task_sizes), ("task_data", self.task_data),
+                              ("data_folders", self.data_folders),
                               ("task_agent_overrides", self.task_agent_overrides)):
             for t in mapping:
-                require(t in self.tasks or t in self.easy_tasks, name, f"names a task not in the grid: '{t}'")
+                require(t in self.tasks or t in self.easy_tasks, name,
+                        f"names a task not in the grid: '{t}' (tasks {list(self.tasks)}, easy_tasks "
+                        f"{list(self.easy_tasks)}); to leave the task out, drop its entry too, e.g. {name}={{}}")
         for t, d in self.task_data.items():
             bad = set(d) - {"episodes_per_shard", "episode_length"}
             require(not bad, f"task_data.{t}", f"has unknown key(s) {sorted(bad)}; "

@@ -30,6 +30,8 @@
 #
 #   pip install -e . -c constraints.txt   # one MuJoCo (and JAX) for every run of the study
 #   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --within 2.5
+#   ... --within 2.5 "methods=[nsacbc]" "easy_tasks=[]" "task_agent_overrides={}"  # one method's puzzle-3x3 runs
+#   ... --within 2.5 "tasks=[cube-single]" "methods=[sacbc]" "easy_tasks=[]"      # the cube-single runs
 #   python -m hr.sweep --notebook data_scaling --preset cpu_levelled --status
 preset: cpu_levelled
 tasks: [puzzle-3x3]
