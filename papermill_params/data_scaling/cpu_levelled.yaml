@@ -21,10 +21,12 @@
 # at 1M the best of 0.3, 1, 3, 10: mean of the last three 93.8% against 85.3% at 1, 54.2% at 0.3
 # and 39.6% at 10). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
-# runs' rates (mostly two at a time on the 2 cores; each run from step 0), with 3 of the 64 runs
-# finished: SHARSA's 15 left ~20.5 core-hours, n-SAC+BC's ~16.2, SAC+BC's on puzzle-3x3 ~16.1 and
-# on cube-single (16) ~13.6: 66.3 core-hours left, 1.7x the ~40 the issue allows, about 33 hours
-# of two runs at a time.
+# runs' rates (mostly two at a time on the 2 cores, some beside CI or a third run, which raises
+# the projection; each run from step 0), with 7 of the 64 runs finished: SHARSA's 13 left ~21.3
+# core-hours, n-SAC+BC's 13 ~14.0, SAC+BC's on puzzle-3x3 (15) ~16.1 and on cube-single (16)
+# ~13.4: 64.7 core-hours left, 1.6x the ~40 the issue allows, about 33 hours of two runs at a time.
+# Dataset generation is not in these: 3 shards of puzzle-3x3 took 103 s on 2 workers, so a
+# 100-shard dataset is most of an hour; a session that runs 1M runs starts with one task's.
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
