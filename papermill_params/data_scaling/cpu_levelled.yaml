@@ -22,11 +22,12 @@
 # and 39.6% at 10). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
 # runs' rates (mostly two at a time on the 2 cores, some beside CI or a third run, which raises
-# the projection; each run from step 0), with 7 of the 64 runs finished: SHARSA's 13 left ~21.3
-# core-hours, n-SAC+BC's 13 ~14.0, SAC+BC's on puzzle-3x3 (15) ~16.1 and on cube-single (16)
-# ~13.4: 64.7 core-hours left, 1.6x the ~40 the issue allows, about 33 hours of two runs at a time.
-# Dataset generation is not in these: 3 shards of puzzle-3x3 took 103 s on 2 workers, so a
-# 100-shard dataset is most of an hour; a session that runs 1M runs starts with one task's.
+# the projection; each run from step 0), with 11 of the 64 runs finished: SHARSA's 12 left ~17.9
+# core-hours, n-SAC+BC's 11 ~10.7, SAC+BC's on puzzle-3x3 (15) ~16.1 and on cube-single (15)
+# ~12.0: 56.7 core-hours left, 1.4x the ~40 the issue allows, about 29 hours of two runs at a time.
+# Dataset generation is not in these: puzzle-3x3's shards 10-29 (220K transitions) took 468 s on
+# one worker (471 transitions/s), so a 100-shard dataset is about 40 min of one core; a session
+# that runs 1M runs starts with one task's.
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
