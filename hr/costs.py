@@ -3,8 +3,9 @@ what a sweep's unfinished runs will cost, projected from the archived runs' meas
 (:func:`project`, ``python -m hr.sweep --preset P --estimate``).
 
 A sweep study's ``provenance.json`` lists its runs (``run_ids``); each archived run's
-``done.json`` has its wall time, one run on one core (runs go two at a time on the 2 cores), so
-the sum over a study's runs is its cost in core-hours. Runs shared with a study listed earlier
+``done.json`` has its wall time (every session of a resumed run, :func:`run_seconds`), one run
+on one core (runs go two at a time on the 2 cores), so the sum over a study's runs is its cost
+in core-hours. Runs shared with a study listed earlier
 (the ablations reuse ``data_scaling``'s 0.1M runs) are counted once, where first listed. The
 toy study records the sum of its training groups' wall times (``training_wall_time_s``, one group
 on one core, two at a time).
@@ -37,6 +38,52 @@ class StudyCost:
     note: str
 
 
+def earlier_sessions_s(train: Iterable[Mapping], resumed_from: int | None, since: float = 0.0) -> list[float]:
+    """Seconds each earlier session of a resumed run trained and kept, from its ``train.csv``
+    rows: those after ``since`` (the step of a shorter run it was extended from, whose rows are
+    that run's) up to ``resumed_from``, split where ``time/elapsed_s`` restarts (each session
+    counts from its own start); a session's time is its last row's elapsed. What a session
+    trained past its last checkpoint was lost with it and is not counted. Empty when the run
+    did not resume."""
+    if not resumed_from:
+        return []
+    sessions, prev = [], None
+    for row in train:
+        step, elapsed = float(row["step"]), float(row["time/elapsed_s"])
+        if step <= since or step > resumed_from:
+            continue
+        if prev is not None and elapsed <= prev:
+            sessions.append(prev)
+        prev = elapsed
+    return [*sessions, prev] if prev is not None else sessions
+
+
+def resumed_sessions_s(folder: Path, summary: Mapping | None) -> list[float]:
+    """The seconds of the earlier sessions of the run in ``folder`` that its ``summary`` (its
+    ``done.json``'s) says it resumed from (``resumed_from``), by :func:`earlier_sessions_s` on
+    its ``train.csv``; empty for a run trained in one session or whose log has no
+    ``time/elapsed_s``."""
+    summary = summary if isinstance(summary, Mapping) else {}
+    if not summary.get("resumed_from") or not (Path(folder) / "train.csv").is_file():
+        return []
+    since = float((summary.get("extended_from") or {}).get("step", 0))
+    with (Path(folder) / "train.csv").open() as f:
+        rows = csv.DictReader(f)
+        if "time/elapsed_s" not in (rows.fieldnames or ()):  # a log that does not time itself
+            return []
+        return earlier_sessions_s(rows, int(summary["resumed_from"]), since)
+
+
+def run_seconds(folder: Path) -> float:
+    """The wall time of one archived run's own training, all its sessions (one core): its
+    ``done.json``'s ``wall_time_s``, which holds every session since ``sessions_s`` is recorded
+    beside it; a run archived before that and resumed recorded only its last session, and its
+    earlier ones are read from its ``train.csv`` (:func:`resumed_sessions_s`)."""
+    done = json.loads((Path(folder) / "done.json").read_text())
+    earlier = [] if "sessions_s" in done else resumed_sessions_s(folder, done.get("summary"))
+    return float(done["wall_time_s"]) + sum(earlier)
+
+
 def study_costs(results: Path | None = None, preset: str = "cpu",
                 studies: tuple[str, ...] = STUDIES) -> list[StudyCost]:
     results = Path(results) if results is not None else provenance.repo_root() / "results"
@@ -47,8 +94,7 @@ def study_costs(results: Path | None = None, preset: str = "cpu",
         if "run_ids" in prov:
             ids = list(prov["run_ids"])
             new = [i for i in ids if i not in seen]
-            seconds = sum(json.loads((results / "runs" / i / "done.json").read_text())["wall_time_s"]
-                          for i in new)
+            seconds = sum(run_seconds(results / "runs" / i) for i in new)
             seen.update(ids)
             out.append(StudyCost(nb, len(ids), len(new), seconds / 3600, "sum of the runs' wall times"))
         else:

@@ -42,7 +42,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from hr import locks, provenance
+from hr import costs, locks, provenance
 from hr import progress as hr_progress
 from hr.config import ConfigError, Interrupts, build, exit_status, os_error, parse_override, require_name
 from hr.presets import (
@@ -253,7 +253,7 @@ def archived_cpu_rate() -> tuple[float, str]:
             # a run extended from a shorter one (hr.sweep.extend) trained only the steps after it
             extended = (record.get("summary") or {}).get("extended_from") or {}
             steps += float(run["train"]["steps"]) - float(extended.get("step", 0))
-            seconds += float(record["wall_time_s"])
+            seconds += costs.run_seconds(done.parent)  # every session of a resumed run
     return (steps / seconds if seconds else float("nan")), "the CPU runs archived in results/runs"
 
 

@@ -54,6 +54,37 @@ def test_training_rate_leaves_out_compilation_evaluation_and_resumes():
     assert costs.training_rate(rows[:1], []) is None
 
 
+# train.csv rows (step, elapsed): a first session to 10K, a second one (elapsed restarts) to 20K,
+# the session that finished (restarts again at 25K); the run resumed last from 20K
+SESSIONS = [(5000, 100), (10000, 200), (15000, 50), (20000, 150), (25000, 30), (30000, 60)]
+
+
+def test_earlier_sessions_are_each_sessions_last_elapsed_up_to_the_resumed_step():
+    rows = [{"step": s, "time/elapsed_s": e} for s, e in SESSIONS]
+    assert costs.earlier_sessions_s(rows, 20000) == [200.0, 150.0]
+    assert costs.earlier_sessions_s(rows, 10000) == [200.0]
+    assert costs.earlier_sessions_s(rows, None) == []  # trained in one session
+    # extended from a shorter run at 10K: the rows to 10K are that run's
+    assert costs.earlier_sessions_s(rows, 20000, since=10000) == [150.0]
+
+
+def test_a_resumed_runs_wall_time_adds_the_sessions_an_older_record_left_out(tmp_path):
+    folder = tmp_path / "run"
+    folder.mkdir()
+    with (folder / "train.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["step", "time/elapsed_s"])
+        w.writerows(SESSIONS)
+    done = {"wall_time_s": 70.0, "summary": {"resumed_from": 20000}}
+    (folder / "done.json").write_text(json.dumps(done))
+    assert costs.run_seconds(folder) == 70.0 + 200.0 + 150.0  # the last session's, then the two before
+    # a record with sessions_s already holds them all
+    (folder / "done.json").write_text(json.dumps({**done, "wall_time_s": 420.0, "sessions_s": [200, 150, 70]}))
+    assert costs.run_seconds(folder) == 420.0
+    (folder / "done.json").write_text(json.dumps({"wall_time_s": 70.0, "summary": {"resumed_from": None}}))
+    assert costs.run_seconds(folder) == 70.0
+
+
 def test_projection_is_steps_over_the_median_rate_plus_evaluations_at_their_median_time(tmp_path):
     # run a: intervals at 40 and 60 steps/s (median 50); run b: 70 (its first row compiles)
     run = _archived(tmp_path, "a", [(5000, 1, 100), (10000, 40, 200), (15000, 60, 300)], [10, 20])

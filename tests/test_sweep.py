@@ -253,6 +253,24 @@ KILL_SCRIPT = textwrap.dedent("""
 """)
 
 
+def test_a_resumed_runs_wall_time_holds_its_earlier_sessions(tmp_path):
+    """done.json and provenance.json give the time of every session that trained the run: the
+    earlier ones from train.csv's elapsed (restarting at each session), then this one."""
+    (run,) = toy_runs(tmp_path, agents=("fbc",))
+
+    def resumed_train(r, d):  # as hr.train leaves a run resumed at 20 after sessions to 10 and 20
+        d.joinpath("train.csv").write_text("step,time/elapsed_s\n10,40.0\n20,25.0\n30,5.0\n40,9.0\n")
+        return {"resumed_from": 20}
+
+    (result,) = sweep.run_sweep([run], tmp_path / "runs", run_fn=resumed_train, progress=False).ran
+    d = sweep.run_dir(tmp_path / "runs", run)
+    for name in ("done.json", "provenance.json"):
+        rec = json.loads((d / name).read_text())
+        assert rec["sessions_s"][:2] == [40.0, 25.0] and len(rec["sessions_s"]) == 3
+        assert rec["sessions_s"][2] == pytest.approx(result.seconds, abs=0.01)  # this session's
+        assert rec["wall_time_s"] == pytest.approx(sum(rec["sessions_s"]), abs=0.02)
+
+
 def test_a_run_killed_midway_is_resumed_not_restarted(tmp_path):
     (run,) = toy_runs(tmp_path, agents=("fbc",), sleep=0.05)
     root = tmp_path / "runs"
@@ -411,6 +429,11 @@ def test_real_two_run_sweep_resumes_a_killed_run_then_does_nothing(tmp_path):
     summary = {r.run_id: r.summary for r in second.ran}
     assert summary[runs[0].id]["resumed_from"] is None
     assert summary[runs[1].id]["resumed_from"] == 30
+    # its wall time holds both sessions: the first one's is its elapsed at its last row (20)
+    done = json.loads((sweep.run_dir(root, runs[1]) / "done.json").read_text())
+    log = pd.read_csv(sweep.run_dir(root, runs[1]) / "train.csv")
+    assert len(done["sessions_s"]) == 2
+    assert done["sessions_s"][0] == round(log.loc[log.step == 20, "time/elapsed_s"].item(), 2)
     evals = sweep.load_evals(runs, root)
     assert sorted(evals[evals.method == "sharsa"].step) == [1, 30, 60]
     train = sweep.load_train(runs, root)

@@ -33,7 +33,7 @@ from typing import Any
 
 import pandas as pd
 
-from hr import locks, provenance
+from hr import costs, locks, provenance
 from hr import progress as hr_progress
 from hr.config import ConfigError, build, logged_steps
 from hr.envs.generate import generate
@@ -295,10 +295,12 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             summary = fn(run, d) or {}
             seconds = time.time() - t0
             ended = provenance.git_commit()
+            sessions = [*costs.resumed_sessions_s(d, summary), seconds]  # a resumed run's, then this one
+            timing = {"wall_time_s": round(sum(sessions), 2), "sessions_s": [round(x, 2) for x in sessions]}
             _write_json(d / "provenance.json", {
                 **started, "run": run.id, "versions": provenance.package_versions(),
-                "device": provenance.device_info(), "wall_time_s": round(seconds, 2),
-                "started_at": started_at,
+                "device": provenance.device_info(), **timing,
+                "started_at": started_at,  # the last session's (sessions_s has each one's time)
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "changed_during_run": provenance.code_changed(started, ended, code=provenance.RUN_CODE),
                 **({"at_finish": ended} if ended != started else {}),
@@ -306,8 +308,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 **({"extended_from": summary["extended_from"]}
                    if isinstance(summary, Mapping) and "extended_from" in summary else {})})
             files = files_record(d, verified)
-            _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary,
-                                   "wall_time_s": round(seconds, 2),
+            _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary, **timing,
                                    "last_step": max((f["last_step"] or 0 for f in files.values()),
                                                     default=None),
                                    "files": files})

@@ -6,10 +6,11 @@
 # shard (same run ids, shared through cache/runs and results/runs) and is trained once; it takes
 # all 3 of data_scaling's seeds (`seeds: 3`), so one run set gives one number in every notebook.
 # 6 distinct settings x 2 seeds = 12 runs, 2 of them data_scaling's, two at a time.
-# Cost, as run (the runs' done.json wall times, two at a time on the 2 cores; `python -m hr.costs`):
-# the 10 new runs took ~6.5 core-hours, 14-66 min a run (some beside other jobs). Spread it over
-# sessions with `python -m hr.sweep --notebook sharsa_ablations --max-runs N`; finished runs
-# are archived and an interrupted run resumes from its last checkpoint.
+# Cost, as run (the runs' wall times, every session of a resumed one, two at a time on the 2
+# cores; `python -m hr.costs`): the 10 new runs took ~7.2 core-hours, 30-66 min a run (some
+# beside other jobs). Spread it over sessions with `python -m hr.sweep --notebook
+# sharsa_ablations --max-runs N`; finished runs are archived and an interrupted run resumes from
+# its last checkpoint.
 preset: cpu
 methods: [sharsa]
 sizes: [1]
