@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import datetime as _dt
 import importlib.metadata
 import json
 import os
 import platform
 import subprocess
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 PACKAGES = (
@@ -159,3 +161,39 @@ def collect(preset: str, wall_time_s: float, parameters: dict | None = None, **e
         "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         **extra,
     }
+
+
+def earlier_sessions_s(train: Iterable[Mapping], resumed_from: int | None, since: float = 0.0) -> list[float]:
+    """Seconds each earlier session of a resumed run trained and kept, from its ``train.csv``
+    rows: those after ``since`` (the step of a shorter run it was extended from, whose rows are
+    that run's) up to ``resumed_from``, split where ``time/elapsed_s`` restarts (each session
+    counts from its own start); a session's time is its last row's elapsed. What a session
+    trained past its last checkpoint was lost with it and is not counted. Empty when the run
+    did not resume."""
+    if not resumed_from:
+        return []
+    sessions, prev = [], None
+    for row in train:
+        step, elapsed = float(row["step"]), float(row["time/elapsed_s"])
+        if step <= since or step > resumed_from:
+            continue
+        if prev is not None and elapsed <= prev:
+            sessions.append(prev)
+        prev = elapsed
+    return [*sessions, prev] if prev is not None else sessions
+
+
+def resumed_sessions_s(folder: Path, summary: Mapping | None) -> list[float]:
+    """The seconds of the earlier sessions of the run in ``folder`` that its ``summary`` (its
+    ``done.json``'s) says it resumed from (``resumed_from``), by :func:`earlier_sessions_s` on
+    its ``train.csv``; empty for a run trained in one session or whose log has no
+    ``time/elapsed_s``."""
+    summary = summary if isinstance(summary, Mapping) else {}
+    if not summary.get("resumed_from") or not (Path(folder) / "train.csv").is_file():
+        return []
+    since = float((summary.get("extended_from") or {}).get("step", 0))
+    with (Path(folder) / "train.csv").open() as f:
+        rows = csv.DictReader(f)
+        if "time/elapsed_s" not in (rows.fieldnames or ()):  # a log that does not time itself
+            return []
+        return earlier_sessions_s(rows, int(summary["resumed_from"]), since)

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from hr import costs
+from hr import costs, provenance
 from hr.studies import cli
 
 AGENT = {"actor_hidden": [256, 256], "value_hidden": [256, 256], "network": "mlp", "alpha": 0.3}
@@ -61,11 +61,11 @@ SESSIONS = [(5000, 100), (10000, 200), (15000, 50), (20000, 150), (25000, 30), (
 
 def test_earlier_sessions_are_each_sessions_last_elapsed_up_to_the_resumed_step():
     rows = [{"step": s, "time/elapsed_s": e} for s, e in SESSIONS]
-    assert costs.earlier_sessions_s(rows, 20000) == [200.0, 150.0]
-    assert costs.earlier_sessions_s(rows, 10000) == [200.0]
-    assert costs.earlier_sessions_s(rows, None) == []  # trained in one session
+    assert provenance.earlier_sessions_s(rows, 20000) == [200.0, 150.0]
+    assert provenance.earlier_sessions_s(rows, 10000) == [200.0]
+    assert provenance.earlier_sessions_s(rows, None) == []  # trained in one session
     # extended from a shorter run at 10K: the rows to 10K are that run's
-    assert costs.earlier_sessions_s(rows, 20000, since=10000) == [150.0]
+    assert provenance.earlier_sessions_s(rows, 20000, since=10000) == [150.0]
 
 
 def test_a_resumed_runs_wall_time_adds_the_sessions_an_older_record_left_out(tmp_path):

@@ -33,7 +33,7 @@ from typing import Any
 
 import pandas as pd
 
-from hr import costs, locks, provenance
+from hr import locks, provenance
 from hr import progress as hr_progress
 from hr.config import ConfigError, build, logged_steps
 from hr.envs.generate import generate
@@ -295,7 +295,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             summary = fn(run, d) or {}
             seconds = time.time() - t0
             ended = provenance.git_commit()
-            sessions = [*costs.resumed_sessions_s(d, summary), seconds]  # a resumed run's, then this one
+            sessions = [*provenance.resumed_sessions_s(d, summary), seconds]  # a resumed run's, then this one
             timing = {"wall_time_s": round(sum(sessions), 2), "sessions_s": [round(x, 2) for x in sessions]}
             _write_json(d / "provenance.json", {
                 **started, "run": run.id, "versions": provenance.package_versions(),
