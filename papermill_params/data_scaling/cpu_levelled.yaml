@@ -22,9 +22,9 @@
 # and 39.6% at 10). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
 # runs' rates (mostly two at a time on the 2 cores, some beside CI or a third run, which raises
-# the projection; each run from step 0), with 15 of the 64 runs finished: SHARSA's 10 left ~16.1
-# core-hours, n-SAC+BC's 9 ~9.7, SAC+BC's on puzzle-3x3 (15) ~16.1 and on cube-single (15)
-# ~12.0: 53.9 core-hours left, 1.3x the ~40 the issue allows, about 27 hours of two runs at a time.
+# the projection; each run from step 0), with 17 of the 64 runs finished: SHARSA's 9 left ~14.4
+# core-hours, n-SAC+BC's 8 ~8.7, SAC+BC's on puzzle-3x3 (15) ~16.1 and on cube-single (15)
+# ~12.0: 51.2 core-hours left, 1.3x the ~40 the issue allows, about 26 hours of two runs at a time.
 # Dataset generation is not in these: puzzle-3x3's shards 10-29 (220K transitions) took 468 s on
 # one worker (471 transitions/s), so a 100-shard dataset is about 40 min of one core; a session
 # that runs 1M runs starts with one task's.
