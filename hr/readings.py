@@ -63,8 +63,8 @@ class Leader:
         if not self.contenders:
             return f"{self.top} ({100 * self.mean:.1f}%) alone: nothing to compare with"
         if self.fewest < stats.MIN_SEEDS:
-            return (f"cannot tell the best at {self.fewest} seeds: {self.top} has the highest mean "
-                    f"({100 * self.mean:.1f}%)")
+            seeds = f"{self.fewest} seed{'s' * (self.fewest != 1)}"
+            return f"cannot tell the best at {seeds}: {self.top} has the highest mean ({100 * self.mean:.1f}%)"
         return (f"no clear best: {self.top} has the highest mean ({100 * self.mean:.1f}%) but is not "
                 f"shown to be above {', '.join(self.contenders)}")
 

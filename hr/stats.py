@@ -253,6 +253,9 @@ class Scaling:
 
     def detail(self) -> str:
         iv = self.slope
+        if iv.n == 0:  # a slope needs a seed run at two sizes
+            k = len(self.sizes)
+            return f"no slope: no seed was run at two sizes, {k} size{'s' * (k != 1)} in all"
         pts = lambda x: f"{round(100 * x, 1) + 0.0:+.1f}"  # noqa: E731 (no '-0.0')
         text = f"{pts(iv.mean)} points per decade"
         if iv.known:
@@ -284,7 +287,7 @@ class Scaling:
         what = {"rises": f"{label} rises with data", "falls": f"{label} falls with data",
                 "flat": f"{label} is flat with data to within {100 * self.margin:.0f} points per decade",
                 "cannot tell": f"cannot tell whether {label} rises or falls with data"}[self.verdict]
-        if self.verdict == "cannot tell" and self.few:
+        if self.verdict == "cannot tell" and self.few and self.n:
             what += f" at {self.n} seed{'s' * (self.n != 1)}"
         return f"{what} ({self.detail()}); {self.plateau_text(size_text)}"
 

@@ -267,9 +267,10 @@ def _toy_groups(values: dict) -> int:
 def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int, float, str]:
     """``(steps, steps per second, source)``: the gradient steps a run of ``notebook`` with
     ``preset`` and ``overrides`` still has to train (toy_horizon: every group's; a sweep: its
-    unfinished runs'), and the rate this repository measured for that notebook on CPU (the
-    committed ``cpu`` results). Their ratio is a lower bound of the time on a CPU: the rate
-    is that of the cpu preset's networks, the paper's are larger."""
+    unfinished runs', the first ``max_runs`` of them when that is set), and the rate this
+    repository measured for that notebook on CPU (the committed ``cpu`` results). Their ratio
+    is a lower bound of the time on a CPU: the rate is that of the cpu preset's networks, the
+    paper's are larger."""
     if notebook == "toy_horizon":
         params = {**load_preset(notebook, preset), **overrides}
         groups = _toy_groups(params)
@@ -289,8 +290,10 @@ def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int
     cfg, runs = notebook_runs(notebook, preset, overrides)
     root = resolve(cfg.runs_root)
     archive = resolve(cfg.runs_archive) if cfg.runs_archive else None
-    steps = sum(int(r.train["steps"]) for r in runs if run_status(root, r, archive) != "finished")
-    return steps, *archived_cpu_rate()
+    todo = [r for r in runs if run_status(root, r, archive) != "finished"]
+    if cfg.max_runs is not None:  # the sweep starts only the first max_runs of them (0: none)
+        todo = todo[: max(0, int(cfg.max_runs))]
+    return sum(int(r.train["steps"]) for r in todo), *archived_cpu_rate()
 
 
 def accelerator() -> str | None:

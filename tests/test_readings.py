@@ -22,6 +22,8 @@ def test_best_names_a_leader_only_when_it_is_above_every_other():
     assert "no clear best" in str(close)
     few = readings.best({"SHARSA": [0.5, 0.6, 0.7], "SAC+BC": [0.0, 0.1, 0.0]})
     assert few.label is None and str(few).startswith("cannot tell the best at 3 seeds: SHARSA")
+    one = readings.best({"SHARSA": [0.5, 0.6, 0.7, 0.6], "SAC+BC": [0.1]})
+    assert str(one) == "cannot tell the best at 1 seed: SHARSA has the highest mean (60.0%)"
     zero = readings.best({"flow BC": [0.0, 0.0], "SAC+BC": [0.0, 0.0]})
     assert zero.label is None and zero.all_zero and str(zero) == "no best: every value is 0"
 

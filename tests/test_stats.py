@@ -302,6 +302,9 @@ def test_three_seeds_or_two_sizes_cannot_tell():
     assert two.verdict == "cannot tell" and "4 seeds at 2 sizes; a slope needs 3 sizes" in str(two)
     one = stats.scaling(pd.DataFrame({"size": 1, "seed": [0], "success": [0.2]}))
     assert one.n == 0 and not one.slope.known and one.says("a").endswith("plateau: one size only")
+    # no slope at all: said so, not "+nan points per decade" nor "at 0 seeds"
+    assert one.says("a") == ("cannot tell whether a rises or falls with data (no slope: no seed was run at "
+                             "two sizes, 1 size in all); plateau: one size only")
     zero = stats.scaling(lines([0.0] * 4, base=0.0))
     assert zero.verdict == "cannot tell" and "every value is 0" in str(zero) and zero.plateau is None
 
