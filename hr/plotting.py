@@ -15,8 +15,8 @@ its module (``hr/studies/<notebook>.py``) and are drawn with the parts below.
   (:func:`bars`).
 - **One interval**: bands and whiskers are :func:`hr.stats.interval`'s 95% Student-t interval of
   the mean over seeds, clipped to the values' range (0-100% for success), the same as the
-  tables' and the readings'; from 2 seeds on, with the seeds drawn as points below 3 (the
-  figure's caption line says which, :func:`spread_note`).
+  tables' and the readings'; where a mean has 2 seeds or more, with the seeds drawn as points
+  where it has 2 (the figure's caption line says which, :func:`spread_note`).
 - **Panels wrap** at :data:`PANELS_PER_ROW` a row on a :data:`PAGE_WIDTH` x :data:`ROW_HEIGHT`
   inch row (:func:`panel_grid`), readable at 100% when saved at :data:`DPI`; **one legend** per
   figure, above the panels (:func:`finish`); step and size axes read ``10K``, ``1M``
@@ -227,14 +227,43 @@ def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex:
     return fig, flat[:n]
 
 
-def spread_note(n_seeds: int, bounded: bool = True) -> str:
-    """What the figure's spread is, for its caption line."""
+@dataclasses.dataclass(frozen=True)
+class Seeds:
+    """The fewest and the most seeds behind one drawn mean of a panel (:func:`lines`,
+    :func:`bars`): they differ while a sweep is partway, or when one group has more seeds."""
+
+    fewest: int
+    most: int
+
+    @classmethod
+    def of(cls, counts) -> Seeds:
+        """One ``Seeds`` from an int, a ``Seeds`` or an iterable of those (a figure's panels)."""
+        if isinstance(counts, Seeds):
+            return counts
+        if isinstance(counts, (int, np.integer)):
+            return cls(int(counts), int(counts))
+        parts = [cls.of(c) for c in counts]
+        return cls(min(p.fewest for p in parts), max(p.most for p in parts)) if parts else cls(0, 0)
+
+
+def spread_note(counts, bounded: bool = True) -> str:
+    """What the figure's spread is, for its caption line; ``counts``: the seeds behind its
+    means (:class:`Seeds`, an int, or a list of them, one a panel)."""
     rule = stats.INTERVAL_RULE if bounded else stats.INTERVAL_RULE.split(", clipped")[0]
-    if n_seeds >= 3:
-        return f"mean and {rule} ({n_seeds} seeds)"
-    if n_seeds == 2:
-        return f"mean and {rule} (2 seeds: wide), small points: each seed"
-    return "1 seed (no spread)"
+    seeds = Seeds.of(counts)
+    a, b = seeds.fewest, seeds.most
+    if b <= 1:
+        return "1 seed (no spread)"
+    if a == b:
+        if a == 2:
+            return f"mean and {rule} (2 seeds: wide), small points: each seed"
+        return f"mean and {rule} ({a} seeds)"
+    parts = [f"{a} to {b} seeds a point"]
+    if a <= 1:
+        parts.append("no band at 1 seed")
+    if a <= 2:
+        parts.append("at 2 a wide band, small points: each seed")
+    return f"mean and {rule} ({'; '.join(parts)})"
 
 
 def finish(fig, styles: Mapping[str, Style] | None = None, note: str | None = None,
@@ -258,11 +287,13 @@ def finish(fig, styles: Mapping[str, Style] | None = None, note: str | None = No
 # --------------------------------------------------------------------------------------------
 
 
-def seed_count(df: pd.DataFrame, by: Sequence[str]) -> int:
-    """The fewest rows of any group of ``df`` by ``by`` (the seeds behind each drawn mean)."""
+def seed_count(df: pd.DataFrame, by: Sequence[str]) -> Seeds:
+    """The fewest and the most rows of any group of ``df`` by ``by`` (the seeds behind each
+    drawn mean)."""
     if df.empty:
-        return 0
-    return int(df.groupby(list(by)).size().min())
+        return Seeds(0, 0)
+    size = df.groupby(list(by)).size()
+    return Seeds(int(size.min()), int(size.max()))
 
 
 def band(values, bounds=PERCENT) -> tuple[float, float, float]:
@@ -273,38 +304,40 @@ def band(values, bounds=PERCENT) -> tuple[float, float, float]:
 
 
 def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
-          styles: Mapping[str, Style], markevery=None, bounds=PERCENT) -> int:
+          styles: Mapping[str, Style], markevery=None, bounds=PERCENT) -> Seeds:
     """One line per label of ``order`` (column ``by``): the mean of ``y`` at each ``x`` and its
-    interval as a band (:func:`band`, within ``bounds``) with :data:`MIN_SEEDS_FOR_SPREAD` seeds
-    or more, the seeds as points below 3. Every line has the same width, with hollow markers of
-    its own shape, so coinciding lines stay visible. Returns the fewest seeds behind a point."""
+    interval as a band (:func:`band`, within ``bounds``) where a mean has
+    :data:`MIN_SEEDS_FOR_SPREAD` seeds or more, the seeds as points where it has 2. Every line
+    has the same width, with hollow markers of its own shape, so coinciding lines stay visible.
+    Returns the fewest and the most seeds behind a point (:class:`Seeds`)."""
     n = seed_count(df[df[by].isin(order)], [by, x])
     drawn = [lab for lab in order if (df[by] == lab).any()]
     for k, label in enumerate(drawn):
         sub = df[df[by] == label]
         g = sub.groupby(x)[y]
-        mean = g.mean()
+        mean, count = g.mean(), g.size()
         st = styles[label]
         ax.plot(mean.index, mean.values, lw=LINE_WIDTH, markersize=MARKER_SIZE,
                 markerfacecolor="none", markeredgewidth=1.1, zorder=2 + k, markevery=markevery,
                 label=label, **st.line_kw())
-        if n >= MIN_SEEDS_FOR_SPREAD:
+        if count.max() >= MIN_SEEDS_FOR_SPREAD:  # a mean of one seed has a band of no width
             lows_highs = np.array([band(v, bounds)[1:] for _, v in g])
             ax.fill_between(mean.index, lows_highs[:, 0], lows_highs[:, 1], color=st.colour, alpha=0.15,
                             lw=0, zorder=1)
-        if n == 2:
-            xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
-            seeds = sub[sub[x].isin(xs)]
+        xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
+        seeds = sub[sub[x].isin(xs) & sub[x].isin(count.index[count == 2])]
+        if len(seeds):
             ax.scatter(seeds[x], seeds[y], s=7, color=st.colour, alpha=0.6, lw=0, zorder=2 + k)
     return n
 
 
 def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Mapping[str, Style],
-         fmt: str = "{:.1f}", names: Mapping[str, str] | None = None, bounds=PERCENT) -> int:
+         fmt: str = "{:.1f}", names: Mapping[str, str] | None = None, bounds=PERCENT) -> Seeds:
     """One bar per label of ``order`` (column ``x``): the mean of ``y``, labelled with its value
     (so that a bar at zero is seen); the seeds as black points; the interval (:func:`band`,
-    within ``bounds``) as a whisker with :data:`MIN_SEEDS_FOR_SPREAD` seeds or more; ``names``
-    renames tick labels. Returns the fewest seeds behind a bar."""
+    within ``bounds``) as a whisker where a bar has :data:`MIN_SEEDS_FOR_SPREAD` seeds or more;
+    ``names`` renames tick labels. Returns the fewest and the most seeds behind a bar
+    (:class:`Seeds`)."""
     order = [lab for lab in order if (df[x] == lab).any()]
     n = seed_count(df[df[x].isin(order)], [x])
     top = max(float(df[y].max()) if len(df) else 0.0, 1e-9)
@@ -313,11 +346,11 @@ def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Map
         mean, low, high = band(vals, bounds)
         st = styles[label]
         ax.bar(i, mean, width=0.7, color=st.colour, alpha=0.85, edgecolor=st.colour, lw=0.8, zorder=2)
-        if n >= MIN_SEEDS_FOR_SPREAD and high > low:
+        if len(vals) >= MIN_SEEDS_FOR_SPREAD and high > low:
             ax.errorbar(i, mean, yerr=[[mean - low], [high - mean]], color="k", lw=0.8, capsize=2, zorder=4)
         else:
             high = mean
-        if len(vals) > 1 or n < MIN_SEEDS_FOR_SPREAD:
+        if len(vals) > 1 or n.fewest < MIN_SEEDS_FOR_SPREAD:
             offsets = np.linspace(-0.15, 0.15, len(vals)) if len(vals) > 1 else np.zeros(1)
             ax.scatter(i + offsets, vals, s=6, color="k", alpha=0.7, lw=0, zorder=5)
         ax.annotate(fmt.format(mean), (i, max(high, float(vals.max()))), xytext=(0, 2),
@@ -390,7 +423,7 @@ def variant_curves(evals: pd.DataFrame, panels: Mapping[str, Sequence[str]], tas
         n.append(lines(ax, sub, "step", value, "variant", order, styles))
         percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col() else "")
         steps_axis(ax)
-    return finish(fig, legend, note=_join(spread_note(min(n)), note))
+    return finish(fig, legend, note=_join(spread_note(n), note))
 
 
 def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], value: str = "success",
@@ -419,7 +452,7 @@ def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], valu
     top = max([float(df[value].max()), 10.0, *highs])
     for ax in axes:
         ax.set_ylim(-0.02 * top, 1.12 * top)
-    return finish(fig, note=_join(spread_note(min(n)), note))
+    return finish(fig, note=_join(spread_note(n), note))
 
 
 def _join(*parts) -> str:

@@ -117,6 +117,32 @@ def test_no_band_leaves_the_success_range():
     plt.close(fig)
 
 
+def test_a_method_with_one_seed_does_not_hide_the_band_of_another_with_four():
+    """A sweep partway: SHARSA has 4 seeds at each size, SAC+BC 1. SHARSA keeps its band, SAC+BC
+    has none, and the caption says 1 to 4 seeds, not '1 seed (no spread)'."""
+    sharsa = [10.0, 20.0, 30.0, 40.0]  # mean 25, sd 12.910: t(0.975, 3) 3.1824 x 6.455 = 20.54
+    df = pd.DataFrame([{"x": x, "m": "SHARSA", "y": v + x} for x in (1, 2) for v in sharsa]
+                      + [{"x": x, "m": "SAC+BC", "y": 5.0} for x in (1, 2)])
+    fig, ax = plt.subplots()
+    styles = {m: plotting.METHOD_STYLES[m] for m in ("SHARSA", "SAC+BC")}
+    n = plotting.lines(ax, df, "x", "y", "m", ["SHARSA", "SAC+BC"], styles)
+    assert n == plotting.Seeds(1, 4)
+    (band,) = [c for c in ax.collections if isinstance(c, matplotlib.collections.PolyCollection)]
+    ys = band.get_paths()[0].vertices[:, 1]
+    assert (ys.min(), ys.max()) == pytest.approx((26 - 20.54, 27 + 20.54), abs=0.01)
+    assert not [c for c in ax.collections if isinstance(c, matplotlib.collections.PathCollection)]  # no 2-seed points
+    plt.close(fig)
+    assert plotting.spread_note([n, plotting.Seeds(4, 4)]).endswith("(1 to 4 seeds a point; no band at 1 seed; "
+                                                                    "at 2 a wide band, small points: each seed)")
+    assert plotting.spread_note([plotting.Seeds(3, 4)]).endswith("(3 to 4 seeds a point)")
+    assert plotting.spread_note(4).endswith("(4 seeds)") and plotting.spread_note(1) == "1 seed (no spread)"
+    # bars: the whisker is each bar's own
+    fig, ax = plt.subplots()
+    assert plotting.bars(ax, df[df.x == 1], "m", "y", ["SHARSA", "SAC+BC"], styles) == plotting.Seeds(1, 4)
+    assert len([c for c in ax.containers if isinstance(c, matplotlib.container.ErrorbarContainer)]) == 1
+    plt.close(fig)
+
+
 # --------------------------------------------------------------------------------------------
 # Levelling (hr.stats.levelling), on hand-made curves
 # --------------------------------------------------------------------------------------------

@@ -642,7 +642,7 @@ def scaling(points: pd.DataFrame, methods=None, tasks=None, value: str = "succes
         plotting.log_count_axis(ax, sub["size"], "dataset size (transitions)")
         plotting.percent_axis(ax, ylabel if ax.get_subplotspec().is_first_col() else "")
         ax.set_title(task)
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
+    return plotting.finish(fig, styles, note=plotting.spread_note(n))
 
 
 def training_curves(evals: pd.DataFrame, methods=None, tasks=None, value: str = "success"):
@@ -662,7 +662,7 @@ def training_curves(evals: pd.DataFrame, methods=None, tasks=None, value: str = 
         plotting.steps_axis(ax)
         plotting.percent_axis(ax, "success (%)" if ax.get_subplotspec().is_first_col() else "")
         ax.set_title(f"{task}, {tables.size_label(size)}")
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n)))
+    return plotting.finish(fig, styles, note=plotting.spread_note(n))
 
 
 def teaser(points: pd.DataFrame, methods=None, value: str = "success"):

@@ -381,4 +381,4 @@ def size_scaling(points, counts, families=None, tasks=None, reference=(), value:
                               else "")
         ax.set_title(task)
     legend = {**styles, **ref_styles}
-    return plotting.finish(fig, legend, note="; ".join(x for x in (plotting.spread_note(min(n)), note(counts)) if x))
+    return plotting.finish(fig, legend, note="; ".join(x for x in (plotting.spread_note(n), note(counts)) if x))

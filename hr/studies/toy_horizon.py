@@ -827,7 +827,7 @@ def toy_horizon(summary: pd.DataFrame):
             ax.set_yscale("log")
         else:
             ax.set_ylim(-0.05, 1.05)
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n), bounded=False))
+    return plotting.finish(fig, styles, note=plotting.spread_note(n, bounded=False))
 
 
 def _bounds(col: str) -> tuple[float, float]:
@@ -853,7 +853,7 @@ def toy_accumulation(positions: pd.DataFrame, summary: pd.DataFrame, horizons):
         ax.set_title(f"H = {h}")
         ax.set_xlabel("steps to the goal")
         ax.set_ylabel("Q error at the correct action" if ax.get_subplotspec().is_first_col() else "")
-    return plotting.finish(fig, styles, note=plotting.spread_note(min(n), bounded=False))
+    return plotting.finish(fig, styles, note=plotting.spread_note(n, bounded=False))
 
 
 def _metric_bars(df, x, order, styles, title):
@@ -870,7 +870,7 @@ def _metric_bars(df, x, order, styles, title):
         ax.set_title(f"{title}, H = {h}")
         if col == "success":
             ax.set_ylim(0, 1.15)
-    return plotting.finish(fig, note=plotting.spread_note(min(n), bounded=False))
+    return plotting.finish(fig, note=plotting.spread_note(n, bounded=False))
 
 
 def toy_abl(summary: pd.DataFrame):
