@@ -229,7 +229,7 @@ def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex:
 
 @dataclasses.dataclass(frozen=True)
 class Seeds:
-    """The fewest and the most seeds behind one drawn mean of a panel (:func:`lines`,
+    """The fewest and the most seeds behind the drawn means of a panel (:func:`lines`,
     :func:`bars`): they differ while a sweep is partway, or when one group has more seeds."""
 
     fewest: int
@@ -320,10 +320,11 @@ def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
         ax.plot(mean.index, mean.values, lw=LINE_WIDTH, markersize=MARKER_SIZE,
                 markerfacecolor="none", markeredgewidth=1.1, zorder=2 + k, markevery=markevery,
                 label=label, **st.line_kw())
-        if count.max() >= MIN_SEEDS_FOR_SPREAD:  # a mean of one seed has a band of no width
+        spread = (count >= MIN_SEEDS_FOR_SPREAD).to_numpy()
+        if spread.any():  # no band into or out of a mean of one seed
             lows_highs = np.array([band(v, bounds)[1:] for _, v in g])
-            ax.fill_between(mean.index, lows_highs[:, 0], lows_highs[:, 1], color=st.colour, alpha=0.15,
-                            lw=0, zorder=1)
+            ax.fill_between(mean.index, lows_highs[:, 0], lows_highs[:, 1], where=spread, color=st.colour,
+                            alpha=0.15, lw=0, zorder=1)
         xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
         seeds = sub[sub[x].isin(xs) & sub[x].isin(count.index[count == 2])]
         if len(seeds):

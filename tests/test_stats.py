@@ -132,6 +132,13 @@ def test_a_method_with_one_seed_does_not_hide_the_band_of_another_with_four():
     assert (ys.min(), ys.max()) == pytest.approx((26 - 20.54, 27 + 20.54), abs=0.01)
     assert not [c for c in ax.collections if isinstance(c, matplotlib.collections.PathCollection)]  # no 2-seed points
     plt.close(fig)
+    # a band stops at a mean of one seed: SHARSA with 4 seeds at x = 1 and 2, 1 seed at x = 3
+    fig, ax = plt.subplots()
+    plotting.lines(ax, pd.concat([df, pd.DataFrame([{"x": 3, "m": "SHARSA", "y": 50.0}])]), "x", "y", "m",
+                   ["SHARSA"], styles)
+    (band,) = [c for c in ax.collections if isinstance(c, matplotlib.collections.PolyCollection)]
+    assert band.get_paths()[0].vertices[:, 0].max() == 2
+    plt.close(fig)
     assert plotting.spread_note([n, plotting.Seeds(4, 4)]).endswith("(1 to 4 seeds a point; no band at 1 seed; "
                                                                     "at 2 a wide band, small points: each seed)")
     assert plotting.spread_note([plotting.Seeds(3, 4)]).endswith("(3 to 4 seeds a point)")
