@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import re
 from collections.abc import Mapping, Sequence
 
@@ -230,25 +231,31 @@ def panel_grid(n: int, ncols: int = PANELS_PER_ROW, sharey: bool = True, sharex:
 @dataclasses.dataclass(frozen=True)
 class Seeds:
     """The fewest and the most seeds behind the drawn means of a panel (:func:`lines`,
-    :func:`bars`): they differ while a sweep is partway, or when one group has more seeds."""
+    :func:`bars`), and whether some mean has exactly 2 (drawn with its seeds): they differ
+    while a sweep is partway, or when one group has more seeds."""
 
     fewest: int
     most: int
+    two: bool = False
 
     @classmethod
     def of(cls, counts) -> Seeds:
-        """One ``Seeds`` from an int, a ``Seeds`` or an iterable of those (a figure's panels)."""
+        """One ``Seeds`` from an int, a ``Seeds`` or an iterable of those (a figure's panels);
+        an empty panel (no mean) counts for nothing."""
         if isinstance(counts, Seeds):
             return counts
-        if isinstance(counts, (int, np.integer)):
-            return cls(int(counts), int(counts))
-        parts = [cls.of(c) for c in counts]
-        return cls(min(p.fewest for p in parts), max(p.most for p in parts)) if parts else cls(0, 0)
+        if isinstance(counts, numbers.Integral):
+            return cls(int(counts), int(counts), int(counts) == 2)
+        parts = [p for p in (cls.of(c) for c in counts) if p.most > 0]
+        if not parts:
+            return cls(0, 0)
+        return cls(min(p.fewest for p in parts), max(p.most for p in parts), any(p.two for p in parts))
 
 
-def spread_note(counts, bounded: bool = True) -> str:
+def spread_note(counts, bounded: bool = True, mark: str = "band") -> str:
     """What the figure's spread is, for its caption line; ``counts``: the seeds behind its
-    means (:class:`Seeds`, an int, or a list of them, one a panel)."""
+    means (:class:`Seeds`, an int, or a list of them, one a panel); ``mark``: how an interval
+    is drawn (``'band'``, :func:`lines`; ``'whisker'``, :func:`bars`)."""
     rule = stats.INTERVAL_RULE if bounded else stats.INTERVAL_RULE.split(", clipped")[0]
     seeds = Seeds.of(counts)
     a, b = seeds.fewest, seeds.most
@@ -260,9 +267,9 @@ def spread_note(counts, bounded: bool = True) -> str:
         return f"mean and {rule} ({a} seeds)"
     parts = [f"{a} to {b} seeds a point"]
     if a <= 1:
-        parts.append("no band at 1 seed")
-    if a <= 2:
-        parts.append("at 2 a wide band, small points: each seed")
+        parts.append(f"no {mark} at 1 seed")
+    if seeds.two:
+        parts.append(f"at 2 a wide {mark}" + (", small points: each seed" if mark == "band" else ""))
     return f"mean and {rule} ({'; '.join(parts)})"
 
 
@@ -287,13 +294,13 @@ def finish(fig, styles: Mapping[str, Style] | None = None, note: str | None = No
 # --------------------------------------------------------------------------------------------
 
 
-def seed_count(df: pd.DataFrame, by: Sequence[str]) -> Seeds:
-    """The fewest and the most rows of any group of ``df`` by ``by`` (the seeds behind each
-    drawn mean)."""
+def seed_count(df: pd.DataFrame, by: Sequence[str], y: str) -> Seeds:
+    """The fewest and the most values of ``y`` (NaN is none) of any group of ``df`` by ``by``
+    (the seeds behind each drawn mean), and whether some group has exactly 2."""
     if df.empty:
         return Seeds(0, 0)
-    size = df.groupby(list(by)).size()
-    return Seeds(int(size.min()), int(size.max()))
+    count = df.groupby(list(by))[y].count()
+    return Seeds(int(count.min()), int(count.max()), bool((count == 2).any()))
 
 
 def band(values, bounds=PERCENT) -> tuple[float, float, float]:
@@ -310,12 +317,12 @@ def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
     :data:`MIN_SEEDS_FOR_SPREAD` seeds or more, the seeds as points where it has 2. Every line
     has the same width, with hollow markers of its own shape, so coinciding lines stay visible.
     Returns the fewest and the most seeds behind a point (:class:`Seeds`)."""
-    n = seed_count(df[df[by].isin(order)], [by, x])
+    n = seed_count(df[df[by].isin(order)], [by, x], y)
     drawn = [lab for lab in order if (df[by] == lab).any()]
     for k, label in enumerate(drawn):
         sub = df[df[by] == label]
         g = sub.groupby(x)[y]
-        mean, count = g.mean(), g.size()
+        mean, count = g.mean(), g.count()
         st = styles[label]
         ax.plot(mean.index, mean.values, lw=LINE_WIDTH, markersize=MARKER_SIZE,
                 markerfacecolor="none", markeredgewidth=1.1, zorder=2 + k, markevery=markevery,
@@ -325,7 +332,13 @@ def lines(ax, df: pd.DataFrame, x: str, y: str, by: str, order: Sequence[str],
             lows_highs = np.array([band(v, bounds)[1:] for _, v in g])
             ax.fill_between(mean.index, lows_highs[:, 0], lows_highs[:, 1], where=spread, color=st.colour,
                             alpha=0.15, lw=0, zorder=1)
-        xs = mean.index[::markevery] if isinstance(markevery, int) else mean.index
+            # a mean with spread between two without: a band of no width there, so a whisker
+            alone = spread & ~np.r_[False, spread[:-1]] & ~np.r_[spread[1:], False]
+            for i in np.flatnonzero(alone):
+                ax.errorbar(mean.index[i], mean.iloc[i], yerr=[[mean.iloc[i] - lows_highs[i, 0]],
+                            [lows_highs[i, 1] - mean.iloc[i]]], color=st.colour, alpha=0.5, lw=1.0,
+                            capsize=2, zorder=1)
+        xs = mean.index[::markevery] if isinstance(markevery, numbers.Integral) else mean.index
         seeds = sub[sub[x].isin(xs) & sub[x].isin(count.index[count == 2])]
         if len(seeds):
             ax.scatter(seeds[x], seeds[y], s=7, color=st.colour, alpha=0.6, lw=0, zorder=2 + k)
@@ -340,7 +353,7 @@ def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Map
     ``names`` renames tick labels. Returns the fewest and the most seeds behind a bar
     (:class:`Seeds`)."""
     order = [lab for lab in order if (df[x] == lab).any()]
-    n = seed_count(df[df[x].isin(order)], [x])
+    n = seed_count(df[df[x].isin(order)], [x], y)
     top = max(float(df[y].max()) if len(df) else 0.0, 1e-9)
     for i, label in enumerate(order):
         vals = df.loc[df[x] == label, y].to_numpy(float)
@@ -351,9 +364,8 @@ def bars(ax, df: pd.DataFrame, x: str, y: str, order: Sequence[str], styles: Map
             ax.errorbar(i, mean, yerr=[[mean - low], [high - mean]], color="k", lw=0.8, capsize=2, zorder=4)
         else:
             high = mean
-        if len(vals) > 1 or n.fewest < MIN_SEEDS_FOR_SPREAD:
-            offsets = np.linspace(-0.15, 0.15, len(vals)) if len(vals) > 1 else np.zeros(1)
-            ax.scatter(i + offsets, vals, s=6, color="k", alpha=0.7, lw=0, zorder=5)
+        offsets = np.linspace(-0.15, 0.15, len(vals)) if len(vals) > 1 else np.zeros(1)
+        ax.scatter(i + offsets, vals, s=6, color="k", alpha=0.7, lw=0, zorder=5)
         ax.annotate(fmt.format(mean), (i, max(high, float(vals.max()))), xytext=(0, 2),
                     textcoords="offset points", ha="center", va="bottom", fontsize=6.5, zorder=6)
     ax.set_xticks(range(len(order)))
@@ -453,7 +465,7 @@ def variant_bars(points: pd.DataFrame, panels: Mapping[str, Sequence[str]], valu
     top = max([float(df[value].max()), 10.0, *highs])
     for ax in axes:
         ax.set_ylim(-0.02 * top, 1.12 * top)
-    return finish(fig, note=_join(spread_note(n), note))
+    return finish(fig, note=_join(spread_note(n, mark="whisker"), note))
 
 
 def _join(*parts) -> str:

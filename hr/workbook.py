@@ -283,16 +283,14 @@ def projected_training(notebook: str, preset: str, overrides: dict) -> tuple[int
         SWEEP_NOTEBOOKS,
         notebook_runs,
     )
-    from hr.sweep import run_status  # with the studies, only when a run's time is projected
+    from hr.sweep import run_status, runs_to_start  # with the studies, only when a run's time is projected
 
     if notebook not in SWEEP_NOTEBOOKS:
         return 0, float("nan"), ""
     cfg, runs = notebook_runs(notebook, preset, overrides)
     root = resolve(cfg.runs_root)
     archive = resolve(cfg.runs_archive) if cfg.runs_archive else None
-    todo = [r for r in runs if run_status(root, r, archive) != "finished"]
-    if cfg.max_runs is not None:  # the sweep starts only the first max_runs of them (0: none)
-        todo = todo[: max(0, int(cfg.max_runs))]
+    todo = runs_to_start(runs, {r.id: run_status(root, r, archive) for r in runs}, cfg.max_runs)
     return sum(int(r.train["steps"]) for r in todo), *archived_cpu_rate()
 
 

@@ -123,24 +123,40 @@ def test_a_method_with_one_seed_does_not_hide_the_band_of_another_with_four():
     sharsa = [10.0, 20.0, 30.0, 40.0]  # mean 25, sd 12.910: t(0.975, 3) 3.1824 x 6.455 = 20.54
     df = pd.DataFrame([{"x": x, "m": "SHARSA", "y": v + x} for x in (1, 2) for v in sharsa]
                       + [{"x": x, "m": "SAC+BC", "y": 5.0} for x in (1, 2)])
-    fig, ax = plt.subplots()
     styles = {m: plotting.METHOD_STYLES[m] for m in ("SHARSA", "SAC+BC")}
-    n = plotting.lines(ax, df, "x", "y", "m", ["SHARSA", "SAC+BC"], styles)
-    assert n == plotting.Seeds(1, 4)
-    (band,) = [c for c in ax.collections if isinstance(c, matplotlib.collections.PolyCollection)]
+
+    def drawn(frame, order=("SHARSA", "SAC+BC")):
+        fig, ax = plt.subplots()
+        n = plotting.lines(ax, frame, "x", "y", "m", list(order), styles)
+        polys = [c for c in ax.collections if isinstance(c, matplotlib.collections.PolyCollection)]
+        dots = [c for c in ax.collections if isinstance(c, matplotlib.collections.PathCollection)]
+        whiskers = [c for c in ax.containers if isinstance(c, matplotlib.container.ErrorbarContainer)]
+        plt.close(fig)
+        return n, polys, dots, whiskers
+
+    n, (band,), dots, whiskers = drawn(df)
+    assert n == plotting.Seeds(1, 4) and not dots and not whiskers  # no mean has 2 seeds
     ys = band.get_paths()[0].vertices[:, 1]
     assert (ys.min(), ys.max()) == pytest.approx((26 - 20.54, 27 + 20.54), abs=0.01)
-    assert not [c for c in ax.collections if isinstance(c, matplotlib.collections.PathCollection)]  # no 2-seed points
-    plt.close(fig)
+    caption = plotting.spread_note([n, plotting.Seeds(4, 4), plotting.Seeds(0, 0)])  # an empty panel: nothing
+    assert caption.endswith("(1 to 4 seeds a point; no band at 1 seed)")
     # a band stops at a mean of one seed: SHARSA with 4 seeds at x = 1 and 2, 1 seed at x = 3
-    fig, ax = plt.subplots()
-    plotting.lines(ax, pd.concat([df, pd.DataFrame([{"x": 3, "m": "SHARSA", "y": 50.0}])]), "x", "y", "m",
-                   ["SHARSA"], styles)
-    (band,) = [c for c in ax.collections if isinstance(c, matplotlib.collections.PolyCollection)]
+    _, (band,), _, _ = drawn(pd.concat([df, pd.DataFrame([{"x": 3, "m": "SHARSA", "y": 50.0}])]))
     assert band.get_paths()[0].vertices[:, 0].max() == 2
-    plt.close(fig)
-    assert plotting.spread_note([n, plotting.Seeds(4, 4)]).endswith("(1 to 4 seeds a point; no band at 1 seed; "
-                                                                    "at 2 a wide band, small points: each seed)")
+    # a mean with 4 seeds between two of one seed gets a whisker (a band there has no width);
+    # a NaN is no seed: 3 values and a NaN at x = 2 are 3 seeds (no seed points)
+    lone = pd.DataFrame([{"x": 1, "m": "SHARSA", "y": 5.0}, {"x": 3, "m": "SHARSA", "y": 9.0}]
+                        + [{"x": 2, "m": "SHARSA", "y": v} for v in sharsa])
+    n, _, dots, (whisker,) = drawn(lone, ["SHARSA"])
+    seg = whisker.lines[2][0].get_segments()[0]
+    assert (seg[:, 1].min(), seg[:, 1].max()) == pytest.approx((25 - 20.54, 25 + 20.54), abs=0.01)
+    n, _, dots, _ = drawn(pd.concat([lone.iloc[:5], pd.DataFrame([{"x": 2, "m": "SHARSA", "y": np.nan}])]),
+                          ["SHARSA"])
+    assert n == plotting.Seeds(1, 3) and not dots
+    two = plotting.Seeds.of([plotting.Seeds(1, 1), 2])
+    assert plotting.spread_note(two).endswith("(1 to 2 seeds a point; no band at 1 seed; at 2 a wide band, "
+                                              "small points: each seed)")
+    assert plotting.spread_note(two, mark="whisker").endswith("no whisker at 1 seed; at 2 a wide whisker)")
     assert plotting.spread_note([plotting.Seeds(3, 4)]).endswith("(3 to 4 seeds a point)")
     assert plotting.spread_note(4).endswith("(4 seeds)") and plotting.spread_note(1) == "1 seed (no spread)"
     # bars: the whisker is each bar's own

@@ -755,19 +755,26 @@ def test_the_paper_preset_without_a_gpu_says_how_long_and_asks_for_a_flag(tmp_pa
     assert workbook.projected_training("toy_horizon", "ci", {})[0] == 6 * 400
 
 
-def test_a_sweep_capped_by_max_runs_is_projected_for_the_runs_it_starts(tmp_path):
+def test_a_sweep_capped_by_max_runs_is_projected_for_the_runs_it_starts(tmp_path, monkeypatch):
     """max_runs=0 renders from finished runs and trains nothing: no projection refuses it (it
-    once counted every unfinished run, 47 of cpu_levelled's, and asked for --allow-slow)."""
+    once counted every unfinished run, 47 of cpu_levelled's, and asked for --allow-slow). The
+    cap is taken after the finished runs are left out, as the sweep takes it."""
     from hr.studies.registry import notebook_runs
 
-    over = {"runs_root": str(tmp_path), "runs_archive": None}  # no run finished here
+    over = {"runs_root": str(tmp_path), "runs_archive": None}
     runs = notebook_runs("data_scaling", "cpu", over)[1]
-    steps = [int(r.train["steps"]) for r in runs]
+    finished = {r.id for r in runs[:3]}  # the sweep's first three runs have finished
+    real = sweep.run_status
+    monkeypatch.setattr(sweep, "run_status", lambda root, r, archive=None: "finished" if r.id in finished
+                        else real(root, r, archive))
+    steps = [int(r.train["steps"]) for r in runs[3:]]
     full, rate, _ = workbook.projected_training("data_scaling", "cpu", over)
-    assert len(runs) > 3 and full == sum(steps) and rate > 0
+    assert len(steps) > 3 and full == sum(steps) and rate > 0
     assert workbook.projected_training("data_scaling", "cpu", {**over, "max_runs": 3})[0] == sum(steps[:3])
-    assert workbook.projected_training("data_scaling", "cpu", {**over, "max_runs": 0})[0] == 0
-    workbook.check_time("data_scaling --preset cpu", 0, rate, "")  # nothing to train: no refusal
+    assert workbook.projected_training("data_scaling", "cpu", {**over, "max_runs": 50})[0] == sum(steps)
+    nothing = workbook.projected_training("data_scaling", "cpu", {**over, "max_runs": 0})
+    assert nothing[0] == 0
+    workbook.check_time("data_scaling --preset cpu", *nothing)  # nothing to train: no refusal
 
 
 def test_a_killed_evaluation_worker_is_named_not_a_broken_pipe():

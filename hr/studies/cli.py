@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from hr import costs, workbook
 from hr.config import ConfigError, catches_interrupts, exit_status, parse_override
 from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
-from hr.sweep import damage, run_status, run_sweep
+from hr.sweep import damage, run_status, run_sweep, runs_to_start
 
 __all__ = ["main"]
 
@@ -72,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     measured = costs.measured_costs(archive) if args.within is not None or args.estimate else {}
     if args.within is not None:
-        todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+        todo = runs_to_start(runs, status, cfg.max_runs)
         fit = costs.runs_within(todo, measured, args.within, cfg.workers)
         blind = next((r for r in todo[fit:fit + 1] if costs.run_hours(r, measured) is None), None)
         print(f"--within {args.within:g}: the first {fit} of {len(todo)} unfinished run(s) "
@@ -84,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         cfg = dataclasses.replace(cfg, max_runs=fit)
     if args.estimate:
-        todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+        todo = runs_to_start(runs, status, cfg.max_runs)
         print(f"projected cost of the {len(todo)} unfinished run(s), at the training rates and evaluation "
               f"times of the CPU runs archived in {archive or 'results/runs'} with the same agent, task "
               "and cost-relevant settings (hr.costs.cost_key):")
@@ -94,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         if not args.allow_slow:
-            todo = [r for r in runs if status[r.id] != "finished"][:cfg.max_runs]
+            todo = runs_to_start(runs, status, cfg.max_runs)
             workbook.check_time(f"the sweep of {', '.join(args.notebook or ['data_scaling'])} "
                                 f"--preset {args.preset}", sum(int(r.train["steps"]) for r in todo),
                                 *workbook.archived_cpu_rate())

@@ -70,7 +70,8 @@ def _claim_verdict(comparisons: dict) -> str:
                 if "holds" in v else "a tie (every alternative equal to the default within the margin)")
     few = [c for c in comparisons.values() if c.few]
     if few:
-        return f"cannot tell at {min(min(c.n_a, c.n_b) for c in few)} seeds (a claim needs {stats.MIN_SEEDS} per side)"
+        k = min(min(c.n_a, c.n_b) for c in few)
+        return f"cannot tell at {k} seed{'s' * (k != 1)} (a claim needs {stats.MIN_SEEDS} per side)"
     return "cannot tell (Welch's test does not separate them)"
 
 

@@ -870,7 +870,7 @@ def _metric_bars(df, x, order, styles, title):
         ax.set_title(f"{title}, H = {h}")
         if col == "success":
             ax.set_ylim(0, 1.15)
-    return plotting.finish(fig, note=plotting.spread_note(n, bounded=False))
+    return plotting.finish(fig, note=plotting.spread_note(n, bounded=False, mark="whisker"))
 
 
 def toy_abl(summary: pd.DataFrame):

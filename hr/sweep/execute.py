@@ -185,6 +185,13 @@ def run_status(root: str | os.PathLike, run: Run, archive: str | os.PathLike | N
     return "partial" if run_dir(root, run).exists() else "new"
 
 
+def runs_to_start(runs: Sequence[Run], status: Mapping[str, str], max_runs: int | None = None) -> list[Run]:
+    """The runs a sweep starts, in the order given: those whose ``status`` (run id to
+    :func:`run_status`) is not ``'finished'``, the first ``max_runs`` of them when that is set."""
+    todo = [r for r in runs if status[r.id] != "finished"]
+    return todo if max_runs is None else todo[: max(0, int(max_runs))]
+
+
 def set_aside(root: str | os.PathLike, run: Run) -> Path | None:
     """Move a damaged cached run's folder to ``<root>/<id>.damaged-<UTC time>`` (nothing is
     deleted), so that it is trained again from the start; returns where it went (None: it
