@@ -24,7 +24,7 @@ def describe(label: str, x, unit: str = "%") -> str:
     """``'SHARSA 32.0% [22.1, 41.9] (3 seeds)'``: a group's mean and its interval
     (:func:`hr.stats.interval`, the same as the tables' and the figures')."""
     iv = stats.interval(x)
-    return f"{label} {100 * iv.mean:.1f}{unit} {iv.text()} ({iv.n} seed{'s' * (iv.n != 1)})"
+    return f"{label} {100 * iv.mean:.1f}{unit} {iv.text()} ({stats.count(iv.n, 'seed')})"
 
 
 def rule() -> str:
@@ -63,7 +63,7 @@ class Leader:
         if not self.contenders:
             return f"{self.top} ({100 * self.mean:.1f}%) alone: nothing to compare with"
         if self.fewest < stats.MIN_SEEDS:
-            seeds = f"{self.fewest} seed{'s' * (self.fewest != 1)}"
+            seeds = stats.count(self.fewest, 'seed')
             return f"cannot tell the best at {seeds}: {self.top} has the highest mean ({100 * self.mean:.1f}%)"
         return (f"no clear best: {self.top} has the highest mean ({100 * self.mean:.1f}%) but is not "
                 f"shown to be above {', '.join(self.contenders)}")

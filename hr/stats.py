@@ -204,6 +204,10 @@ def compare(a, b, tie_margin: float = TIE_MARGIN) -> Comparison:
     return compare_stats(float(a.mean()), sd(a), len(a), float(b.mean()), sd(b), len(b), tie_margin)
 
 
+def count(n: int, noun: str) -> str:
+    """``'1 seed'``, ``'3 seeds'``: a count and its noun, plural unless it is 1."""
+    return f"{n} {noun}{'s' * (n != 1)}"
+
 # --------------------------------------------------------------------------------------------
 # Scaling with data: the slope of success over log10 dataset size, judged by the claim rule.
 # --------------------------------------------------------------------------------------------
@@ -255,12 +259,12 @@ class Scaling:
         iv = self.slope
         if iv.n == 0:  # a slope needs a seed run at two sizes
             k = len(self.sizes)
-            return f"no slope: no seed was run at two sizes, {k} size{'s' * (k != 1)} in all"
+            return f"no slope: no seed was run at two sizes, {count(k, 'size')} in all"
         pts = lambda x: f"{round(100 * x, 1) + 0.0:+.1f}"  # noqa: E731 (no '-0.0')
         text = f"{pts(iv.mean)} points per decade"
         if iv.known:
             text += f" [{pts(iv.low)}, {pts(iv.high)}]"
-        counts = f"{iv.n} seed{'s' * (iv.n != 1)} at {len(self.sizes)} size{'s' * (len(self.sizes) != 1)}"
+        counts = f"{count(iv.n, 'seed')} at {count(len(self.sizes), 'size')}"
         p = "" if math.isnan(self.p) else f", t test p {self.p:.3f}"
         if self.reason:
             return f"{text}{p}; {self.reason}"
@@ -288,7 +292,7 @@ class Scaling:
                 "flat": f"{label} is flat with data to within {100 * self.margin:.0f} points per decade",
                 "cannot tell": f"cannot tell whether {label} rises or falls with data"}[self.verdict]
         if self.verdict == "cannot tell" and self.few and self.n:
-            what += f" at {self.n} seed{'s' * (self.n != 1)}"
+            what += f" at {count(self.n, 'seed')}"
         return f"{what} ({self.detail()}); {self.plateau_text(size_text)}"
 
     def __str__(self) -> str:
@@ -362,7 +366,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
     elif len(sizes) < 2:
         plateau, plateau_reason = None, "one size only"
     elif fewest < MIN_SEEDS:
-        plateau, plateau_reason = None, f"cannot tell at {fewest} seed{'s' * (fewest != 1)}"
+        plateau, plateau_reason = None, f"cannot tell at {count(fewest, 'seed')}"
     else:
         plateau = next(s for i, s in enumerate(sizes)
                        if all(compare(at[t], at[s]).verdict != "holds" for t in sizes[i + 1:]))
@@ -376,9 +380,9 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
         return Scaling(verdict, iv, p, sizes, reason, plateau, plateau_reason, margin)
 
     if iv.n < MIN_SEEDS:  # the test is reported, never claimed
-        return out("cannot tell", f"{len(sizes)} size{'s' * (len(sizes) != 1)}; a claim needs {MIN_SEEDS} seeds")
+        return out("cannot tell", f"{count(len(sizes), 'size')}; a claim needs {MIN_SEEDS} seeds")
     if len(sizes) < MIN_SIZES:
-        return out("cannot tell", f"{iv.n} seeds at {len(sizes)} size{'s' * (len(sizes) != 1)}; "
+        return out("cannot tell", f"{iv.n} seeds at {count(len(sizes), 'size')}; "
                    f"a slope needs {MIN_SIZES} sizes")
     if zero:
         return out("cannot tell", "every value is 0")

@@ -237,7 +237,7 @@ def seed_note(errs: pd.DataFrame | None) -> str:
     if not counts:
         return ""
     if len(counts) == 1:
-        return f"{counts[0]} seed{'s' * (counts[0] != 1)}"
+        return hr_stats.count(counts[0], 'seed')
     by_n = {n: [str(c) for c, v in ns.items() if n in v] for n in counts}
     common = max(by_n, key=lambda n: len(by_n[n]))
     parts = [f"{n}: {', '.join(cs)}" for n, cs in by_n.items() if n != common]

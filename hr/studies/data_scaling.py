@@ -318,7 +318,7 @@ def seeds_text(cfg: DataScalingConfig) -> str:
     """``'3 seeds'``, or ``'2 seeds (3: SAC+BC (default), SHARSA)'`` when variants differ."""
     per = {v: s.get("seeds", cfg.seeds) for v, s in cfg.variants.items()}
     other = {v: n for v, n in per.items() if n != cfg.seeds}
-    base = f"{cfg.seeds} seed{'s' * (cfg.seeds != 1)}"
+    base = stats.count(cfg.seeds, 'seed')
     if not other:
         return base
     by_n = {}

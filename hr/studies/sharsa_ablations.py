@@ -71,7 +71,7 @@ def _claim_verdict(comparisons: dict) -> str:
     few = [c for c in comparisons.values() if c.few]
     if few:
         k = min(min(c.n_a, c.n_b) for c in few)
-        return f"cannot tell at {k} seed{'s' * (k != 1)} (a claim needs {stats.MIN_SEEDS} per side)"
+        return f"cannot tell at {stats.count(k, 'seed')} (a claim needs {stats.MIN_SEEDS} per side)"
     return "cannot tell (Welch's test does not separate them)"
 
 
