@@ -445,6 +445,12 @@ def test_reading_with_one_seed_cannot_tell():
     assert "improve with more data" not in text  # one size: no scaling reading
 
 
+def test_reading_counts_one_method_in_the_singular():
+    text = data_scaling.reading(DataScalingConfig(), _points({("sharsa", 1): [0.1], ("sharsa", 10): [0.3]}))
+    assert "Shown to improve with more data: none (of 1 method)." in text
+    assert "0 agree, 0 contradict, 1 cannot tell, of 1 method)." in text
+
+
 def _lines(method, slopes, base, shards=(1, 10, 100, 1000)):
     """``{(method, shards): [success per seed]}`` whose seed k reads exactly ``base + slopes[k] * decades``."""
     return {(method, k): [base + b * i for b in slopes] for i, k in enumerate(shards)}

@@ -38,11 +38,14 @@ def _quoted(text: str) -> set[str]:
     return set(QUOTED.findall(text))
 
 
-def _computed(notebook: str) -> set[str]:
+def _computed(notebook: str, text: str = "") -> set[str]:
     """Every number of the study's committed tables and CSVs as a finding may quote it: as
-    written, rounded to 1, 2 or 3 decimals or 3 significant digits, as a fraction or in percent."""
+    written, rounded to 1, 2 or 3 decimals or 3 significant digits, as a fraction or in percent.
+    The folders read: ``results/<notebook>/cpu/`` and any other of its folders that ``text``
+    (the finding) names, such as an unfinished study's interim results."""
+    folders = {"cpu"} | set(re.findall(rf"results/{notebook}/([\w.+-]+)/", text))
     out = set()
-    for path in (ROOT / "results" / notebook / "cpu").glob("*"):
+    for path in (p for f in sorted(folders) for p in (ROOT / "results" / notebook / f).glob("*")):
         if path.suffix in (".md", ".csv"):
             for token in re.findall(r"-?\d+\.\d+(?:e-?\d+)?", path.read_text()):
                 x = float(token)
@@ -52,10 +55,11 @@ def _computed(notebook: str) -> set[str]:
 
 @pytest.mark.parametrize("notebook", sorted(set(FINDINGS.findall(README))))
 def test_every_number_a_finding_quotes_is_in_its_studys_results(notebook):
-    quoted = _quoted(_section(f"### `{notebook}`"))
+    section = _section(f"### `{notebook}`")
+    quoted = _quoted(section)
     assert quoted, f"{notebook}: the finding quotes no number"
-    missing = quoted - _computed(notebook)
-    assert not missing, f"{notebook}: {sorted(missing)} quoted but not in results/{notebook}/cpu/"
+    missing = quoted - _computed(notebook, section)
+    assert not missing, f"{notebook}: {sorted(missing)} quoted but not in its results folders"
 
 
 def test_every_study_has_a_finding():

@@ -503,7 +503,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
                          "(above = improves with data): "
                          + "; ".join(f"{label(m)} {c}" for m, c in more.items())
                          + f". Shown to improve with more data: {', '.join(helped) or 'none'} "
-                         f"(of {len(more)} methods).")
+                         f"(of {stats.count(len(more), 'method')}).")
             slopes = {m: stats.scaling(sub[sub.method == m]) for m in order if (sub.method == m).any()}
             lines.append(f"  - **slope over log10 dataset size** ({len(sizes)} sizes, "
                          f"{tables.size_label(small)} to {tables.size_label(big)}), and where it plateaus:")
@@ -520,7 +520,7 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
                          + "; ".join(f"{label(m)} ({PREDICTION[p]}) {_why(v, slopes[m])}"
                                      for m, (p, v) in judged.items())
                          + f" ({tally['agrees']} agree, {tally['contradicts']} contradict, "
-                         f"{tally['cannot tell']} cannot tell, of {len(judged)} methods).")
+                         f"{tally['cannot tell']} cannot tell, of {stats.count(len(judged), 'method')}).")
             if cfg.steps is not None:
                 seen = cfg.steps * cfg.batch
                 lines.append(f"  - every size trains the same {cfg.steps:,} steps of batch {cfg.batch} "
