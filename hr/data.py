@@ -20,6 +20,7 @@ Nothing here writes to a dataset folder.
 from __future__ import annotations
 
 import functools
+import hashlib
 import re
 import threading
 import time
@@ -119,6 +120,25 @@ def shard_paths(
     if missing:
         raise DatasetError(f"{missing[0]}: validation twin of {missing[0].name} is missing")
     return vals
+
+
+def content_digest(paths: Sequence[str | Path]) -> str:
+    """SHA-256 of the arrays of these shard files, in the order given: each array's name,
+    dtype, shape and bytes, the arrays of a file in sorted name order. It names a dataset by
+    what it holds, not by its files' bytes (an ``.npz`` records when it was written), so the
+    same data regenerated on another machine or day has the same digest, and different data
+    a different one."""
+    h = hashlib.sha256()
+    for path in map(Path, paths):
+        try:
+            with np.load(path, allow_pickle=False) as f:
+                for k in sorted(f.files):
+                    a = np.ascontiguousarray(f[k])
+                    h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
+                    h.update(a.tobytes())
+        except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as e:
+            raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
+    return h.hexdigest()
 
 
 # --------------------------------------------------------------------------------------------

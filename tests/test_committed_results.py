@@ -94,3 +94,20 @@ def test_the_absolute_path_check_sees_one():
     assert ABSOLUTE.search("results in /tmp/tmpab12/out")
     assert not ABSOLUTE.search('"data": "cache/datasets/x"')
     assert not ABSOLUTE.search("1/2 of runs; see https://example.org/work/x")
+
+
+def test_archived_runs_of_one_dataset_trained_on_the_same_data():
+    """A dataset is regenerated from its seed by each session (machine) that trains on it: the
+    runs that record what they read (``data_sha256`` in provenance.json, hr.data.content_digest)
+    agree for each dataset folder and number of shards, so a study's seeds and sessions saw the
+    same transitions."""
+    seen: dict[tuple, dict[str, list[str]]] = {}
+    for prov_path in sorted(RESULTS.glob("runs/*/provenance.json")):
+        digest = json.loads(prov_path.read_text()).get("data_sha256")
+        if digest is None:
+            continue
+        spec = json.loads((prov_path.parent / "run.json").read_text())
+        key = (spec["data"]["folder"], spec["num_shards"])
+        seen.setdefault(key, {}).setdefault(digest, []).append(prov_path.parent.name)
+    differ = {k: v for k, v in seen.items() if len(v) > 1}
+    assert not differ, f"runs of one dataset read different data: {differ}"

@@ -121,6 +121,27 @@ def test_truncated_or_corrupt_file(tmp_path, damage):
     assert _snapshot(tmp_path) == before
 
 
+def test_content_digest_names_the_arrays_not_the_file(tmp_path):
+    # The format, by hand: name|dtype|shape| then the bytes, names sorted, files in order.
+    np.savez_compressed(tmp_path / "tiny.npz", b=np.array([2, 3], np.int8), a=np.array([1], np.int8))
+    want = hashlib.sha256(b"a||i1|(1,)|\x01" + b"b||i1|(2,)|\x02\x03").hexdigest()
+    assert data.content_digest([tmp_path / "tiny.npz"]) == want
+    arrays = _episodes()
+    first = data.content_digest([_write(tmp_path / "one", "s-0", arrays, val=False)])
+    # Written again later, its keys in another order: the file's bytes differ, the digest not.
+    again = _write(tmp_path / "two", "s-0", dict(reversed(list(arrays.items()))), val=False)
+    assert data.content_digest([again]) == first
+    changed = {**arrays, "actions": arrays["actions"].copy()}
+    changed["actions"][0, 0] += 1e-3
+    assert data.content_digest([_write(tmp_path / "three", "s-0", changed, val=False)]) != first
+    other = _write(tmp_path / "one", "s-1", _episodes(seed=1), val=False)
+    both = data.content_digest([tmp_path / "one" / "s-0.npz", other])
+    assert both not in (first, data.content_digest([other, tmp_path / "one" / "s-0.npz"]))
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(data.DatasetError, match="bad.npz: truncated or corrupt"):
+        data.content_digest([tmp_path / "bad.npz"])
+
+
 def test_missing_folder_no_shards_missing_file(tmp_path):
     with pytest.raises(data.DatasetError, match="does not exist"):
         data.shard_paths(tmp_path / "nope")

@@ -96,6 +96,11 @@ def test_same_seed_same_arrays_other_seed_differs(cube, tmp_path):
     for k in a:
         np.testing.assert_array_equal(a[k], b[k])
     assert not np.array_equal(a["observations"], c["observations"])
+    # The runs' record of their data (hr.data.content_digest): the same for the regenerated
+    # shard, another for the other seed.
+    first = [gen.shard_paths(d, T("cube-double"), 0)[0] for d in (out, tmp_path / "again", tmp_path / "seed1")]
+    digests = [data.content_digest([p]) for p in first]
+    assert digests[0] == digests[1] != digests[2]
     # Shards of one dataset differ from each other (seeded from (seed, i)).
     d = _arrays(gen.shard_paths(out, T("cube-double"), 1)[0])
     assert not np.array_equal(a["observations"], d["observations"])

@@ -597,7 +597,14 @@ def test_an_extended_run_is_the_longer_run_bit_for_bit(short_run, tmp_path, caps
         "id": short.id, "step": 30, "code_changed": False,
         **{k: short_prov[k] for k in ("commit", "dirty", "dirty_files", "versions", "device")}}
     d = sweep.run_dir(root, long)
-    assert json.loads((d / "provenance.json").read_text())["extended_from"] == summary["extended_from"]
+    prov = json.loads((d / "provenance.json").read_text())
+    assert prov["extended_from"] == summary["extended_from"]
+    # Both trained on the same data, named by its content: the two shards and their val twins.
+    from hr import data
+
+    folder = long.data.folder
+    assert prov["data_sha256"] == short_prov["data_sha256"] == summary["data_sha256"] == data.content_digest(
+        [*data.shard_paths(folder, 2), *data.shard_paths(folder, 2, split="val")])
     assert not list(d.glob(".extend-*"))
     assert sweep.verify_run(d) is None and sweep.run_status(root, short) == "finished"
     assert snapshot(sweep.run_dir(root, short)) == before  # the short run is only read

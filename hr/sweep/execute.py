@@ -311,9 +311,10 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 "changed_during_run": provenance.code_changed(started, ended, code=provenance.RUN_CODE),
                 **({"at_finish": ended} if ended != started else {}),
+                # what a training run read (train_run: the SHA-256 of its shards' arrays) and
                 # a run seeded from a shorter finished one (hr.sweep.extend)
-                **({"extended_from": summary["extended_from"]}
-                   if isinstance(summary, Mapping) and "extended_from" in summary else {})})
+                **{k: summary[k] for k in ("data_sha256", "extended_from")
+                   if isinstance(summary, Mapping) and k in summary}})
             files = files_record(d, verified)
             _write_json(d / DONE, {"id": run.id, "label": run.label, "summary": summary, **timing,
                                    "last_step": max((f["last_step"] or 0 for f in files.values()),
@@ -715,6 +716,7 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     ``stop_after`` ends the session early as if killed there (tests); the run is then not
     finished and this raises."""
     # JAX: lazily, after a worker's thread flags (module docstring)
+    from hr import data as hr_data
     from hr import train
     from hr.methods import AGENTS
     from hr.sweep import extend
@@ -754,6 +756,10 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
               "out": str(d), "seed": run.seed}
     cfg = build(train.TrainConfig, values)
     agent_cfg = build(AGENTS[run.agent].Config, dict(run.agent_config))
+    # What the run trains on, by content: runs of one dataset trained in different sessions
+    # (each regenerates it from its seed) can be checked to have seen the same data.
+    data_sha256 = hr_data.content_digest([*hr_data.shard_paths(cfg.data, cfg.shards),
+                                          *hr_data.shard_paths(cfg.data, cfg.shards, split="val")])
     res = train.train(cfg, agent_cfg, stop_after=stop_after)
     if extended is not None and (res.resumed_from is None or res.resumed_from < extended["step"]):
         # Not resumed from the seed after all (its checkpoint was not the newest complete one).
@@ -767,6 +773,7 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
         extended = {**extended, "code_changed": extend.code_changed(extended, current)}
     return {"steps": res.steps, "resumed_from": res.resumed_from, "seconds": round(res.seconds, 1),
             "final_success": float(last["eval/overall_success"]) if last else None,
+            "data_sha256": data_sha256,
             **({"extended_from": extended} if extended else {})}
 
 
