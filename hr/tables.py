@@ -224,8 +224,9 @@ def _sd(iv: Interval) -> float:
 
 
 def seed_note(errs: pd.DataFrame | None) -> str:
-    """How many seeds a table's cells average: ``'3 seeds'``, or ``'2-3 seeds (3: SAC+BC
-    (default), SHARSA; 2: the others)'`` when columns differ."""
+    """How many seeds a table's cells average: ``'3 seeds'``, ``'2-3 seeds (3: SAC+BC
+    (default), SHARSA; 2: the others)'`` when columns differ, or each column's range,
+    ``'1-4 seeds (SHARSA: 3-4; SAC+BC: 1)'``, when a column's cells differ among themselves."""
     if errs is None:
         return ""
     ns = {}
@@ -238,6 +239,9 @@ def seed_note(errs: pd.DataFrame | None) -> str:
         return ""
     if len(counts) == 1:
         return hr_stats.count(counts[0], 'seed')
+    if any(len(v) > 1 for v in ns.values()):
+        spans = (str(min(v)) if len(v) == 1 else f"{min(v)}-{max(v)}" for v in ns.values())
+        return f"{counts[0]}-{counts[-1]} seeds ({'; '.join(f'{c}: {n}' for c, n in zip(ns, spans))})"
     by_n = {n: [str(c) for c, v in ns.items() if n in v] for n in counts}
     common = max(by_n, key=lambda n: len(by_n[n]))
     parts = [f"{n}: {', '.join(cs)}" for n, cs in by_n.items() if n != common]

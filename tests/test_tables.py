@@ -193,6 +193,11 @@ def test_seed_note_names_columns_with_other_seed_counts():
             for k in range(n)]
     _, errs = tables.results_table(tables.seed_stats(pd.DataFrame(recs), by=("task", "method")), rows=("task",))
     assert tables.seed_note(errs) == "2-3 seeds (3: a; 2: the others)"
+    # A column whose cells have different counts: each column's range instead
+    recs += [{"task": "u", "method": m, "seed": k, "success": 0.1} for m, n in (("a", 4), ("b", 1), ("c", 2))
+             for k in range(n)]
+    _, errs = tables.results_table(tables.seed_stats(pd.DataFrame(recs), by=("task", "method")), rows=("task",))
+    assert tables.seed_note(errs) == "1-4 seeds (a: 3-4; b: 1-2; c: 2)"
 
 
 def singletask_like():
