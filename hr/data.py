@@ -122,6 +122,10 @@ def shard_paths(
     return vals
 
 
+# What reading a damaged ``.npz`` raises (a truncated member, a bad zip, a short array).
+CORRUPT_NPZ = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError)
+
+
 def content_digest(paths: Sequence[str | Path]) -> str:
     """SHA-256 of the arrays of these shard files, in the order given: each array's name,
     dtype, shape and bytes, the arrays of a file in sorted name order. It names a dataset by
@@ -136,7 +140,7 @@ def content_digest(paths: Sequence[str | Path]) -> str:
                     a = np.ascontiguousarray(f[k])
                     h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
                     h.update(a.tobytes())
-        except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as e:
+        except CORRUPT_NPZ as e:
             raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
     return h.hexdigest()
 
@@ -186,7 +190,7 @@ def read_shard(
                 arrays[k] = f[k]
     except DatasetError:
         raise
-    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError) as e:
+    except CORRUPT_NPZ as e:
         raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
     _validate(path, arrays, task)
     return arrays
