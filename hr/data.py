@@ -126,6 +126,11 @@ def shard_paths(
 CORRUPT_NPZ = (zipfile.BadZipFile, zlib.error, EOFError, OSError, ValueError, KeyError)
 
 
+def _corrupt(path: Path, e: Exception) -> DatasetError:
+    """The error for a shard that reading found damaged (``e``: one of :data:`CORRUPT_NPZ`)."""
+    return DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})")
+
+
 def content_digest(paths: Sequence[str | Path]) -> str:
     """SHA-256 of the arrays of these shard files, in the order given: each array's name,
     dtype, shape and bytes, the arrays of a file in sorted name order. It names a dataset by
@@ -141,7 +146,7 @@ def content_digest(paths: Sequence[str | Path]) -> str:
                     h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
                     h.update(a.tobytes())
         except CORRUPT_NPZ as e:
-            raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
+            raise _corrupt(path, e) from e
     return h.hexdigest()
 
 
@@ -191,7 +196,7 @@ def read_shard(
     except DatasetError:
         raise
     except CORRUPT_NPZ as e:
-        raise DatasetError(f"{path}: truncated or corrupt file ({type(e).__name__}: {e})") from e
+        raise _corrupt(path, e) from e
     _validate(path, arrays, task)
     return arrays
 
