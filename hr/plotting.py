@@ -266,8 +266,9 @@ def spread_note(counts, bounded: bool = True, mark: str = "band") -> str:
             return f"mean and {rule} (2 seeds: wide), small points: each seed"
         return f"mean and {rule} ({a} seeds)"
     parts = [f"{a} to {b} seeds a point"]
-    if a <= 1:  # a band between two points of 1 seed has no width: lines() draws a whisker
-        parts.append(f"no {mark} at 1 seed" + (", a whisker at a point between two such" if mark == "band" else ""))
+    if a <= 1:  # no band beside points of 1 seed: lines() draws a whisker
+        lone = ", a whisker at a point whose neighbours have 1" if mark == "band" else ""
+        parts.append(f"no {mark} at 1 seed{lone}")
     if seeds.two:
         parts.append(f"at 2 a wide {mark}" + (", small points: each seed" if mark == "band" else ""))
     return f"mean and {rule} ({'; '.join(parts)})"

@@ -139,7 +139,7 @@ def test_a_method_with_one_seed_does_not_hide_the_band_of_another_with_four():
     ys = band.get_paths()[0].vertices[:, 1]
     assert (ys.min(), ys.max()) == pytest.approx((26 - 20.54, 27 + 20.54), abs=0.01)
     caption = plotting.spread_note([n, plotting.Seeds(4, 4), plotting.Seeds(0, 0)])  # an empty panel: nothing
-    assert caption.endswith("(1 to 4 seeds a point; no band at 1 seed, a whisker at a point between two such)")
+    assert caption.endswith("(1 to 4 seeds a point; no band at 1 seed, a whisker at a point whose neighbours have 1)")
     # a band stops at a mean of one seed: SHARSA with 4 seeds at x = 1 and 2, 1 seed at x = 3
     _, (band,), _, _ = drawn(pd.concat([df, pd.DataFrame([{"x": 3, "m": "SHARSA", "y": 50.0}])]))
     assert band.get_paths()[0].vertices[:, 0].max() == 2
@@ -155,7 +155,7 @@ def test_a_method_with_one_seed_does_not_hide_the_band_of_another_with_four():
     assert n == plotting.Seeds(1, 3) and not dots
     two = plotting.Seeds.of([plotting.Seeds(1, 1), 2])
     assert plotting.spread_note(two).endswith("(1 to 2 seeds a point; no band at 1 seed, a whisker at a point "
-                                              "between two such; at 2 a wide band, "
+                                              "whose neighbours have 1; at 2 a wide band, "
                                               "small points: each seed)")
     assert plotting.spread_note(two, mark="whisker").endswith("no whisker at 1 seed; at 2 a wide whisker)")
     assert plotting.spread_note([plotting.Seeds(3, 4)]).endswith("(3 to 4 seeds a point)")
