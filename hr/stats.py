@@ -216,9 +216,9 @@ SLOPE_MARGIN = 0.05  # success per decade of data: 5 points per decade is "flat"
 MIN_SIZES = 3  # dataset sizes for any verdict on a slope
 SLOPE_VERDICTS = ("rises", "falls", "flat", "cannot tell")
 SLOPE_RULE = (f"slope: each seed's least-squares slope of success on log10(dataset size), in points per "
-              f"decade; 'rises' / 'falls' only with at least {MIN_SEEDS} seeds and {MIN_SIZES} sizes and a "
-              f"one-sample t test of the seed slopes rejecting 0 at {ALPHA:.0%} (two-sided), 'flat' when "
-              f"the mean slope's 95% Student-t interval lies within ±{100 * SLOPE_MARGIN:.0f} points per "
+              f"decade; 'rises' / 'falls' only with at least {MIN_SEEDS} seeds, each run at {MIN_SIZES} sizes "
+              f"or more, and a one-sample t test of the seed slopes rejecting 0 at {ALPHA:.0%} (two-sided), 'flat' "
+              f"when the mean slope's 95% Student-t interval lies within ±{100 * SLOPE_MARGIN:.0f} points per "
               f"decade; plateau: the smallest size that no larger size is shown to be above (Welch, as "
               f"above)")
 
@@ -299,13 +299,14 @@ class Scaling:
         return f"{self.verdict} ({self.detail()})"
 
 
-def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple]:
+def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple, tuple]:
     """Each seed's least-squares slope of ``value`` on log10(size), rounded to 1e-12 (seeds with
-    fewer than two sizes have none), and the sizes of the points."""
+    fewer than two sizes have none), the sizes of the points, and how many sizes each slope
+    spans."""
     if points.duplicated(["size", "seed"]).any():
         row = points[points.duplicated(["size", "seed"])].iloc[0]
         raise ValueError(f"scaling: two points at size {row['size']}, seed {row['seed']} (one method and task only)")
-    slopes = []
+    slopes, spans = [], []
     for _, g in points.groupby("seed", sort=True):
         x, y = np.log10(g["size"].to_numpy(float)), g[value].to_numpy(float)
         keep = ~np.isnan(y)
@@ -313,7 +314,8 @@ def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple]:
         if len(np.unique(x)) < 2:
             continue
         slopes.append(least_squares_slope(x, y))
-    return np.asarray(slopes, float), tuple(sorted(set(points["size"].tolist())))
+        spans.append(len(np.unique(x)))
+    return np.asarray(slopes, float), tuple(sorted(set(points["size"].tolist()))), tuple(spans)
 
 
 def least_squares_slope(x, y) -> float:
@@ -333,7 +335,8 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
     values on log10(size) (a seed run at fewer than two sizes has none); the mean slope's
     interval is :func:`interval`'s, unbounded. The verdict: with fewer than :data:`MIN_SEEDS`
     seed slopes always "cannot tell at N seeds" (the test is reported, never claimed); with
-    fewer than :data:`MIN_SIZES` sizes "cannot tell" (a two-point slope cannot show a trend);
+    fewer than :data:`MIN_SIZES` sizes, or a seed whose slope spans fewer, "cannot tell" (a
+    two-point slope cannot show a trend);
     every value 0, "cannot tell" (it never started); else *rises* / *falls* when the one-sample
     t test (scipy.stats) of the seed slopes rejects a zero mean at :data:`ALPHA` (two-sided),
     the sign of the mean deciding (equal slopes with no spread: their sign, exactly); *flat*
@@ -354,7 +357,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
     points = points[points[value].notna()]
     if points.empty:
         raise ValueError("scaling: no points")
-    slopes, sizes = _seed_slopes(points, value)
+    slopes, sizes, spans = _seed_slopes(points, value)
     nan = float("nan")
     iv = interval(slopes, bounds=(-math.inf, math.inf)) if len(slopes) else Interval(nan, nan, 0, nan, nan)
     at = {s: values(points.loc[points["size"] == s, value]) for s in sizes}
@@ -384,6 +387,10 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
     if len(sizes) < MIN_SIZES:
         return out("cannot tell", f"{iv.n} seeds at {count(len(sizes), 'size')}; "
                    f"a slope needs {MIN_SIZES} sizes")
+    short = sum(k < MIN_SIZES for k in spans)
+    if short:  # a seed's two-point slope would enter the test as if it showed a trend
+        return out("cannot tell", f"{iv.n} seeds at {count(len(sizes), 'size')}, {short} of them run at "
+                   f"fewer than {MIN_SIZES}; a slope needs {MIN_SIZES} sizes for every seed")
     if zero:
         return out("cannot tell", "every value is 0")
     if iv.std == 0:  # equal slopes: the mean is exact

@@ -350,6 +350,15 @@ def test_three_seeds_or_two_sizes_cannot_tell():
     assert three.plateau is None and three.says("SHARSA").endswith("plateau: cannot tell at 3 seeds")
     two = stats.scaling(lines([0.08, 0.10, 0.12, 0.10], sizes=SIZES[:2]))
     assert two.verdict == "cannot tell" and "4 seeds at 2 sizes; a slope needs 3 sizes" in str(two)
+    # 3 sizes in all but seeds 1-3 run at 2 of them (a study part-way): no claim, though the
+    # four slopes (0.10 each) would pass the t test
+    part = lines([0.10] * 4)
+    part = part[(part["seed"] == 0) & (part["size"] <= SIZES[2]) | (part["size"] <= SIZES[1])]
+    assert sorted(set(part["size"])) == list(SIZES[:3]) and len(part) == 3 + 3 * 2
+    partial = stats.scaling(part)
+    assert partial.verdict == "cannot tell" and partial.n == 4
+    assert "4 seeds at 3 sizes, 3 of them run at fewer than 3; a slope needs 3 sizes for every seed" in str(partial)
+    assert stats.scaling(lines([0.10] * 4, sizes=SIZES[:3])).verdict == "rises"  # every seed at 3 sizes
     one = stats.scaling(pd.DataFrame({"size": 1, "seed": [0], "success": [0.2]}))
     assert one.n == 0 and not one.slope.known and one.says("a").endswith("plateau: one size only")
     # no slope at all: said so, not "+nan points per decade" nor "at 0 seeds"
