@@ -67,10 +67,12 @@ class Interrupts:
     Python raises ``KeyboardInterrupt`` wherever the main thread is when SIGINT arrives, and
     two places lose it: a garbage-collector callback (JAX registers one, which runs at every
     collection) or a ``__del__`` method, where Python prints "Exception ignored" and goes on;
-    and the import of a compiled extension, which turns it into an ``ImportError``. The first
-    is delivered again (:data:`sys.unraisablehook`: the main thread is interrupted once more,
-    a moment later, out of that callback), the second is recognised by ``seen``. Where SIGINT is ignored (a
-    background job of a non-interactive shell: the shell's choice), it stays ignored."""
+    and the import of a compiled extension, which turns it into an ``ImportError`` (numpy's
+    ``import_array()`` prints the interrupt's traceback first, through :data:`sys.excepthook`).
+    The first is delivered again (:data:`sys.unraisablehook`: the main thread is interrupted
+    once more, a moment later, out of that callback), the second is recognised by ``seen`` and
+    its printed traceback dropped. Where SIGINT is ignored (a background job of a
+    non-interactive shell: the shell's choice), it stays ignored."""
 
     def __init__(self):
         self.seen = False
@@ -79,12 +81,13 @@ class Interrupts:
         self._again = None
 
     def __enter__(self):
-        self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook)
+        self._saved = (signal.getsignal(signal.SIGINT), sys.unraisablehook, sys.excepthook)
         # Signal handlers belong to the main thread (a command line called from another
         # thread keeps Python's behaviour).
         if self._saved[0] is signal.default_int_handler and threading.current_thread() is threading.main_thread():
             signal.signal(signal.SIGINT, self._on_sigint)
             sys.unraisablehook = self._on_unraisable
+            sys.excepthook = self._on_excepthook
         return self
 
     def __exit__(self, *exc):
@@ -94,11 +97,13 @@ class Interrupts:
         if self._again is not None:
             self._again.cancel()
             self._again.join()
-        handler, hook = self._saved
+        handler, hook, excepthook = self._saved
         if signal.getsignal(signal.SIGINT) == self._on_sigint:  # a bound method: equal, not identical
             signal.signal(signal.SIGINT, handler)
         if sys.unraisablehook == self._on_unraisable:
             sys.unraisablehook = hook
+        if sys.excepthook == self._on_excepthook:
+            sys.excepthook = excepthook
         return False
 
     def _on_sigint(self, signum, frame):
@@ -121,6 +126,14 @@ class Interrupts:
                 self._again.start()
             return
         self._saved[1](unraisable)
+
+    def _on_excepthook(self, exc_type, exc, tb) -> None:
+        # Inside the command nothing reaches this hook but a compiled extension's PyErr_Print:
+        # numpy's import_array() prints the error that stopped numpy's import (our interrupt,
+        # a traceback) before raising ImportError, which the command reports in one line.
+        if self.seen and issubclass(exc_type, KeyboardInterrupt):
+            return
+        self._saved[2](exc_type, exc, tb)
 
 
 def catches_interrupts(main):

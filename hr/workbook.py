@@ -25,6 +25,21 @@ run that did not finish every part of its study (``require_complete=False``) is 
 
 from __future__ import annotations
 
+import signal
+
+# Run as a command, a Ctrl-C during the imports below (a third of a second, longer on a busy
+# machine) would end in Python's traceback: it is held here and delivered by main() once its
+# one line can name the run (nothing has been written by then).
+_HELD_SIGINT: list = []
+
+
+def _hold_sigint(signum, frame) -> None:
+    _HELD_SIGINT.append(signum)
+
+
+if __name__ == "__main__" and signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+    signal.signal(signal.SIGINT, _hold_sigint)
+
 import argparse
 import contextlib
 import dataclasses
@@ -611,11 +626,15 @@ def main(argv=None) -> int:
     moment (:class:`hr.config.Interrupts`: also one that a library would lose or turn into
     another error), as one line and exit status 130, with the temporary results folder
     removed."""
+    if signal.getsignal(signal.SIGINT) is _hold_sigint:  # Python's handler back, for Interrupts to replace
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     with Interrupts() as ctrl_c:
         where = "hr.workbook"
         try:
             args = _parser().parse_intermixed_args(argv)
             where = f"{args.notebook} ({args.preset})"
+            if _HELD_SIGINT:  # the Ctrl-C held during the imports
+                signal.raise_signal(signal.SIGINT)
             code = _command(args, where)
         except BaseException as e:
             if not ctrl_c.seen or isinstance(e, SystemExit):

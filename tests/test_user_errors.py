@@ -708,6 +708,33 @@ def test_ctrl_c_while_the_workbook_starts_is_one_line_too(tmp_path, after):
     assert not list(results.rglob(".tmp-*"))
 
 
+def test_ctrl_c_during_the_workbooks_own_imports_is_held_and_then_one_line(tmp_path):
+    """A Ctrl-C while `python -m hr.workbook` imports its modules (before main(); a third of a
+    second, more on a busy machine) once ended in Python's traceback and status -2. Here it
+    arrives exactly there (at the import of tqdm): held, then the same one line and 130, and
+    nothing written."""
+    results = tmp_path / "results"
+    code = (
+        "import builtins, os, runpy, signal, sys\n"
+        "real = builtins.__import__\n"
+        "def imp(name, *a, **k):\n"
+        "    if name == 'tqdm' and not hasattr(builtins, 'sent'):\n"
+        "        builtins.sent = True\n"
+        "        os.kill(os.getpid(), signal.SIGINT)\n"
+        "    return real(name, *a, **k)\n"
+        "builtins.__import__ = imp\n"
+        f"sys.argv = ['hr.workbook', 'toy_horizon', '--preset', 'ci', 'results_root={results}']\n"
+        "runpy.run_module('hr.workbook', run_name='__main__', alter_sys=True)\n")
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)  # as start_workbook does
+    try:
+        res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    finally:
+        signal.signal(signal.SIGINT, saved)
+    assert res.returncode == 130, res.stderr[-3000:]
+    assert one_error_line(res.stderr) == INTERRUPTED
+    assert not results.exists()
+
+
 def test_an_interrupt_lost_in_a_garbage_collector_callback_is_delivered_again():
     """JAX's gc callback runs at every collection; a KeyboardInterrupt raised in it is printed
     as "Exception ignored" and lost (seen: a Ctrl-C to the workbook that did nothing)."""
@@ -738,6 +765,36 @@ def test_an_interrupt_lost_in_a_garbage_collector_callback_is_delivered_again():
         gc.callbacks.remove(callback)
         signal.signal(signal.SIGINT, saved)
     assert signal.getsignal(signal.SIGINT) is saved
+
+
+def test_an_interrupt_that_an_extension_prints_is_not_a_traceback(capsys):
+    """numpy's import_array(), in a compiled extension whose import the Ctrl-C stopped inside
+    numpy's, prints the interrupt with PyErr_Print (sys.excepthook) before raising ImportError:
+    seen once as a traceback above the workbook's one line. PyErr_Print called here the same
+    way prints nothing for the interrupt, and anything else as before."""
+    import ctypes
+
+    from hr.config import Interrupts
+
+    def in_c(code: str) -> int:  # run by C, whose error goes to PyErr_Print, as the extension's
+        return ctypes.pythonapi.PyRun_SimpleString(code.encode())
+
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
+    hook = sys.excepthook
+    try:
+        with Interrupts() as interrupts:
+            assert in_c("raise ValueError('not an interrupt')") == -1
+            assert not interrupts.seen
+            assert in_c("import signal\nsignal.raise_signal(signal.SIGINT)\nfor _ in range(1000): pass") == -1
+            assert interrupts.seen
+        assert sys.excepthook is hook
+        assert in_c("raise KeyboardInterrupt") == -1  # out of the command: printed as before
+    finally:
+        signal.signal(signal.SIGINT, saved)
+    err = capsys.readouterr().err
+    assert err.count("Traceback") == 2, err
+    assert "ValueError: not an interrupt" in err  # the hook that was there
+    assert err.count("KeyboardInterrupt") == 1 and err.rstrip().endswith("KeyboardInterrupt"), err
 
 
 def test_the_paper_preset_without_a_gpu_says_how_long_and_asks_for_a_flag(tmp_path):
