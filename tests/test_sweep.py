@@ -523,6 +523,46 @@ def test_provenance_is_the_tree_the_run_started_from(tmp_path, monkeypatch):
     assert prov["started_at"] <= prov["finished_at"]
 
 
+@pytest.mark.parametrize("second_tree, changed", [
+    ({"commit": "aaa", "dirty": False, "dirty_files": []}, False),  # resumed on the same code
+    ({"commit": "aaa", "dirty": True, "dirty_files": ["hr/agents/sacbc.py"]}, True),  # edited
+])
+def test_a_run_resumed_in_a_later_session_names_the_code_of_each(tmp_path, monkeypatch,
+                                                                 second_tree, changed):
+    """The first session's tree is kept before it trains (sessions.json), so that the
+    provenance of a run resumed in a later session names it (earlier_sessions) and a change of
+    the code between the sessions is flagged; a run that started over holds none of it."""
+    from hr import provenance
+
+    first_tree = {"commit": "aaa", "dirty": False, "dirty_files": []}
+    trees = iter([first_tree, second_tree, second_tree, first_tree, first_tree, first_tree])
+    monkeypatch.setattr(provenance, "git_commit", lambda root=None: next(trees))
+    (run,) = toy_runs(tmp_path, agents=("fbc",))
+    root = tmp_path / "runs"
+
+    def killed(r, d):
+        raise RuntimeError("session ended")
+
+    assert not sweep.run_sweep([run], root, run_fn=killed, progress=False).ok
+    resumed = sweep.run_sweep([run], root, run_fn=lambda r, d: {"resumed_from": 20}, progress=False)
+    assert resumed.ok
+    d = sweep.run_dir(root, run)
+    prov = json.loads((d / "provenance.json").read_text())
+    assert [s["commit"] for s in prov["earlier_sessions"]] == ["aaa"]
+    assert prov["earlier_sessions"][0]["dirty"] is False and "started_at" in prov["earlier_sessions"][0]
+    assert (prov["commit"], prov["dirty"]) == (second_tree["commit"], second_tree["dirty"])
+    assert prov["changed_during_run"] is changed
+    assert len(json.loads((d / "sessions.json").read_text())) == 2
+
+    # started over (no checkpoint): the earlier sessions' code is not the run's
+    (other,) = toy_runs(tmp_path, agents=("sacbc",))
+    assert not sweep.run_sweep([other], root, run_fn=killed, progress=False).ok
+    assert sweep.run_sweep([other], root, run_fn=lambda r, d: {"resumed_from": None},
+                           progress=False).ok
+    prov = json.loads((sweep.run_dir(root, other) / "provenance.json").read_text())
+    assert "earlier_sessions" not in prov and prov["changed_during_run"] is False
+
+
 def test_eval_at_empty_keeps_run_ids_and_is_verified_in_old_done_files(tmp_path):
     """``eval_at`` (extra evaluation steps) at its neutral value () leaves every run id as it was;
     a done.json from before the logs were recorded is checked against the steps it adds."""

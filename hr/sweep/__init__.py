@@ -21,6 +21,11 @@ nothing stale is ever reused. Each run lives in its own folder ``<root>/<id>/``:
     again, an archived one that fails it is refused (:class:`DamagedRunError`);
 ``error.txt``
     the traceback of the latest failure (removed when the run finishes);
+``sessions.json``
+    the :func:`hr.provenance.git_commit` record (and ``started_at``) of each session that
+    trained in the folder, appended as it starts: a run resumed across sessions names in its
+    ``provenance.json`` the code of the earlier ones (``earlier_sessions``), and
+    ``changed_during_run`` compares each with the code at its finish;
 ``extended.json``
     ``{"id", "step"}`` of the finished shorter run this one started from, with that run's
     provenance (``commit``, ``dirty``, ``dirty_files``, ``versions``, ``device``)

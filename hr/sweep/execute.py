@@ -39,7 +39,7 @@ from hr.config import ConfigError, build, logged_steps
 from hr.envs.generate import generate
 from hr.locks import LockedError as _Busy
 from hr.provenance import shown_path
-from hr.sweep.runs import ARCHIVED_FILES, DONE, ERROR, LOCK, SPEC, DataSpec, Run, RunFn, _jsonable
+from hr.sweep.runs import ARCHIVED_FILES, DONE, ERROR, LOCK, SESSIONS, SPEC, DataSpec, Run, RunFn, _jsonable
 from hr.tasks import Task
 
 __all__ = [
@@ -256,6 +256,20 @@ class RunResult:
     summary: dict | None = None
 
 
+def _session_records(d: Path) -> list[dict]:
+    """The records in ``d``'s :data:`SESSIONS` of the sessions that trained there before."""
+    try:
+        records = json.loads((d / SESSIONS).read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return []
+    return [r for r in records if isinstance(r, dict)] if isinstance(records, list) else []
+
+
+def _code_record(session: Mapping) -> dict:
+    """The :func:`hr.provenance.git_commit` part of a session record."""
+    return {k: session[k] for k in ("commit", "dirty", "dirty_files") if k in session}
+
+
 def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
     if run_fn is None:
         run_fn = "hr.sweep.execute:train_run"
@@ -295,13 +309,19 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
             _write_json(d / SPEC, run.to_json())
 
             # The tree the run started from is the code it ran; a change while it trained is
-            # recorded beside it (changed_during_run, with the tree at the end).
+            # recorded beside it (changed_during_run, with the tree at the end). Each session's
+            # tree is kept in sessions.json before it trains, so that a run resumed later names
+            # the code of every session it holds steps of.
             started = provenance.git_commit()
             started_at = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+            earlier = _session_records(d)
+            _write_json(d / SESSIONS, [*earlier, {**started, "started_at": started_at}])
             fn = _resolve_fn(run_fn)
             summary = fn(run, d) or {}
             seconds = time.time() - t0
             ended = provenance.git_commit()
+            # a run that started over (no checkpoint to resume) holds nothing of earlier sessions
+            earlier = earlier if isinstance(summary, Mapping) and summary.get("resumed_from") else []
             sessions = [*provenance.resumed_sessions_s(d, summary), seconds]  # a resumed run's, then this one
             timing = {"wall_time_s": round(sum(sessions), 2), "sessions_s": [round(x, 2) for x in sessions]}
             _write_json(d / "provenance.json", {
@@ -309,7 +329,10 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "device": provenance.device_info(), **timing,
                 "started_at": started_at,  # the last session's (sessions_s has each one's time)
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-                "changed_during_run": provenance.code_changed(started, ended, code=provenance.RUN_CODE),
+                **({"earlier_sessions": earlier} if earlier else {}),
+                "changed_during_run": any(
+                    provenance.code_changed(_code_record(s), ended, code=provenance.RUN_CODE)
+                    for s in [*earlier, started]),
                 **({"at_finish": ended} if ended != started else {}),
                 # what a training run read (train_run: the SHA-256 of its shards' arrays) and
                 # a run seeded from a shorter finished one (hr.sweep.extend)

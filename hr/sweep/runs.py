@@ -27,7 +27,7 @@ from hr.presets import resolve
 from hr.tasks import Task
 
 __all__ = [
-    "DONE", "SPEC", "ERROR", "LOCK", "SWEEP_VERSION", "DataSpec", "Run", "RunFn", "digest",
+    "DONE", "SPEC", "ERROR", "LOCK", "SESSIONS", "SWEEP_VERSION", "DataSpec", "Run", "RunFn", "digest",
     "NEUTRAL_SETTINGS", "ARCHIVED_FILES",
     "dataset_for_task", "default_train_config", "expand", "PER_RUN_FIELDS", "EXECUTION_FIELDS",
 ]
@@ -39,6 +39,7 @@ DONE = "done.json"
 SPEC = "run.json"
 ERROR = "error.txt"
 LOCK = ".lock"
+SESSIONS = "sessions.json"  # the code each session that trained the folder started from
 
 RunFn = Callable[["Run", Path], Any]
 
