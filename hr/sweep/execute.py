@@ -39,6 +39,7 @@ from hr.config import ConfigError, build, logged_steps
 from hr.envs.generate import generate
 from hr.locks import LockedError as _Busy
 from hr.provenance import shown_path
+from hr.sweep import extend
 from hr.sweep.runs import ARCHIVED_FILES, DONE, ERROR, LOCK, SESSIONS, SPEC, DataSpec, Run, RunFn, _jsonable
 from hr.tasks import Task
 
@@ -265,11 +266,6 @@ def _session_records(d: Path) -> list[dict]:
     return [r for r in records if isinstance(r, dict)] if isinstance(records, list) else []
 
 
-def _code_record(session: Mapping) -> dict:
-    """The :func:`hr.provenance.git_commit` part of a session record."""
-    return {k: session[k] for k in ("commit", "dirty", "dirty_files") if k in session}
-
-
 def _resolve_fn(run_fn: RunFn | str | None) -> RunFn:
     if run_fn is None:
         run_fn = "hr.sweep.execute:train_run"
@@ -330,9 +326,7 @@ def execute_run(run: Run, root: str | os.PathLike, run_fn: RunFn | str | None = 
                 "started_at": started_at,  # the last session's (sessions_s has each one's time)
                 "finished_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
                 **({"earlier_sessions": earlier} if earlier else {}),
-                "changed_during_run": any(
-                    provenance.code_changed(_code_record(s), ended, code=provenance.RUN_CODE)
-                    for s in [*earlier, started]),
+                "changed_during_run": any(extend.code_changed(s, ended) for s in [*earlier, started]),
                 **({"at_finish": ended} if ended != started else {}),
                 # what a training run read (train_run: the SHA-256 of its shards' arrays) and
                 # a run seeded from a shorter finished one (hr.sweep.extend)
@@ -742,7 +736,6 @@ def train_run(run: Run, d: Path, stop_after: int | None = None) -> dict:
     from hr import data as hr_data
     from hr import train
     from hr.methods import AGENTS
-    from hr.sweep import extend
 
     current = provenance.git_commit()  # the tree this session trains with
     own = train._latest_checkpoint(d)
