@@ -33,7 +33,7 @@ import _record  # noqa: E402
 
 from hr.costs import training_rate  # noqa: E402
 from hr.evaluation import goal_columns  # noqa: E402
-from hr.stats import LEVELLING, levelling  # noqa: E402
+from hr.stats import EXTENSION, LEVELLING, extension_check, levelling  # noqa: E402
 
 
 def _load_during(load_log: Path | None, start: str | None, end: str | None) -> float | None:
@@ -59,6 +59,17 @@ def summarise(folder: Path, load_log: Path | None = None) -> dict:
     eval_rows = [{k: float(v) for k, v in r.items()} for r in evals]
     goals = len(goal_columns(evals[0] if evals else {}))
     episodes = int(cfg["train"]["eval_episodes"]) * max(goals, 1)
+    curve = [(r["step"], r["eval/overall_success"]) for r in eval_rows]
+    # seeded from a shorter finished run (hr.sweep.extend): extended.json while in the cache, the
+    # provenance's extended_from once archived
+    ext = folder / "extended.json"
+    source = json.loads(ext.read_text()) if ext.is_file() else prov.get("extended_from")
+    extended = None
+    if source:
+        n = int(source["step"])
+        extended = {"id": source["id"], "step": n, "commit": source.get("commit"),
+                    "levelling_at_budget": levelling([c for c in curve if c[0] <= n], episodes),
+                    "check": extension_check(curve, n, episodes)}
     start = prov.get("started_at")
     if start is None and (folder / "config.json").is_file():  # still going: the folder's start
         start = _dt.datetime.fromtimestamp((folder / "config.json").stat().st_mtime, _dt.UTC).isoformat()
@@ -70,7 +81,8 @@ def summarise(folder: Path, load_log: Path | None = None) -> dict:
         "config": cfg,
         "eval": eval_rows,
         "episodes_per_evaluation": episodes,
-        "levelling": levelling([(r["step"], r["eval/overall_success"]) for r in eval_rows], episodes),
+        "levelling": levelling(curve, episodes),
+        "extended_from": extended,
         "training_steps_per_s": training_rate(train, [int(r["step"]) for r in eval_rows]),
         "mean_load": _load_during(load_log, start, prov.get("finished_at")),
         "final_losses": {k: float(v) for k, v in last.items() if "loss" in k},
@@ -110,6 +122,30 @@ def summary_table(runs: list[dict]) -> list[str]:
     return lines + [""]
 
 
+def extension_table(runs: list[dict]) -> list[str]:
+    """For each run seeded from a shorter finished one: the shorter run's budget, the levelling
+    verdict of the curve up to it, the mean of the last three there and after the extension
+    (%), their difference against its binomial error and the verdict (:data:`EXTENSION`)."""
+    rows = [r for r in runs if r.get("extended_from")]
+    if not rows:
+        return []
+    lines = ["## Extension check", "",
+             "| agent | task | shards | seed | extended from | budget | levelled off at the budget? "
+             "| mean of last 3 at the budget | after the extension | difference | binomial error "
+             "| extension check | levelled off after? |",
+             "| --- | --- | ---: | ---: | --- | ---: | --- |" + " ---: |" * 4 + " --- | --- |"]
+    for r in rows:
+        t, e = r["config"]["train"], r["extended_from"]
+        c = e["check"]
+        nums = (" | ".join(f"{100 * c[k]:.1f}" for k in ("before_mean", "after_mean", "gain"))
+                + f" | ±{100 * c['allowed']:.1f}") if "gain" in c else " |  |  | "
+        steps = f"{min(c['after_steps']):,}-{max(c['after_steps']):,}" if c["after_steps"] else ""
+        lines.append(f"| {t['agent']} | {t['env']} | {t.get('shards') or ''} | {t['seed']} | {e['id']} | "
+                     f"{e['step']:,} | {e['levelling_at_budget']['verdict']} | {nums} | "
+                     f"{c['verdict']}{f' ({steps})' if steps else ''} | {r['levelling']['verdict']} |")
+    return lines + ["", EXTENSION, ""]
+
+
 def preset_folders(spec: str) -> list[Path]:
     """The folders of the finished or started runs of ``NOTEBOOK:PRESET`` (``--runs-of``)."""
     from hr import workbook
@@ -146,7 +182,8 @@ def main(argv=None):
     runs = [summarise(f, load_log) for f in folders]
     note = "\n\n".join(x for x in (args.note, Path(args.note_file).read_text().strip() if args.note_file else "")
                         if x)
-    lines = [f"# {args.title}", ""] + ([note, ""] if note else []) + summary_table(runs) + [LEVELLING, ""]
+    lines = ([f"# {args.title}", ""] + ([note, ""] if note else []) + summary_table(runs) + [LEVELLING, ""]
+             + extension_table(runs))
     for r in (r for r in runs if r["eval"]):
         t, a = r["config"]["train"], r["config"]["agent"]
         lines += [
@@ -166,7 +203,10 @@ def main(argv=None):
                          + " | ".join(f"{v:.2f}" for k, v in e.items() if k.startswith("eval/"))
                          + " |")
         lines.append("")
-    _record.write(args.name, {"runs": runs, "note": note, "levelling_criterion": LEVELLING}, "\n".join(lines))
+    criteria = {"levelling_criterion": LEVELLING}
+    if any(r["extended_from"] for r in runs):
+        criteria["extension_check"] = EXTENSION
+    _record.write(args.name, {"runs": runs, "note": note, **criteria}, "\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -39,7 +39,8 @@ __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Int
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
            "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
-           "PAST_RISE_EVALS", "LEVELLED",
+           "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "EXTENSION_MEETS",
+           "extension_check",
            "least_squares_slope"]
 
 LEVEL = 0.95  # the interval's coverage
@@ -490,3 +491,42 @@ def levelling(curve: list[tuple[int, float]], episodes: int) -> dict:
         verdict = ("levelled since the middle third" if p - p_mid <= allowed_climb
                    else "levelled in the last third")
     return {**out, "verdict": verdict}
+
+
+EXTENSION = (
+    "Extension check (hr.stats.extension_check): a run trained on from its final checkpoint "
+    "(hr.sweep.extend) tests its budget N directly. Its mean of the last k evaluations at N "
+    "(steps <= N), what a study reads of the N-step run, is set against the mean of its last k "
+    "evaluations after the extension (all at steps > N); with p1, p2 those means and n the "
+    "episodes of one evaluation, the difference's binomial 95% error is "
+    "1.96 sqrt(p1 (1 - p1) / (k n) + p2 (1 - p2) / (k n)). 'rose' when the extension's mean is "
+    "above the budget's by more than that error (the budget stopped the run mid-climb), 'fell' "
+    "when below by more, else 'no change beyond binomial error' (the budget was enough for what "
+    "the study reads); 'too short' when the extension has fewer than k evaluations after N. A "
+    "run so extended meets the levelling criterion when its check is 'no change beyond binomial "
+    "error' or 'fell' and does not when it is 'rose', whatever its own curve's verdict: the check "
+    "tests its budget directly, the curve's verdict only through the last third's shape.")
+EXTENSION_VERDICTS = ("rose", "fell", "no change beyond binomial error", "too short")
+# The extension checks by which an extended run meets the levelling criterion.
+EXTENSION_MEETS = ("no change beyond binomial error", "fell")
+
+
+def extension_check(curve: list[tuple[int, float]], budget: int, episodes: int, k: int = 3) -> dict:
+    """Whether training on past ``budget`` steps moved the mean of the last ``k`` evaluations,
+    by :data:`EXTENSION`. ``curve``: (step, success in [0, 1]) per evaluation of the extended
+    run, those up to ``budget`` included; ``episodes``: the episodes of one evaluation."""
+    curve = sorted((int(s), float(v)) for s, v in curve)
+    before = [(s, v) for s, v in curve if s <= budget][-k:]
+    after = [(s, v) for s, v in curve if s > budget][-k:]
+    out = {"budget": budget, "k": k, "before_steps": [s for s, _ in before],
+           "after_steps": [s for s, _ in after]}
+    if len(before) < k or len(after) < k:
+        return {**out, "verdict": "too short"}
+    p1 = sum(v for _, v in before) / k
+    p2 = sum(v for _, v in after) / k
+    allowed = Z95 * math.sqrt((p1 * (1 - p1) + p2 * (1 - p2)) / (k * episodes))
+    gain = p2 - p1
+    verdict = ("rose" if gain > allowed else "fell" if gain < -allowed
+               else "no change beyond binomial error")
+    return {**out, "before_mean": p1, "after_mean": p2, "gain": gain, "allowed": allowed,
+            "verdict": verdict}

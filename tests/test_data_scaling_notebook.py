@@ -513,3 +513,53 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     named = data_scaling.levelling_table(pd.DataFrame(rows).assign(variant="[256]x2"), eval_episodes=15)
     assert list(named.columns[:3]) == ["task", "method", "variant"] and set(named.variant) == {"[256]x2"}
     assert "| puzzle-3x3 | SHARSA | [256]x2 | 0.1M | 0 | 75 |" in data_scaling.levelling_markdown(named)
+
+
+def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
+    # run a: spread beyond binomial error by its curve at 60K; its twin a320 (trained on to 120K) reads the same
+    # mean of the last three after it: it meets the criterion. Run b levelled by its curve but its
+    # twin rose by 40 points: it does not. Run c has no twin: its curve decides.
+    goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}
+
+    def rows(run, curve, every=10_000, **extra):
+        return [{"run": run, "method": "sacbc", "variant": "", "task": "puzzle-3x3", "size": 300_300, "seed": 0,
+                 "step": every * (i + 1), "success": v, **goals, **extra} for i, v in enumerate(curve)]
+
+    a, b = (0.05, 0.1, 0.1, 0.2, 0.1, 0.25), (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)
+    evals = pd.DataFrame(rows("a", a) + rows("b", b) + rows("c", b))
+    ext = pd.DataFrame(rows("a120", a + (0.3, 0.15, 0.2, 0.2, 0.2, 0.15), extends="a")
+                       + rows("b120", b + (0.7,) * 6, extends="b"))
+    table = data_scaling.levelling_table(evals, eval_episodes=15, extensions=ext, last_k=3)
+    assert list(table.verdict) == ["spread beyond binomial error", "levelled since the middle third",
+                                   "levelled since the middle third"]
+    assert list(table.extension_check) == ["no change beyond binomial error", "rose", ""]
+    assert list(table.levelled) == [True, False, True]
+    assert list(table.extension_run) == ["a120", "b120", ""]
+    # by hand, run a: 0.2, 0.1, 0.25 at 40K-60K (mean 0.1833) against 0.2, 0.2, 0.15 at 100K-120K
+    # (0.1833): no change, within 1.96 sqrt(2 * 0.1833 * 0.8167 / 225) = 0.0716
+    assert table.loc[0, "extension_gain"] == pytest.approx(0.0, abs=1e-12)
+    assert table.loc[0, "extension_allowed"] == pytest.approx(0.0716, abs=1e-4)
+    md = data_scaling.levelling_markdown(table)
+    assert "| no change beyond binomial error: 18.3 -> 18.3 (±7.2) | yes |" in md
+    assert "| rose: 30.7 -> 70.0 (±" in md and stats.EXTENSION in md
+    summary = data_scaling.levelling_summary(table)
+    assert "2 of 3 runs meet the criterion" in summary
+    assert ("2 runs trained on past the budget to test it directly (hr.stats.extension_check): "
+            "1 no change beyond binomial error, 1 rose, so that 1 whose curve's verdict did not meet the "
+            "criterion meet it and 1 whose verdict did do not") in summary
+    # without extensions the table has none of their columns
+    assert "extension_check" not in data_scaling.levelling_table(evals, eval_episodes=15).columns
+
+
+def test_extension_twins_are_the_same_runs_trained_longer():
+    cfg = DataScalingConfig(steps=30_000, extension_steps=40_000, methods=("sacbc",), sizes=(1,), seeds=2)
+    runs = data_scaling.study_runs(cfg)
+    twins = data_scaling.extension_twins(cfg, runs)
+    assert set(twins) == {r.id for r in runs}
+    for r in runs:
+        t = twins[r.id]
+        assert t.id != r.id and t.train["steps"] == 40_000 and (t.task, t.agent, t.seed) == (r.task, r.agent, r.seed)
+        assert {k: v for k, v in t.train.items() if k != "steps"} == {k: v for k, v in r.train.items() if k != "steps"}
+    assert data_scaling.extension_twins(DataScalingConfig(), runs) == {}
+    with pytest.raises(ConfigError, match="extension_steps"):
+        build(DataScalingConfig, {"steps": 30_000, "extension_steps": 30_000})

@@ -382,3 +382,35 @@ def test_plateau_is_the_smallest_size_no_larger_one_is_shown_above():
     assert stats.scaling(triples).says("a") == sc.says("a")
     with pytest.raises(ValueError, match="two points at size"):
         stats.scaling(pd.concat([pts, pts.iloc[:1]]))
+
+
+# --------------------------------------------------------------------------------------------
+# Extension check (hr.stats.extension_check): the mean of the last k at the budget against the
+# mean of the last k after training on
+# --------------------------------------------------------------------------------------------
+
+
+def test_an_extension_that_reads_the_same_did_not_need_the_steps():
+    # 240K budget, extended to 320K; the last three up to 240K: 0.1, 0.2, 0.3 (mean 0.2); the
+    # last three after it (280K-320K): 0.2 each (260K is neither)
+    c = curve(0.1, 0.2, 0.3, 0.0, 0.2, 0.2, 0.2, every=20_000)
+    c = [(s + 180_000, v) for s, v in c]
+    out = stats.extension_check(c, 240_000, 75)
+    assert out["before_steps"] == [200_000, 220_000, 240_000]
+    assert out["after_steps"] == [280_000, 300_000, 320_000]
+    # by hand: 1.96 sqrt((0.16 + 0.16) / 225) = 1.96 * 0.037712 = 0.07392
+    assert (out["before_mean"], out["after_mean"], out["gain"]) == pytest.approx((0.2, 0.2, 0.0))
+    assert out["allowed"] == pytest.approx(0.07392, abs=1e-5)
+    assert out["verdict"] == "no change beyond binomial error"
+
+
+def test_an_extension_that_climbs_rose_and_one_too_short_cannot_tell():
+    c = [(200_000, 0.1), (220_000, 0.2), (240_000, 0.3), (280_000, 0.4), (300_000, 0.4), (320_000, 0.4)]
+    out = stats.extension_check(c, 240_000, 75)
+    # 0.2 -> 0.4: beyond 1.96 sqrt((0.16 + 0.24) / 225) = 1.96 * 0.042164 = 0.08264
+    assert out["gain"] == pytest.approx(0.2) and out["allowed"] == pytest.approx(0.08264, abs=1e-5)
+    assert out["verdict"] == "rose"
+    fell = stats.extension_check([(s, 0.6 - v) for s, v in c], 240_000, 75)
+    assert fell["verdict"] == "fell"
+    assert stats.extension_check(c[:5], 240_000, 75)["verdict"] == "too short"
+    assert out["verdict"] in stats.EXTENSION_VERDICTS

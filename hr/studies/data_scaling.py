@@ -16,12 +16,12 @@ from collections.abc import Mapping
 import pandas as pd
 
 from hr import methods as method_table
-from hr import plotting, readings, stats, tables
+from hr import plotting, readings, stats, sweep, tables
 from hr.config import build, evaluation_steps, require
 from hr.evaluation import goal_columns
 from hr.methods import AGENTS
 from hr.presets import load_preset, notebook_defaults
-from hr.sweep import Run, expand
+from hr.sweep import Run, expand, extend
 from hr.tasks import Task
 from hr.train import TrainConfig
 
@@ -29,6 +29,7 @@ __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "s
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
            "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
            "hyp_table", "levelling_table", "levelling_markdown", "levelling_summary", "LEVELLED",
+           "extension_twins", "extension_evals", "EXTENSION_COLUMNS",
            "paper_predicts", "against_paper", "PAPER_RULE"]
 
 
@@ -82,6 +83,8 @@ class DataScalingConfig:
     """episodes per evaluation goal"""
     last_k: int = 1
     """evaluations a run's point averages"""
+    extension_steps: int | None = None
+    """levelling check: runs trained on to this many steps (hr.sweep.extend) judge their budget"""
     eval_max_steps: int | None = None
     """episode step limit; None: the registered episode length"""
     batch_size: int | None = 256
@@ -157,6 +160,8 @@ class DataScalingConfig:
             require(isinstance(v, int) and not isinstance(v, bool) and v >= (1 if k == "eval_from" else 0),
                     f"train_overrides.{k}", f"must be a step >= {1 if k == 'eval_from' else 0}, got {v!r}")
         require(self.last_k >= 1, "last_k", f"must be >= 1, got {self.last_k}")
+        require(self.extension_steps is None or (self.steps is not None and self.extension_steps > self.steps),
+                "extension_steps", f"must be more than steps ({self.steps}), or None; got {self.extension_steps!r}")
         require(self.early_step >= 1, "early_step", f"must be >= 1, got {self.early_step}")
         if self.steps is not None:
             need = max(3, self.last_k)
@@ -270,6 +275,19 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
                                 dataset_root=cfg.dataset_root, execution=execution):
                     runs.setdefault(r.id, r)
     return list(runs.values())
+
+
+def extension_twins(cfg: DataScalingConfig, runs: list[Run]) -> dict[str, Run]:
+    """``{run id: its twin}`` for each of ``runs`` (runs of :func:`study_runs` of ``cfg``): the
+    same run trained on to ``cfg.extension_steps`` (:mod:`hr.sweep.extend` seeds it from the
+    run's final checkpoint); empty when ``extension_steps`` is None. The twins are not part of
+    the study's sweep: a levelling check trains them (``python -m hr.sweep ...
+    steps=<extension_steps>``) and the table reads those that finished."""
+    if cfg.extension_steps is None:
+        return {}
+    longer = {extend.reduced_identity(t): t
+              for t in study_runs(dataclasses.replace(cfg, steps=cfg.extension_steps))}
+    return {r.id: longer[key] for r in runs if (key := extend.reduced_identity(r)) in longer}
 
 
 def _agent_overrides(cfg: DataScalingConfig, task: str) -> dict:
@@ -543,48 +561,94 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
 LEVELLED = stats.LEVELLED
 
 
-def levelling_table(evals: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
+def extension_evals(cfg: DataScalingConfig, runs: list[Run], root, archive=None) -> pd.DataFrame | None:
+    """The evaluations (:func:`hr.sweep.load_evals`) of the finished :func:`extension_twins` of
+    ``runs``, with a column ``extends``: the id of the run each twin extends. None when no twin
+    has finished (or ``extension_steps`` is None)."""
+    done = {i: t for i, t in extension_twins(cfg, runs).items()
+            if sweep.run_status(root, t, archive) == "finished"}
+    if not done:
+        return None
+    ev = sweep.load_evals(list(done.values()), root, archive=archive)
+    return ev.assign(extends=ev["run"].map({t.id: i for i, t in done.items()}))
+
+
+EXTENSION_COLUMNS = ["extension_run", "extension_check", "extension_before", "extension_after", "extension_gain",
+                     "extension_allowed"]
+
+
+def _curve(g: pd.DataFrame) -> list[tuple[int, float]]:
+    return list(zip(g["step"].astype(int), g["success"].astype(float)))
+
+
+def levelling_table(evals: pd.DataFrame, eval_episodes: int, extensions: pd.DataFrame | None = None,
+                    last_k: int = 3) -> pd.DataFrame:
     """One row per run of ``evals`` (:func:`hr.sweep.load_evals`), in its order: task, method,
     variant (when any run has a non-empty one), size, seed, run, the episodes of one evaluation
     (``eval_episodes`` times the run's goals, its ``eval/taskN_success`` columns), the steps and
     success of its last third's evaluations (space-separated), the verdict of
     :func:`hr.stats.levelling`, whether it meets the criterion (:data:`LEVELLED`) and the numbers
-    it was judged from (NaN where the verdict needed none)."""
+    it was judged from (NaN where the verdict needed none).
+
+    With ``extensions`` (:func:`extension_evals`), the columns :data:`EXTENSION_COLUMNS` too: a
+    run with a finished twin gets its :func:`hr.stats.extension_check` (the mean of the last
+    ``last_k`` evaluations at the run's last step against the twin's after it), which decides
+    whether it meets the criterion (:data:`hr.stats.EXTENSION_MEETS`) unless 'too short'."""
     numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb",
                "last_third_trend"]
     with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
     keys = ["task", "method", *(["variant"] if with_variant else []), "size", "seed", "run"]
+    twins = dict(tuple(extensions.groupby("extends", sort=False))) if extensions is not None else {}
     rows = []
-    for _, g in evals.groupby("run", sort=False):
+    for run, g in evals.groupby("run", sort=False):
         goals = sum(g[c].notna().any() for c in goal_columns(g.columns))
         episodes = int(eval_episodes) * max(goals, 1)
-        curve = list(zip(g["step"].astype(int), g["success"].astype(float)))
+        curve = _curve(g)
         lv = stats.levelling(curve, episodes)
         at = dict(curve)
         last = lv.get("last_third_steps", [])
-        rows.append({**{k: g[k].iloc[0] for k in keys}, "episodes": episodes,
-                     "last_third_steps": " ".join(str(int(t)) for t in last),
-                     "last_third_success": " ".join(f"{at[t]:.4f}" for t in last),
-                     "verdict": lv["verdict"], "levelled": lv["verdict"] in LEVELLED,
-                     **{k: float(lv.get(k, float("nan"))) for k in numbers}})
+        row = {**{k: g[k].iloc[0] for k in keys}, "episodes": episodes,
+               "last_third_steps": " ".join(str(int(t)) for t in last),
+               "last_third_success": " ".join(f"{at[t]:.4f}" for t in last),
+               "verdict": lv["verdict"], "levelled": lv["verdict"] in LEVELLED,
+               **{k: float(lv.get(k, float("nan"))) for k in numbers}}
+        if extensions is not None:
+            row.update({c: float("nan") for c in EXTENSION_COLUMNS}, extension_run="", extension_check="")
+        if run in twins:
+            twin = twins[run]
+            chk = stats.extension_check(_curve(twin), max(at), episodes, k=last_k)
+            row.update(extension_run=twin["run"].iloc[0], extension_check=chk["verdict"],
+                       extension_before=float(chk.get("before_mean", float("nan"))),
+                       extension_after=float(chk.get("after_mean", float("nan"))),
+                       extension_gain=float(chk.get("gain", float("nan"))),
+                       extension_allowed=float(chk.get("allowed", float("nan"))))
+            if chk["verdict"] != "too short":
+                row["levelled"] = chk["verdict"] in stats.EXTENSION_MEETS
+        rows.append(row)
     return pd.DataFrame(rows, columns=[*keys, "episodes", "last_third_steps", "last_third_success", "verdict",
-                                       "levelled", *numbers])
+                                       "levelled", *numbers,
+                                       *(EXTENSION_COLUMNS if extensions is not None else [])])
 
 
 def levelling_markdown(table: pd.DataFrame) -> str:
     """:func:`levelling_table` as Markdown (success and its errors in percent), with the
-    criterion (:data:`hr.stats.LEVELLING`) under it."""
+    criterion (:data:`hr.stats.LEVELLING`) under it, and the extension check
+    (:data:`hr.stats.EXTENSION`) when the table has one."""
     label = method_table.label
     variant = "variant" in table.columns
+    extended = "extension_check" in table.columns
 
     def pct(x):
         return "" if pd.isna(x) else f"{100 * x:.1f}"
 
     head = ["task", "method", *(["variant"] if variant else []), "size", "seed", "episodes",
             "last third (step: success %)", "verdict", "last-third mean (%)", "spread / allowed (points)",
-            "climb over the middle third / allowed (points)", "last-third trend (points; spread runs)"]
-    md = [f"*Table levelling: each run's learning curve judged by hr.stats.levelling; "
-          f"{int(table['levelled'].sum())} of {len(table)} runs meet the criterion.*", "",
+            "climb over the middle third / allowed (points)", "last-third trend (points; spread runs)",
+            *(["extension check: mean of the last evaluations at the budget -> after (%; ± binomial error)",
+               "meets the criterion"] if extended else [])]
+    md = ["*Table levelling: each run's learning curve judged by hr.stats.levelling"
+          + (", and by hr.stats.extension_check where the run was trained on" if extended else "")
+          + f"; {int(table['levelled'].sum())} of {len(table)} runs meet the criterion.*", "",
           "| " + " | ".join(head) + " |", "| " + " | ".join(["---"] * len(head)) + " |"]
     for _, r in table.iterrows():
         last = ", ".join(f"{int(t):,}: {100 * float(v):.1f}" for t, v in
@@ -595,8 +659,13 @@ def levelling_markdown(table: pd.DataFrame) -> str:
                  "" if pd.isna(r["spread"]) else f"{pct(r['spread'])} / {pct(r['allowed_spread'])}",
                  "" if pd.isna(r["climb"]) else f"{pct(r['climb'])} / {pct(r['allowed_climb'])}",
                  "" if pd.isna(r["last_third_trend"]) else f"{100 * r['last_third_trend']:+.1f}"]
+        if extended:
+            chk = r["extension_check"] if isinstance(r["extension_check"], str) else ""
+            nums = ("" if pd.isna(r["extension_gain"]) else
+                    f": {pct(r['extension_before'])} -> {pct(r['extension_after'])} (±{pct(r['extension_allowed'])})")
+            cells += [chk + nums, "yes" if r["levelled"] else "no"]
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
-    return "\n".join(md + ["", stats.LEVELLING, ""])
+    return "\n".join(md + ["", stats.LEVELLING, "", *([stats.EXTENSION, ""] if extended else [])])
 
 
 def levelling_summary(table: pd.DataFrame) -> str:
@@ -609,9 +678,19 @@ def levelling_summary(table: pd.DataFrame) -> str:
     rest = [f"{n} {v}" for v, n in counts.items() if v not in LEVELLED]
     per = "; ".join(f"{task} {method_table.label(m)} {int(g['levelled'].sum())}/{len(g)}"
                     for (task, m), g in table.groupby(["task", "method"], sort=False))
+    checked = table[table["extension_check"].fillna("").astype(str).ne("")] if "extension_check" in table else []
+    ext = ""
+    if len(checked):
+        by_curve = checked["verdict"].isin(LEVELLED)
+        verdicts = checked["extension_check"].value_counts()
+        ext = (f"; {stats.count(len(checked), 'run')} trained on past the budget to test it directly "
+               f"(hr.stats.extension_check): " + ", ".join(f"{n} {v}" for v, n in verdicts.items())
+               + f", so that {int((checked['levelled'] & ~by_curve).sum())} whose curve's verdict did not meet "
+               f"the criterion meet it and {int((~checked['levelled'] & by_curve).sum())} whose verdict did "
+               "do not")
     return (f"- **levelling** (hr.stats.levelling, table `levelling`): {int(table['levelled'].sum())} of "
             f"{len(table)} runs meet the criterion" + (f" ({', '.join(ok)})" if ok else "")
-            + (f"; the others: {', '.join(rest)}" if rest else "") + f". Per task and method: {per}.")
+            + (f"; the others: {', '.join(rest)}" if rest else "") + ext + f". Per task and method: {per}.")
 
 
 # --------------------------------------------------------------------------------------------
