@@ -125,20 +125,21 @@ def summary_table(runs: list[dict]) -> list[str]:
 def extension_table(runs: list[dict]) -> list[str]:
     """For each run seeded from a shorter finished one: the shorter run's budget, the levelling
     verdict of the curve up to it, the mean of the last three there and after the extension
-    (%), their difference against its binomial error and the verdict (:data:`EXTENSION`)."""
+    (%), their difference against its binomial error, Welch's p on the evaluations and the
+    verdict (:data:`EXTENSION`)."""
     rows = [r for r in runs if r.get("extended_from")]
     if not rows:
         return []
     lines = ["## Extension check", "",
              "| agent | task | shards | seed | extended from | budget | levelled off at the budget? "
              "| mean of last 3 at the budget | after the extension | difference | binomial error "
-             "| extension check | levelled off after? |",
-             "| --- | --- | ---: | ---: | --- | ---: | --- |" + " ---: |" * 4 + " --- | --- |"]
+             "| Welch p (3 v 3 evaluations) | extension check | levelled off after? |",
+             "| --- | --- | ---: | ---: | --- | ---: | --- |" + " ---: |" * 5 + " --- | --- |"]
     for r in rows:
         t, e = r["config"]["train"], r["extended_from"]
         c = e["check"]
         nums = (" | ".join(f"{100 * c[k]:.1f}" for k in ("before_mean", "after_mean", "gain"))
-                + f" | ±{100 * c['allowed']:.1f}") if "gain" in c else " |  |  | "
+                + f" | ±{100 * c['allowed']:.1f} | {c['welch_p']:.3f}") if "gain" in c else " |  |  |  | "
         steps = f"{min(c['after_steps']):,}-{max(c['after_steps']):,}" if c["after_steps"] else ""
         lines.append(f"| {t['agent']} | {t['env']} | {t.get('shards') or ''} | {t['seed']} | {e['id']} | "
                      f"{e['step']:,} | {e['levelling_at_budget']['verdict']} | {nums} | "

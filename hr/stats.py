@@ -39,7 +39,7 @@ __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Int
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
            "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
-           "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "EXTENSION_MEETS",
+           "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "EXTENSION_MEETS", "NO_CHANGE",
            "extension_check",
            "least_squares_slope"]
 
@@ -497,18 +497,23 @@ EXTENSION = (
     "Extension check (hr.stats.extension_check): a run trained on from its final checkpoint "
     "(hr.sweep.extend) tests its budget N directly. Its mean of the last k evaluations at N "
     "(steps <= N), what a study reads of the N-step run, is set against the mean of its last k "
-    "evaluations after the extension (all at steps > N); with p1, p2 those means and n the "
-    "episodes of one evaluation, the difference's binomial 95% error is "
-    "1.96 sqrt(p1 (1 - p1) / (k n) + p2 (1 - p2) / (k n)). 'rose' when the extension's mean is "
-    "above the budget's by more than that error (the budget stopped the run mid-climb), 'fell' "
-    "when below by more, else 'no change beyond binomial error' (the budget was enough for what "
-    "the study reads); 'too short' when the extension has fewer than k evaluations after N. A "
-    "run so extended meets the levelling criterion when its check is 'no change beyond binomial "
-    "error' or 'fell' and does not when it is 'rose', whatever its own curve's verdict: the check "
-    "tests its budget directly, the curve's verdict only through the last third's shape.")
-EXTENSION_VERDICTS = ("rose", "fell", "no change beyond binomial error", "too short")
+    "evaluations after the extension (all at steps > N). An evaluation's success varies by two "
+    "errors: the binomial error of its n episodes, and the policy's change from checkpoint to "
+    "checkpoint (what the levelling criterion calls varying beyond binomial error). So the "
+    "difference counts only when it is beyond both: beyond its binomial 95% error "
+    "1.96 sqrt(p1 (1 - p1) / (k n) + p2 (1 - p2) / (k n)) (p1, p2 the two means), and significant "
+    "by Welch's t test at 5% on the k evaluations before against the k after (the spread between "
+    "evaluations; the workbook's claim test; skipped when neither side varies). 'rose' when the "
+    "extension's mean is above the budget's by both (the budget stopped the run mid-climb), 'fell' "
+    "when below by both, else 'no change beyond evaluation error' (a rise, if any, is smaller than "
+    "the k evaluations can show); 'too short' when the extension has fewer than k evaluations "
+    "after N. A run so extended meets the levelling criterion when its check is 'no change beyond "
+    "evaluation error' or 'fell' and does not when it is 'rose', whatever its own curve's verdict: "
+    "the check tests its budget directly, the curve's verdict only through the last third's shape.")
+NO_CHANGE = "no change beyond evaluation error"
+EXTENSION_VERDICTS = ("rose", "fell", NO_CHANGE, "too short")
 # The extension checks by which an extended run meets the levelling criterion.
-EXTENSION_MEETS = ("no change beyond binomial error", "fell")
+EXTENSION_MEETS = (NO_CHANGE, "fell")
 
 
 def extension_check(curve: list[tuple[int, float]], budget: int, episodes: int, k: int = 3) -> dict:
@@ -516,17 +521,18 @@ def extension_check(curve: list[tuple[int, float]], budget: int, episodes: int, 
     by :data:`EXTENSION`. ``curve``: (step, success in [0, 1]) per evaluation of the extended
     run, those up to ``budget`` included; ``episodes``: the episodes of one evaluation."""
     curve = sorted((int(s), float(v)) for s, v in curve)
-    before = [(s, v) for s, v in curve if s <= budget][-k:]
-    after = [(s, v) for s, v in curve if s > budget][-k:]
-    out = {"budget": budget, "k": k, "before_steps": [s for s, _ in before],
-           "after_steps": [s for s, _ in after]}
+    before = [v for s, v in curve if s <= budget][-k:]
+    after = [v for s, v in curve if s > budget][-k:]
+    out = {"budget": budget, "k": k, "before_steps": [s for s, _ in curve if s <= budget][-k:],
+           "after_steps": [s for s, _ in curve if s > budget][-k:]}
     if len(before) < k or len(after) < k:
         return {**out, "verdict": "too short"}
-    p1 = sum(v for _, v in before) / k
-    p2 = sum(v for _, v in after) / k
+    p1, p2 = float(np.mean(before)), float(np.mean(after))
     allowed = Z95 * math.sqrt((p1 * (1 - p1) + p2 * (1 - p2)) / (k * episodes))
     gain = p2 - p1
-    verdict = ("rose" if gain > allowed else "fell" if gain < -allowed
-               else "no change beyond binomial error")
-    return {**out, "before_mean": p1, "after_mean": p2, "gain": gain, "allowed": allowed,
+    p = (welch(p2, float(np.std(after, ddof=1)), k, p1, float(np.std(before, ddof=1)), k)[2]
+         if k >= 2 and (len(set(before)) > 1 or len(set(after)) > 1) else float("nan"))  # else neither varies
+    shown = math.isnan(p) or p < ALPHA
+    verdict = ("rose" if gain > allowed and shown else "fell" if gain < -allowed and shown else NO_CHANGE)
+    return {**out, "before_mean": p1, "after_mean": p2, "gain": gain, "allowed": allowed, "welch_p": p,
             "verdict": verdict}

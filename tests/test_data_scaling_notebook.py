@@ -532,7 +532,7 @@ def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
     table = data_scaling.levelling_table(evals, eval_episodes=15, extensions=ext, last_k=3)
     assert list(table.verdict) == ["spread beyond binomial error", "levelled since the middle third",
                                    "levelled since the middle third"]
-    assert list(table.extension_check) == ["no change beyond binomial error", "rose", ""]
+    assert list(table.extension_check) == ["no change beyond evaluation error", "rose", ""]
     assert list(table.levelled) == [True, False, True]
     assert list(table.extension_run) == ["a120", "b120", ""]
     # by hand, run a: 0.2, 0.1, 0.25 at 40K-60K (mean 0.1833) against 0.2, 0.2, 0.15 at 100K-120K
@@ -540,12 +540,14 @@ def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
     assert table.loc[0, "extension_gain"] == pytest.approx(0.0, abs=1e-12)
     assert table.loc[0, "extension_allowed"] == pytest.approx(0.0716, abs=1e-4)
     md = data_scaling.levelling_markdown(table)
-    assert "| no change beyond binomial error: 18.3 -> 18.3 (±7.2) | yes |" in md
-    assert "| rose: 30.7 -> 70.0 (±" in md and stats.EXTENSION in md
+    assert "| no change beyond evaluation error: 18.3 -> 18.3 (binomial error ±7.2, Welch p 1.000) | yes |" in md
+    assert "| rose: 30.7 -> 70.0 (binomial error ±" in md and stats.EXTENSION in md
+    # run b's Welch p: 0.30, 0.32, 0.30 against 0.70 thrice
+    assert table.loc[1, "extension_welch_p"] < 0.05
     summary = data_scaling.levelling_summary(table)
     assert "2 of 3 runs meet the criterion" in summary
     assert ("2 runs trained on past the budget to test it directly (hr.stats.extension_check): "
-            "1 no change beyond binomial error, 1 rose, so that 1 whose curve's verdict did not meet the "
+            "1 no change beyond evaluation error, 1 rose, so that 1 whose curve's verdict did not meet the "
             "criterion meet it and 1 whose verdict did do not") in summary
     # without extensions the table has none of their columns
     assert "extension_check" not in data_scaling.levelling_table(evals, eval_episodes=15).columns

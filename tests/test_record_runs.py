@@ -52,12 +52,13 @@ def test_a_run_seeded_from_a_shorter_one_gets_its_extension_check(tmp_path):
     e = r["extended_from"]
     assert (e["id"], e["step"]) == ("abc", 240_000)
     assert e["check"]["before_mean"] == pytest.approx(0.2) and e["check"]["after_mean"] == pytest.approx(0.2)
-    assert e["check"]["verdict"] == "no change beyond binomial error"
+    assert e["check"]["verdict"] == "no change beyond evaluation error"
     # the curve to the budget is judged as the 240K run was: last third 160K-240K
     assert e["levelling_at_budget"]["last_third_steps"] == [160_000, 180_000, 200_000, 220_000, 240_000]
     table = "\n".join(rr.extension_table([r]))
     assert "| sacbc | puzzle-3x3 | 30 | 0 | abc | 240,000 |" in table
-    assert "| 20.0 | 20.0 | 0.0 | ±7.4 | no change beyond binomial error (280,000-320,000) |" in table
+    # Welch's p of 0.2, 0.2, 0.2 against 0.1, 0.2, 0.3: equal means, p = 1
+    assert "| 20.0 | 20.0 | 0.0 | ±7.4 | 1.000 | no change beyond evaluation error (280,000-320,000) |" in table
     assert rr.extension_table([{**r, "extended_from": None}]) == []
     # archived (results/runs keeps no extended.json): the provenance's extended_from names it
     (d / "extended.json").unlink()

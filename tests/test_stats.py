@@ -401,16 +401,30 @@ def test_an_extension_that_reads_the_same_did_not_need_the_steps():
     # by hand: 1.96 sqrt((0.16 + 0.16) / 225) = 1.96 * 0.037712 = 0.07392
     assert (out["before_mean"], out["after_mean"], out["gain"]) == pytest.approx((0.2, 0.2, 0.0))
     assert out["allowed"] == pytest.approx(0.07392, abs=1e-5)
-    assert out["verdict"] == "no change beyond binomial error"
+    assert out["verdict"] == "no change beyond evaluation error"
 
 
-def test_an_extension_that_climbs_rose_and_one_too_short_cannot_tell():
-    c = [(200_000, 0.1), (220_000, 0.2), (240_000, 0.3), (280_000, 0.4), (300_000, 0.4), (320_000, 0.4)]
+def test_an_extension_rose_only_beyond_both_binomial_error_and_the_spread_between_evaluations():
+    # 0.12 -> 0.42: beyond 1.96 sqrt((0.12 * 0.88 + 0.42 * 0.58) / 225) = 1.96 * 0.039391 = 0.07721,
+    # and Welch's t on 0.10, 0.12, 0.14 against 0.40, 0.42, 0.44 (sd 0.02 each side): t = 0.3 /
+    # sqrt(2 * 0.0004 / 3) = 18.37 on 4 degrees of freedom, p = 5.1e-5
+    c = [(200_000, 0.10), (220_000, 0.12), (240_000, 0.14), (280_000, 0.40), (300_000, 0.42), (320_000, 0.44)]
     out = stats.extension_check(c, 240_000, 75)
-    # 0.2 -> 0.4: beyond 1.96 sqrt((0.16 + 0.24) / 225) = 1.96 * 0.042164 = 0.08264
-    assert out["gain"] == pytest.approx(0.2) and out["allowed"] == pytest.approx(0.08264, abs=1e-5)
+    assert out["gain"] == pytest.approx(0.3) and out["allowed"] == pytest.approx(0.07721, abs=1e-5)
+    assert out["welch_p"] == pytest.approx(5.1e-5, rel=0.02)
     assert out["verdict"] == "rose"
-    fell = stats.extension_check([(s, 0.6 - v) for s, v in c], 240_000, 75)
+    fell = stats.extension_check([(s, 0.54 - v) for s, v in c], 240_000, 75)
     assert fell["verdict"] == "fell"
+    # 0.2 -> 0.4 is beyond the binomial error (1.96 sqrt((0.16 + 0.24) / 225) = 0.08264), but the
+    # evaluations before spread 0.1, 0.2, 0.3: Welch's t = 0.2 / sqrt(0.01 / 3) = 3.46 on 2 degrees
+    # of freedom, p = 0.074, so the rise is not shown
+    wide = stats.extension_check([(200_000, 0.1), (220_000, 0.2), (240_000, 0.3), (280_000, 0.4), (300_000, 0.4),
+                                  (320_000, 0.4)], 240_000, 75)
+    assert wide["gain"] == pytest.approx(0.2) and wide["allowed"] == pytest.approx(0.08264, abs=1e-5)
+    assert wide["welch_p"] == pytest.approx(0.074, abs=0.001)
+    assert wide["verdict"] == stats.NO_CHANGE == "no change beyond evaluation error"
+    # no spread on either side: the binomial error alone decides
+    flat = stats.extension_check([(s, 0.2 if s <= 240_000 else 0.4) for s, _ in c], 240_000, 75)
+    assert math.isnan(flat["welch_p"]) and flat["verdict"] == "rose"
     assert stats.extension_check(c[:5], 240_000, 75)["verdict"] == "too short"
     assert out["verdict"] in stats.EXTENSION_VERDICTS

@@ -574,7 +574,7 @@ def extension_evals(cfg: DataScalingConfig, runs: list[Run], root, archive=None)
 
 
 EXTENSION_COLUMNS = ["extension_run", "extension_check", "extension_before", "extension_after", "extension_gain",
-                     "extension_allowed"]
+                     "extension_allowed", "extension_welch_p"]
 
 
 def _curve(g: pd.DataFrame) -> list[tuple[int, float]]:
@@ -621,7 +621,8 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int, extensions: pd.Data
                        extension_before=float(chk.get("before_mean", float("nan"))),
                        extension_after=float(chk.get("after_mean", float("nan"))),
                        extension_gain=float(chk.get("gain", float("nan"))),
-                       extension_allowed=float(chk.get("allowed", float("nan"))))
+                       extension_allowed=float(chk.get("allowed", float("nan"))),
+                       extension_welch_p=float(chk.get("welch_p", float("nan"))))
             if chk["verdict"] != "too short":
                 row["levelled"] = chk["verdict"] in stats.EXTENSION_MEETS
         rows.append(row)
@@ -644,7 +645,7 @@ def levelling_markdown(table: pd.DataFrame) -> str:
     head = ["task", "method", *(["variant"] if variant else []), "size", "seed", "episodes",
             "last third (step: success %)", "verdict", "last-third mean (%)", "spread / allowed (points)",
             "climb over the middle third / allowed (points)", "last-third trend (points; spread runs)",
-            *(["extension check: mean of the last evaluations at the budget -> after (%; ± binomial error)",
+            *(["extension check: mean of the last evaluations at the budget -> after (%)",
                "meets the criterion"] if extended else [])]
     md = ["*Table levelling: each run's learning curve judged by hr.stats.levelling"
           + (", and by hr.stats.extension_check where the run was trained on" if extended else "")
@@ -662,7 +663,9 @@ def levelling_markdown(table: pd.DataFrame) -> str:
         if extended:
             chk = r["extension_check"] if isinstance(r["extension_check"], str) else ""
             nums = ("" if pd.isna(r["extension_gain"]) else
-                    f": {pct(r['extension_before'])} -> {pct(r['extension_after'])} (±{pct(r['extension_allowed'])})")
+                    f": {pct(r['extension_before'])} -> {pct(r['extension_after'])} (binomial error "
+                    f"±{pct(r['extension_allowed'])}, Welch p " + ("-" if pd.isna(r["extension_welch_p"]) else
+                                                                   f"{r['extension_welch_p']:.3f}") + ")")
             cells += [chk + nums, "yes" if r["levelled"] else "no"]
         md.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(md + ["", stats.LEVELLING, "", *([stats.EXTENSION, ""] if extended else [])])
