@@ -549,6 +549,8 @@ def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
     assert ("2 runs trained on past the budget to test it directly (hr.stats.extension_check): "
             "1 no change beyond evaluation error, 1 rose, so that 1 whose curve's verdict did not meet the "
             "criterion meet it and 1 whose verdict did do not") in summary
+    assert "per cell, the mean gain from training on (paired over seeds, 95% interval): puzzle-3x3 SAC+BC 0.3M " \
+        "+19.7 points [-100.0, +100.0] over 2 seeds: cannot tell" in summary
     # without extensions the table has none of their columns
     assert "extension_check" not in data_scaling.levelling_table(evals, eval_episodes=15).columns
 
@@ -565,3 +567,18 @@ def test_extension_twins_are_the_same_runs_trained_longer():
     assert data_scaling.extension_twins(DataScalingConfig(), runs) == {}
     with pytest.raises(ConfigError, match="extension_steps"):
         build(DataScalingConfig, {"steps": 30_000, "extension_steps": 30_000})
+
+
+def test_a_cell_rose_with_training_on_only_when_its_seeds_interval_excludes_0():
+    def table(gains):
+        return pd.DataFrame({"task": "puzzle-3x3", "method": "sacbc", "size": 300_300, "seed": range(len(gains)),
+                             "extension_gain": gains})
+    # gains 0.058, 0.058, 0.062, 0.05: mean 0.057, sd 0.005033, t(3) 3.182: [0.049, 0.065]
+    cells = data_scaling.extension_cells(table([0.058, 0.058, 0.062, 0.05]))
+    assert list(cells.shows) == ["rose"] and int(cells.seeds[0]) == 4
+    assert (cells.low[0], cells.high[0]) == pytest.approx((0.049, 0.065), abs=5e-4)
+    assert list(data_scaling.extension_cells(table([0.058, 0.058, 0.062])).shows) == ["cannot tell"]  # 3 seeds
+    assert list(data_scaling.extension_cells(table([0.01, -0.01, 0.0, 0.005])).shows) == ["within ±5 points"]
+    assert list(data_scaling.extension_cells(table([0.2, -0.2, 0.1, -0.05])).shows) == ["cannot tell"]
+    assert list(data_scaling.extension_cells(table([-0.06, -0.05, -0.07, -0.06])).shows) == ["fell"]
+    assert data_scaling.extension_cells(table([0.1]).drop(columns="extension_gain")).empty

@@ -29,7 +29,7 @@ __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "s
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
            "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
            "hyp_table", "levelling_table", "levelling_markdown", "levelling_summary", "LEVELLED",
-           "extension_twins", "extension_evals", "EXTENSION_COLUMNS",
+           "extension_twins", "extension_evals", "EXTENSION_COLUMNS", "extension_cells",
            "paper_predicts", "against_paper", "PAPER_RULE"]
 
 
@@ -671,6 +671,35 @@ def levelling_markdown(table: pd.DataFrame) -> str:
     return "\n".join(md + ["", stats.LEVELLING, "", *([stats.EXTENSION, ""] if extended else [])])
 
 
+def extension_cells(table: pd.DataFrame) -> pd.DataFrame:
+    """Per task, method (and variant) and size of :func:`levelling_table` with extension checks:
+    the seeds checked, their mean gain (the mean of the last evaluations after the extension
+    minus at the budget, paired within each run) and its 95% interval over seeds
+    (:func:`hr.stats.interval`), and what it shows: 'rose' / 'fell' when the interval excludes 0
+    with at least :data:`hr.stats.MIN_SEEDS` seeds (the budget stops the cell's runs mid-climb,
+    or past a peak), 'within ±5 points' when it lies inside :data:`hr.stats.TIE_MARGIN`, else
+    'cannot tell' (at fewer seeds always). One run's check cannot see a rise smaller than its
+    evaluations' error; the cell's seeds together can."""
+    cols = ["task", "method", *(["variant"] if "variant" in table.columns else []), "size"]
+    out = ["seeds", "mean_gain", "low", "high", "shows"]
+    if "extension_gain" not in table.columns:
+        return pd.DataFrame(columns=[*cols, *out])
+    rows = []
+    for key, g in table[table["extension_gain"].notna()].groupby(cols, sort=False):
+        iv = stats.interval(g["extension_gain"], bounds=(-1.0, 1.0))
+        if iv.n < stats.MIN_SEEDS or not iv.known:
+            shows = "cannot tell"
+        elif iv.low > 0 or iv.high < 0:
+            shows = "rose" if iv.low > 0 else "fell"
+        elif -stats.TIE_MARGIN <= iv.low and iv.high <= stats.TIE_MARGIN:
+            shows = f"within ±{100 * stats.TIE_MARGIN:.0f} points"
+        else:
+            shows = "cannot tell"
+        rows.append({**dict(zip(cols, key)), "seeds": iv.n, "mean_gain": iv.mean, "low": iv.low, "high": iv.high,
+                     "shows": shows})
+    return pd.DataFrame(rows, columns=[*cols, *out])
+
+
 def levelling_summary(table: pd.DataFrame) -> str:
     """The reading's line on :func:`levelling_table`: how many runs meet the criterion, by
     verdict and per task and method."""
@@ -691,6 +720,13 @@ def levelling_summary(table: pd.DataFrame) -> str:
                + f", so that {int((checked['levelled'] & ~by_curve).sum())} whose curve's verdict did not meet "
                f"the criterion meet it and {int((~checked['levelled'] & by_curve).sum())} whose verdict did "
                "do not")
+        cells = extension_cells(table)
+        ext += ("; per cell, the mean gain from training on (paired over seeds, 95% interval): "
+                + "; ".join(f"{c.task} {method_table.label(c.method)} {tables.size_label(c.size)} "
+                            f"{100 * c.mean_gain:+.1f} points "
+                            + (f"[{100 * c.low:+.1f}, {100 * c.high:+.1f}]" if pd.notna(c.low) else "[n/a]")
+                            + f" over {stats.count(int(c.seeds), 'seed')}: {c.shows}"
+                            for c in cells.itertuples()))
     return (f"- **levelling** (hr.stats.levelling, table `levelling`): {int(table['levelled'].sum())} of "
             f"{len(table)} runs meet the criterion" + (f" ({', '.join(ok)})" if ok else "")
             + (f"; the others: {', '.join(rest)}" if rest else "") + ext + f". Per task and method: {per}.")

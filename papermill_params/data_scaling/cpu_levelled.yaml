@@ -13,6 +13,11 @@
 #   so that the levelling check has the middle third's 120K and 140K and five rounds in the last
 #   third (160K-240K); a run's point is the mean of its last three (200K, 220K, 240K).
 # - 4 seeds a point (the paper's count), so that a difference can be claimed (Welch's t, 5%).
+# - Levelling check by extension (extension_steps 320K; data_scaling_extension.md): a run whose
+#   curve does not meet the levelling criterion at 240K, while its checkpoint is kept, is trained
+#   on to 320K (hr.sweep.extend; `python -m hr.sweep ... steps=320000`, the same filters) and the
+#   table `levelling` judges it by hr.stats.extension_check (its mean of the last three at 240K
+#   against that at 320K); its point stays the 240K run's.
 # Methods join as their settings are calibrated (their run ids do not change the others'): SHARSA
 # (nothing of it is tuned per task); n-SAC+BC with alpha 1 (data_scaling_alpha.md: the best of
 # 0.1, 0.3, 1, 3 on 0.1M, mean of the last three 9.8% against 4.9% or less); SAC+BC on puzzle-3x3
@@ -52,6 +57,7 @@ eval_interval: 20000
 early_step: 48000
 eval_episodes: 15
 last_k: 3
+extension_steps: 320000
 batch_size: 64
 hidden: [256, 256, 256, 256]
 train_overrides: {eval_from: 120000, eval_at: [48000], save_interval: 10000}
