@@ -545,7 +545,8 @@ def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
     # run b's Welch p: 0.30, 0.32, 0.30 against 0.70 thrice
     assert table.loc[1, "extension_welch_p"] < 0.05
     summary = data_scaling.levelling_summary(table)
-    assert "2 of 3 runs meet the criterion" in summary
+    assert ("2 of 3 runs meet the criterion (by their curves' verdicts: 2 levelled since the middle third, "
+            "1 spread beyond binomial error); 2 runs trained on") in summary
     assert ("2 runs trained on past the budget to test it directly (hr.stats.extension_check): "
             "1 no change beyond evaluation error, 1 rose, so that 1 whose curve's verdict did not meet the "
             "criterion meet it and 1 whose verdict did do not") in summary

@@ -723,13 +723,21 @@ def levelling_summary(table: pd.DataFrame) -> str:
         cells = extension_cells(table)
         ext += ("; per cell, the mean gain from training on (paired over seeds, 95% interval): "
                 + "; ".join(f"{c.task} {method_table.label(c.method)} {tables.size_label(c.size)} "
-                            f"{100 * c.mean_gain:+.1f} points "
-                            + (f"[{100 * c.low:+.1f}, {100 * c.high:+.1f}]" if pd.notna(c.low) else "[n/a]")
+                            f"{_points(c.mean_gain)} points "
+                            + (f"[{_points(c.low)}, {_points(c.high)}]" if pd.notna(c.low) else "[n/a]")
                             + f" over {stats.count(int(c.seeds), 'seed')}: {c.shows}"
                             for c in cells.itertuples()))
+    if ext:  # the curves' verdicts are not the whole count: say them as such
+        verdicts = f" (by their curves' verdicts: {', '.join(ok + rest)})"
+    else:
+        verdicts = (f" ({', '.join(ok)})" if ok else "") + (f"; the others: {', '.join(rest)}" if rest else "")
     return (f"- **levelling** (hr.stats.levelling, table `levelling`): {int(table['levelled'].sum())} of "
-            f"{len(table)} runs meet the criterion" + (f" ({', '.join(ok)})" if ok else "")
-            + (f"; the others: {', '.join(rest)}" if rest else "") + ext + f". Per task and method: {per}.")
+            f"{len(table)} runs meet the criterion" + verdicts + ext + f". Per task and method: {per}.")
+
+
+def _points(x: float) -> str:
+    """A success difference in signed points, one decimal, no '-0.0'."""
+    return f"{round(100 * x, 1) + 0.0:+.1f}"
 
 
 # --------------------------------------------------------------------------------------------
