@@ -138,8 +138,9 @@ def extension_table(runs: list[dict]) -> list[str]:
     for r in rows:
         t, e = r["config"]["train"], r["extended_from"]
         c = e["check"]
+        welch = "-" if "gain" not in c or c["welch_p"] != c["welch_p"] else f"{c['welch_p']:.3f}"  # NaN: no spread
         nums = (" | ".join(f"{100 * c[k]:.1f}" for k in ("before_mean", "after_mean", "gain"))
-                + f" | ±{100 * c['allowed']:.1f} | {c['welch_p']:.3f}") if "gain" in c else " |  |  |  | "
+                + f" | ±{100 * c['allowed']:.1f} | {welch}") if "gain" in c else " |  |  |  | "
         steps = f"{min(c['after_steps']):,}-{max(c['after_steps']):,}" if c["after_steps"] else ""
         lines.append(f"| {t['agent']} | {t['env']} | {t.get('shards') or ''} | {t['seed']} | {e['id']} | "
                      f"{e['step']:,} | {e['levelling_at_budget']['verdict']} | {nums} | "

@@ -39,7 +39,7 @@ __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Int
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
            "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
-           "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "EXTENSION_MEETS", "NO_CHANGE",
+           "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "NO_CHANGE",
            "extension_check",
            "least_squares_slope"]
 
@@ -506,20 +506,21 @@ EXTENSION = (
     "evaluations; the workbook's claim test; skipped when neither side varies). 'rose' when the "
     "extension's mean is above the budget's by both (the budget stopped the run mid-climb), 'fell' "
     "when below by both, else 'no change beyond evaluation error' (a rise, if any, is smaller than "
-    "the k evaluations can show); 'too short' when the extension has fewer than k evaluations "
-    "after N. A run so extended meets the levelling criterion when its check is 'no change beyond "
-    "evaluation error' or 'fell' and does not when it is 'rose', whatever its own curve's verdict: "
-    "the check tests its budget directly, the curve's verdict only through the last third's shape.")
+    "the k evaluations can show: not evidence that the run levelled off); 'too short' when either "
+    "side has fewer than k evaluations. k is at least 2 (Welch's test needs spread to measure). A "
+    "run whose check is 'rose' does not meet the levelling criterion, whatever its curve's "
+    "verdict; that it does meet it needs more than one run's check can show (a study asks its "
+    "seeds together: hr.studies.data_scaling.extension_cells).")
 NO_CHANGE = "no change beyond evaluation error"
 EXTENSION_VERDICTS = ("rose", "fell", NO_CHANGE, "too short")
-# The extension checks by which an extended run meets the levelling criterion.
-EXTENSION_MEETS = (NO_CHANGE, "fell")
 
 
 def extension_check(curve: list[tuple[int, float]], budget: int, episodes: int, k: int = 3) -> dict:
     """Whether training on past ``budget`` steps moved the mean of the last ``k`` evaluations,
     by :data:`EXTENSION`. ``curve``: (step, success in [0, 1]) per evaluation of the extended
     run, those up to ``budget`` included; ``episodes``: the episodes of one evaluation."""
+    if k < 2:
+        raise ValueError(f"extension_check: k must be >= 2 (Welch's test), got {k}")
     curve = sorted((int(s), float(v)) for s, v in curve)
     before = [v for s, v in curve if s <= budget][-k:]
     after = [v for s, v in curve if s > budget][-k:]
@@ -531,7 +532,7 @@ def extension_check(curve: list[tuple[int, float]], budget: int, episodes: int, 
     allowed = Z95 * math.sqrt((p1 * (1 - p1) + p2 * (1 - p2)) / (k * episodes))
     gain = p2 - p1
     p = (welch(p2, float(np.std(after, ddof=1)), k, p1, float(np.std(before, ddof=1)), k)[2]
-         if k >= 2 and (len(set(before)) > 1 or len(set(after)) > 1) else float("nan"))  # else neither varies
+         if len(set(before)) > 1 or len(set(after)) > 1 else float("nan"))  # else neither varies
     shown = math.isnan(p) or p < ALPHA
     verdict = ("rose" if gain > allowed and shown else "fell" if gain < -allowed and shown else NO_CHANGE)
     return {**out, "before_mean": p1, "after_mean": p2, "gain": gain, "allowed": allowed, "welch_p": p,

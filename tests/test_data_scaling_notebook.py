@@ -516,44 +516,65 @@ def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
 
 
 def test_a_run_trained_on_past_its_budget_is_judged_by_its_extension_check():
-    # run a: spread beyond binomial error by its curve at 60K; its twin a320 (trained on to 120K) reads the same
-    # mean of the last three after it: it meets the criterion. Run b levelled by its curve but its
-    # twin rose by 40 points: it does not. Run c has no twin: its curve decides.
+    # run a (seed 0): spread beyond binomial error by its curve at 60K; its twin a120 (trained on to
+    # 120K) reads the same mean of the last three after it: no change, which alone does not show
+    # that it levelled off. Run b (seed 1) levelled by its curve but its twin rose by 40 points: it
+    # does not meet the criterion. Run c (seed 2) has no twin: its curve decides.
     goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}
 
-    def rows(run, curve, every=10_000, **extra):
-        return [{"run": run, "method": "sacbc", "variant": "", "task": "puzzle-3x3", "size": 300_300, "seed": 0,
+    def rows(run, curve, seed, every=10_000, **extra):
+        return [{"run": run, "method": "sacbc", "variant": "", "task": "puzzle-3x3", "size": 300_300, "seed": seed,
                  "step": every * (i + 1), "success": v, **goals, **extra} for i, v in enumerate(curve)]
 
     a, b = (0.05, 0.1, 0.1, 0.2, 0.1, 0.25), (0.1, 0.3, 0.31, 0.3, 0.32, 0.3)
-    evals = pd.DataFrame(rows("a", a) + rows("b", b) + rows("c", b))
-    ext = pd.DataFrame(rows("a120", a + (0.3, 0.15, 0.2, 0.2, 0.2, 0.15), extends="a")
-                       + rows("b120", b + (0.7,) * 6, extends="b"))
+    evals = pd.DataFrame(rows("a", a, 0) + rows("b", b, 1) + rows("c", b, 2))
+    ext = pd.DataFrame(rows("a120", a + (0.3, 0.15, 0.2, 0.2, 0.2, 0.15), 0, extends="a")
+                       + rows("b120", b + (0.7,) * 6, 1, extends="b"))
     table = data_scaling.levelling_table(evals, eval_episodes=15, extensions=ext, last_k=3)
     assert list(table.verdict) == ["spread beyond binomial error", "levelled since the middle third",
                                    "levelled since the middle third"]
     assert list(table.extension_check) == ["no change beyond evaluation error", "rose", ""]
-    assert list(table.levelled) == [True, False, True]
+    assert list(table.levelled) == [False, False, True]
     assert list(table.extension_run) == ["a120", "b120", ""]
     # by hand, run a: 0.2, 0.1, 0.25 at 40K-60K (mean 0.1833) against 0.2, 0.2, 0.15 at 100K-120K
-    # (0.1833): no change, within 1.96 sqrt(2 * 0.1833 * 0.8167 / 225) = 0.0716
+    # (0.1833): no change, within 1.96 sqrt(2 * 0.1833 * 0.8167 / 225) = 0.07150
     assert table.loc[0, "extension_gain"] == pytest.approx(0.0, abs=1e-12)
-    assert table.loc[0, "extension_allowed"] == pytest.approx(0.0716, abs=1e-4)
+    assert table.loc[0, "extension_allowed"] == pytest.approx(0.07150, abs=1e-5)
     md = data_scaling.levelling_markdown(table)
-    assert "| no change beyond evaluation error: 18.3 -> 18.3 (binomial error ±7.2, Welch p 1.000) | yes |" in md
+    assert "| no change beyond evaluation error: 18.3 -> 18.3 (binomial error ±7.2, Welch p 1.000) | no |" in md
     assert "| rose: 30.7 -> 70.0 (binomial error ±" in md and stats.EXTENSION in md
     # run b's Welch p: 0.30, 0.32, 0.30 against 0.70 thrice
     assert table.loc[1, "extension_welch_p"] < 0.05
     summary = data_scaling.levelling_summary(table)
-    assert ("2 of 3 runs meet the criterion (by their curves' verdicts: 2 levelled since the middle third, "
+    assert ("1 of 3 runs meet the criterion (by their curves' verdicts: 2 levelled since the middle third, "
             "1 spread beyond binomial error); 2 runs trained on") in summary
     assert ("2 runs trained on past the budget to test it directly (hr.stats.extension_check): "
-            "1 no change beyond evaluation error, 1 rose, so that 1 whose curve's verdict did not meet the "
-            "criterion meet it and 1 whose verdict did do not") in summary
+            "1 no change beyond evaluation error, 1 rose; with their cells' checks 0 whose curve's verdict did "
+            "not meet the criterion meet it and 1 whose verdict did do not") in summary
     assert "per cell, the mean gain from training on (paired over seeds, 95% interval): puzzle-3x3 SAC+BC 0.3M " \
         "+19.7 points [-100.0, +100.0] over 2 seeds: cannot tell" in summary
     # without extensions the table has none of their columns
     assert "extension_check" not in data_scaling.levelling_table(evals, eval_episodes=15).columns
+
+
+def test_a_cell_whose_seeds_show_no_gain_from_training_on_meets_the_criterion():
+    # four seeds 'still climbing' by their curves (0.1, 0.3, 0.35 in the last third), each gaining
+    # 0 to 1.3 points from training on: the cell's interval lies within ±5 points
+    goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}
+    base = (0.05, 0.1, 0.1, 0.1, 0.3, 0.35)  # the last three's mean: 0.25
+    rows, ext = [], []
+    for seed, after in enumerate(((0.25, 0.26, 0.24), (0.26, 0.27, 0.25), (0.25, 0.25, 0.27), (0.27, 0.26, 0.26))):
+        common = {"method": "sacbc", "variant": "", "task": "puzzle-3x3", "size": 300_300, "seed": seed, **goals}
+        rows += [{"run": f"r{seed}", "step": 10_000 * (i + 1), "success": v, **common} for i, v in enumerate(base)]
+        ext += [{"run": f"t{seed}", "extends": f"r{seed}", "step": 10_000 * (i + 1), "success": v, **common}
+                for i, v in enumerate(base + (0.3, 0.3, 0.3) + after)]
+    table = data_scaling.levelling_table(pd.DataFrame(rows), eval_episodes=15, extensions=pd.DataFrame(ext))
+    assert set(table.verdict) == {"still climbing"}
+    cells = data_scaling.extension_cells(table)
+    assert list(cells.shows) == ["within ±5 points"] and cells.high[0] <= 0.05
+    assert table.levelled.all()
+    with pytest.raises(ValueError, match="two extended runs of one seed"):
+        data_scaling.extension_cells(pd.concat([table, table]))
 
 
 def test_extension_twins_are_the_same_runs_trained_longer():

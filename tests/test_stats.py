@@ -405,7 +405,7 @@ def test_an_extension_that_reads_the_same_did_not_need_the_steps():
 
 
 def test_an_extension_rose_only_beyond_both_binomial_error_and_the_spread_between_evaluations():
-    # 0.12 -> 0.42: beyond 1.96 sqrt((0.12 * 0.88 + 0.42 * 0.58) / 225) = 1.96 * 0.039391 = 0.07721,
+    # 0.12 -> 0.42: beyond 1.96 sqrt((0.12 * 0.88 + 0.42 * 0.58) / 225) = 1.96 * 0.039395 = 0.07721,
     # and Welch's t on 0.10, 0.12, 0.14 against 0.40, 0.42, 0.44 (sd 0.02 each side): t = 0.3 /
     # sqrt(2 * 0.0004 / 3) = 18.37 on 4 degrees of freedom, p = 5.1e-5
     c = [(200_000, 0.10), (220_000, 0.12), (240_000, 0.14), (280_000, 0.40), (300_000, 0.42), (320_000, 0.44)]
@@ -427,4 +427,7 @@ def test_an_extension_rose_only_beyond_both_binomial_error_and_the_spread_betwee
     flat = stats.extension_check([(s, 0.2 if s <= 240_000 else 0.4) for s, _ in c], 240_000, 75)
     assert math.isnan(flat["welch_p"]) and flat["verdict"] == "rose"
     assert stats.extension_check(c[:5], 240_000, 75)["verdict"] == "too short"
+    assert stats.extension_check(c[2:], 240_000, 75)["verdict"] == "too short"  # one evaluation before
     assert out["verdict"] in stats.EXTENSION_VERDICTS
+    with pytest.raises(ValueError, match="k must be >= 2"):
+        stats.extension_check(c, 240_000, 75, k=1)

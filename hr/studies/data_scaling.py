@@ -21,7 +21,7 @@ from hr.config import build, evaluation_steps, require
 from hr.evaluation import goal_columns
 from hr.methods import AGENTS
 from hr.presets import load_preset, notebook_defaults
-from hr.sweep import Run, expand, extend
+from hr.sweep import Run, expand
 from hr.tasks import Task
 from hr.train import TrainConfig
 
@@ -29,7 +29,7 @@ __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "s
            "teaser", "PAPER_COMPARISONS", "reading", "points_label", "footnote",
            "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
            "hyp_table", "levelling_table", "levelling_markdown", "levelling_summary", "LEVELLED",
-           "extension_twins", "extension_evals", "EXTENSION_COLUMNS", "extension_cells",
+           "extension_twins", "extension_evals", "EXTENSION_COLUMNS", "extension_cells", "CELL_MEETS",
            "paper_predicts", "against_paper", "PAPER_RULE"]
 
 
@@ -278,16 +278,16 @@ def study_runs(cfg: DataScalingConfig) -> list[Run]:
 
 
 def extension_twins(cfg: DataScalingConfig, runs: list[Run]) -> dict[str, Run]:
-    """``{run id: its twin}`` for each of ``runs`` (runs of :func:`study_runs` of ``cfg``): the
-    same run trained on to ``cfg.extension_steps`` (:mod:`hr.sweep.extend` seeds it from the
-    run's final checkpoint); empty when ``extension_steps`` is None. The twins are not part of
-    the study's sweep: a levelling check trains them (``python -m hr.sweep ...
-    steps=<extension_steps>``) and the table reads those that finished."""
+    """``{run id: its twin}`` for each of ``runs`` that trains fewer than ``cfg.extension_steps``
+    steps: the same run (every setting, ``train.eval_at`` included) but trained on to
+    ``extension_steps``, which :mod:`hr.sweep.extend` seeds from the run's final checkpoint;
+    empty when ``extension_steps`` is None. The twins are not part of the study's sweep: a
+    levelling check trains them (``python -m hr.sweep ... steps=<extension_steps>``, the same
+    runs) and the table reads those that finished."""
     if cfg.extension_steps is None:
         return {}
-    longer = {extend.reduced_identity(t): t
-              for t in study_runs(dataclasses.replace(cfg, steps=cfg.extension_steps))}
-    return {r.id: longer[key] for r in runs if (key := extend.reduced_identity(r)) in longer}
+    return {r.id: dataclasses.replace(r, train={**r.train, "steps": cfg.extension_steps})
+            for r in runs if int(r.train["steps"]) < cfg.extension_steps}
 
 
 def _agent_overrides(cfg: DataScalingConfig, task: str) -> dict:
@@ -593,7 +593,10 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int, extensions: pd.Data
     With ``extensions`` (:func:`extension_evals`), the columns :data:`EXTENSION_COLUMNS` too: a
     run with a finished twin gets its :func:`hr.stats.extension_check` (the mean of the last
     ``last_k`` evaluations at the run's last step against the twin's after it), which decides
-    whether it meets the criterion (:data:`hr.stats.EXTENSION_MEETS`) unless 'too short'."""
+    whether it meets the criterion with its cell (:func:`extension_cells`): the runs of a cell
+    whose seeds show the point within ±5 points of the extension's or falling
+    (:data:`CELL_MEETS`) meet it, those of a cell that rose do not, and otherwise a run's own
+    check can only fail it ('rose'); with ``k = max(last_k, 3)`` evaluations a side."""
     numbers = ["last_third_mean", "spread", "allowed_spread", "middle_third_mean", "climb", "allowed_climb",
                "last_third_trend"]
     with_variant = "variant" in evals and evals["variant"].fillna("").astype(str).ne("").any()
@@ -616,19 +619,29 @@ def levelling_table(evals: pd.DataFrame, eval_episodes: int, extensions: pd.Data
             row.update({c: float("nan") for c in EXTENSION_COLUMNS}, extension_run="", extension_check="")
         if run in twins:
             twin = twins[run]
-            chk = stats.extension_check(_curve(twin), max(at), episodes, k=last_k)
+            chk = stats.extension_check(_curve(twin), max(at), episodes, k=max(last_k, 3))
             row.update(extension_run=twin["run"].iloc[0], extension_check=chk["verdict"],
                        extension_before=float(chk.get("before_mean", float("nan"))),
                        extension_after=float(chk.get("after_mean", float("nan"))),
                        extension_gain=float(chk.get("gain", float("nan"))),
                        extension_allowed=float(chk.get("allowed", float("nan"))),
                        extension_welch_p=float(chk.get("welch_p", float("nan"))))
-            if chk["verdict"] != "too short":
-                row["levelled"] = chk["verdict"] in stats.EXTENSION_MEETS
+            if chk["verdict"] == "rose":  # stopped mid-climb, whatever the curve's verdict
+                row["levelled"] = False
         rows.append(row)
-    return pd.DataFrame(rows, columns=[*keys, "episodes", "last_third_steps", "last_third_success", "verdict",
-                                       "levelled", *numbers,
-                                       *(EXTENSION_COLUMNS if extensions is not None else [])])
+    table = pd.DataFrame(rows, columns=[*keys, "episodes", "last_third_steps", "last_third_success", "verdict",
+                                        "levelled", *numbers,
+                                        *(EXTENSION_COLUMNS if extensions is not None else [])])
+    # A run's own check cannot show that it stopped rising (three evaluations against three): a
+    # cell whose seeds together show the point within ±5 points of where training on takes it
+    # (or falling) meets the criterion; one whose seeds show a rise does not.
+    for c in extension_cells(table).itertuples():
+        if c.shows in CELL_MEETS or c.shows == "rose":
+            at = table["extension_gain"].notna()
+            for k in ("task", "method", "size", *(["variant"] if with_variant else [])):
+                at &= table[k] == getattr(c, k)
+            table.loc[at, "levelled"] = c.shows in CELL_MEETS
+    return table
 
 
 def levelling_markdown(table: pd.DataFrame) -> str:
@@ -671,6 +684,9 @@ def levelling_markdown(table: pd.DataFrame) -> str:
     return "\n".join(md + ["", stats.LEVELLING, "", *([stats.EXTENSION, ""] if extended else [])])
 
 
+CELL_MEETS = (f"within ±{100 * stats.TIE_MARGIN:.0f} points", "fell")  # cells whose runs meet the criterion
+
+
 def extension_cells(table: pd.DataFrame) -> pd.DataFrame:
     """Per task, method (and variant) and size of :func:`levelling_table` with extension checks:
     the seeds checked, their mean gain (the mean of the last evaluations after the extension
@@ -684,6 +700,9 @@ def extension_cells(table: pd.DataFrame) -> pd.DataFrame:
     out = ["seeds", "mean_gain", "low", "high", "shows"]
     if "extension_gain" not in table.columns:
         return pd.DataFrame(columns=[*cols, *out])
+    if table["extension_gain"].notna().any() and table[table["extension_gain"].notna()].duplicated(
+            [*cols, "seed"]).any():
+        raise ValueError("extension_cells: a cell holds two extended runs of one seed")
     rows = []
     for key, g in table[table["extension_gain"].notna()].groupby(cols, sort=False):
         iv = stats.interval(g["extension_gain"], bounds=(-1.0, 1.0))
@@ -717,9 +736,9 @@ def levelling_summary(table: pd.DataFrame) -> str:
         verdicts = checked["extension_check"].value_counts()
         ext = (f"; {stats.count(len(checked), 'run')} trained on past the budget to test it directly "
                f"(hr.stats.extension_check): " + ", ".join(f"{n} {v}" for v, n in verdicts.items())
-               + f", so that {int((checked['levelled'] & ~by_curve).sum())} whose curve's verdict did not meet "
-               f"the criterion meet it and {int((~checked['levelled'] & by_curve).sum())} whose verdict did "
-               "do not")
+               + f"; with their cells' checks {int((checked['levelled'] & ~by_curve).sum())} whose curve's verdict "
+               f"did not meet the criterion meet it and {int((~checked['levelled'] & by_curve).sum())} whose "
+               "verdict did do not")
         cells = extension_cells(table)
         ext += ("; per cell, the mean gain from training on (paired over seeds, 95% interval): "
                 + "; ".join(f"{c.task} {method_table.label(c.method)} {tables.size_label(c.size)} "

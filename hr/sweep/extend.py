@@ -40,8 +40,8 @@ from hr import provenance
 from hr.config import logged_steps
 from hr.sweep.runs import DONE, SPEC, Run
 
-__all__ = ["EXTENDED", "FREE_SETTINGS", "reduced_identity", "schedule_refusal", "extension_source", "origin",
-           "code_changed", "trained_at", "SeedRefused", "seed"]
+__all__ = ["EXTENDED", "FREE_SETTINGS", "schedule_refusal", "extension_source", "origin", "code_changed",
+           "trained_at", "SeedRefused", "seed"]
 
 # What a run seeded from a shorter one records in its folder (and, through the training
 # function's summary, in its done.json and provenance.json): {"id": ..., "step": N, and the
@@ -49,12 +49,6 @@ __all__ = ["EXTENDED", "FREE_SETTINGS", "reduced_identity", "schedule_refusal", 
 EXTENDED = "extended.json"
 # The training settings in which a shorter finished run may differ from the run it seeds.
 FREE_SETTINGS = ("steps", "eval_at")
-
-
-def reduced_identity(run: Run) -> str:
-    """``run``'s identity but :data:`FREE_SETTINGS`, as a canonical string: equal for two runs
-    exactly when one can seed the other (their schedules permitting)."""
-    return json.dumps(_reduced(run), sort_keys=True, default=str)
 
 
 def _reduced(run: Run) -> dict:
