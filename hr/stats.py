@@ -38,7 +38,7 @@ import scipy.stats
 __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Interval", "interval",
            "seed_intervals", "Comparison", "compare", "compare_stats", "welch", "values", "INTERVAL_RULE",
            "CLAIM_RULE", "SLOPE_MARGIN", "MIN_SIZES", "SLOPE_VERDICTS", "SLOPE_RULE",
-           "Scaling", "scaling", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
+           "Scaling", "scaling", "one_sample", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
            "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "NO_CHANGE",
            "extension_check",
            "least_squares_slope"]
@@ -328,6 +328,28 @@ def least_squares_slope(x, y) -> float:
     return round(float(np.sum(dx * (y - y.mean()))) / sxx, 12) + 0.0 if sxx > 0 else 0.0
 
 
+def one_sample(x, margin: float, bounds: tuple[float, float] = (-math.inf, math.inf)) -> tuple[str, Interval, float]:
+    """Judge the mean of per-seed values ``x`` against 0: ``(verdict, interval, p)``, the
+    interval :func:`interval`'s (clipped to ``bounds``) and ``p`` the one-sample t test's
+    (scipy.stats; NaN without spread). The verdict: "cannot tell" with fewer than
+    :data:`MIN_SEEDS` values (the test is reported, never claimed); equal values with no spread:
+    their sign, exactly ("above", "below", "within" at 0); "above" / "below" when the test
+    rejects a zero mean at :data:`ALPHA`; "within" when the interval lies within ``± margin``;
+    else "cannot tell". The slope of :func:`scaling` and a study's paired gains use it."""
+    v = values(x)
+    iv = interval(v, bounds=bounds)
+    p = float(scipy.stats.ttest_1samp(v, 0.0).pvalue) if iv.n >= 2 and iv.std > 0 else float("nan")
+    if iv.n < MIN_SEEDS:
+        return "cannot tell", iv, p
+    if iv.std == 0:  # equal values: the mean is exact
+        return ("above" if iv.mean > 0 else "below" if iv.mean < 0 else "within"), iv, p
+    if p < ALPHA:
+        return ("above" if iv.mean > 0 else "below"), iv, p
+    if -margin <= iv.low and iv.high <= margin:
+        return "within", iv, p
+    return "cannot tell", iv, p
+
+
 def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Scaling:
     """Whether success rises with dataset size, for one method on one task (:data:`SLOPE_RULE`).
 
@@ -360,7 +382,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
         raise ValueError("scaling: no points")
     slopes, sizes, spans = _seed_slopes(points, value)
     nan = float("nan")
-    iv = interval(slopes, bounds=(-math.inf, math.inf)) if len(slopes) else Interval(nan, nan, 0, nan, nan)
+    judged, iv, p = one_sample(slopes, margin) if len(slopes) else ("cannot tell", Interval(nan, nan, 0, nan, nan), nan)
     at = {s: values(points.loc[points["size"] == s, value]) for s in sizes}
     fewest = min(len(v) for v in at.values())
     zero = not points[value].any()
@@ -376,10 +398,6 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
                        if all(compare(at[t], at[s]).verdict != "holds" for t in sizes[i + 1:]))
         plateau_reason = ""
 
-    p = nan
-    if iv.n >= 2 and iv.std > 0:
-        p = float(scipy.stats.ttest_1samp(slopes, 0.0).pvalue)
-
     def out(verdict, reason=""):
         return Scaling(verdict, iv, p, sizes, reason, plateau, plateau_reason, margin)
 
@@ -394,13 +412,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
                    f"fewer than {MIN_SIZES}; a slope needs {MIN_SIZES} sizes for every seed")
     if zero:
         return out("cannot tell", "every value is 0")
-    if iv.std == 0:  # equal slopes: the mean is exact
-        return out("rises" if iv.mean > 0 else "falls" if iv.mean < 0 else "flat")
-    if p < ALPHA:
-        return out("rises" if iv.mean > 0 else "falls")
-    if -margin <= iv.low and iv.high <= margin:
-        return out("flat")
-    return out("cannot tell")
+    return out({"above": "rises", "below": "falls", "within": "flat"}.get(judged, "cannot tell"))
 
 
 # --------------------------------------------------------------------------------------------

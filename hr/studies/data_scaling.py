@@ -684,7 +684,8 @@ def levelling_markdown(table: pd.DataFrame) -> str:
     return "\n".join(md + ["", stats.LEVELLING, "", *([stats.EXTENSION, ""] if extended else [])])
 
 
-CELL_MEETS = (f"within ±{100 * stats.TIE_MARGIN:.0f} points", "fell")  # cells whose runs meet the criterion
+WITHIN = f"within ±{100 * stats.TIE_MARGIN:.0f} points"
+CELL_MEETS = (WITHIN, "fell")  # cells whose runs meet the criterion
 
 
 def extension_cells(table: pd.DataFrame) -> pd.DataFrame:
@@ -705,15 +706,8 @@ def extension_cells(table: pd.DataFrame) -> pd.DataFrame:
         raise ValueError("extension_cells: a cell holds two extended runs of one seed")
     rows = []
     for key, g in table[table["extension_gain"].notna()].groupby(cols, sort=False):
-        iv = stats.interval(g["extension_gain"], bounds=(-1.0, 1.0))
-        if iv.n < stats.MIN_SEEDS or not iv.known:
-            shows = "cannot tell"
-        elif iv.low > 0 or iv.high < 0:
-            shows = "rose" if iv.low > 0 else "fell"
-        elif -stats.TIE_MARGIN <= iv.low and iv.high <= stats.TIE_MARGIN:
-            shows = f"within ±{100 * stats.TIE_MARGIN:.0f} points"
-        else:
-            shows = "cannot tell"
+        judged, iv, _ = stats.one_sample(g["extension_gain"], stats.TIE_MARGIN, bounds=(-1.0, 1.0))
+        shows = {"above": "rose", "below": "fell", "within": WITHIN}.get(judged, "cannot tell")
         rows.append({**dict(zip(cols, key)), "seeds": iv.n, "mean_gain": iv.mean, "low": iv.low, "high": iv.high,
                      "shows": shows})
     return pd.DataFrame(rows, columns=[*cols, *out])
