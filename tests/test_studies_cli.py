@@ -60,3 +60,23 @@ def test_command_line_advances_several_notebooks_runs_as_one_set(tmp_path, capsy
     assert not any(tmp_path.iterdir())
 
 
+
+
+def test_command_line_makes_only_the_datasets_and_resumes_them(tmp_path, capsys):
+    runs, data = tmp_path / "runs", tmp_path / "data"
+    args = ["--datasets", "--preset", "ci", f"runs_root={runs}", f"dataset_root={data}"]
+    assert cli.main(args) == 0
+    out = capsys.readouterr()
+    assert "making the datasets of 4 unfinished run(s)" in out.out
+    (folder,) = data.iterdir()  # both sizes read the first shards of one folder
+    made = sorted(p.name for p in folder.rglob("*.npz"))
+    assert len([n for n in made if "-val" not in n]) == 2, made  # the larger size's 2 shards
+    assert not runs.exists() or not any(runs.iterdir())  # nothing trained
+    stamps = {p: p.stat().st_mtime_ns for p in folder.rglob("*.npz")}
+    assert cli.main(args) == 0  # again: every shard is kept, none is made twice
+    again = capsys.readouterr()
+    assert "already complete" in again.out + again.err
+    assert {p: p.stat().st_mtime_ns for p in folder.rglob("*.npz")} == stamps
+    with pytest.raises(SystemExit):
+        cli.main(["--datasets", "--status", "--preset", "ci", f"runs_root={runs}"])
+    assert "does not go with --status" in capsys.readouterr().err

@@ -16,16 +16,18 @@ from collections.abc import Sequence
 from hr import costs, workbook
 from hr.config import ConfigError, catches_interrupts, exit_status, parse_override
 from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
-from hr.sweep import damage, run_status, run_sweep, runs_to_start
+from hr.sweep import damage, ensure_datasets, run_status, run_sweep, runs_to_start
 
 __all__ = ["main"]
 
 @catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status]
+    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status | --datasets]
     [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
     data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
-    are run once. Each notebook run afterwards reuses every finished run. Execution settings
+    are run once. ``--datasets`` only makes the shards the unfinished runs (the same filters)
+    need, resuming shard by shard, so that a later session's runs start training at once.
+    Each notebook run afterwards reuses every finished run. Execution settings
     (workers, backend, threads, archive) are the first notebook's."""
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
     ap.add_argument("--notebook", action="append", default=None,
@@ -34,6 +36,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--preset", default="cpu", help="preset of the notebooks (default: cpu)")
     ap.add_argument("--max-runs", type=int, default=None, help="start at most this many unfinished runs")
     ap.add_argument("--status", action="store_true", help="only list the runs and their status")
+    ap.add_argument("--datasets", action="store_true",
+                    help="only make the datasets the unfinished runs need (shard by shard; no training)")
     ap.add_argument("--within", type=float, default=None, metavar="HOURS",
                     help="start only the unfinished runs projected (as --estimate) to finish within HOURS "
                          "of wall time, dataset generation not counted")
@@ -45,6 +49,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_intermixed_args(argv)
     if args.status and (args.within is not None or args.estimate):
         ap.error("--status lists the runs; it does not go with --within or --estimate")
+    if args.datasets and (args.status or args.estimate):
+        ap.error("--datasets makes the runs' datasets; it does not go with --status or --estimate")
     try:
         overrides = dict(parse_override(o) for o in args.overrides)
         if args.max_runs is not None:
@@ -92,6 +98,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         wall = costs.finish_times([h for h in hours if h is not None], cfg.workers)
         print(costs.projection_text(costs.project(todo, measured), max(wall, default=0.0), cfg.workers))
         return 0
+    if args.datasets:
+        todo = runs_to_start(runs, status, cfg.max_runs)
+        folders = sorted({r.data.folder for r in todo})
+        print(f"making the datasets of {len(todo)} unfinished run(s): {', '.join(folders) or 'none'}")
+        try:
+            errors = ensure_datasets(todo, workers=cfg.generate_workers or cfg.workers, backend=cfg.backend,
+                                     ray_address=cfg.ray_address)
+        except KeyboardInterrupt as e:
+            return exit_status(e, "make the datasets", "interrupted; the shards written so far are kept "
+                               "and the next call makes only the rest")
+        for why in errors.values():
+            print(f"error: {why}", file=sys.stderr)
+        return 1 if errors else 0
     try:
         if not args.allow_slow:
             todo = runs_to_start(runs, status, cfg.max_runs)

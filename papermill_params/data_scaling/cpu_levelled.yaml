@@ -34,8 +34,9 @@
 # the 40 finished runs took (their wall times, every session; some were held back behind test
 # suites) the study comes to ~93 core-hours, about 2.3x the ~40 the issue allows.
 # Dataset generation is not in these: puzzle-3x3's shards 10-29 (220K transitions) took 468 s on
-# one worker (471 transitions/s), so a 100-shard dataset is about 40 min of one core; a session
-# that runs 1M runs starts with one task's.
+# one worker (471 transitions/s), so a 100-shard dataset is about 40 min of one core; make them
+# ahead of the 1M runs, shard by shard (an interrupted call resumes), with
+#   nice -n 15 python -m hr.sweep --notebook data_scaling --preset cpu_levelled --datasets "sizes=[100]"
 # Spread over sessions (a run is ~40-85 min on one core; a run stopped midway resumes only on the
 # same machine, so start only the runs projected to finish in the hours left, --within):
 #
