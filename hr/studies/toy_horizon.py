@@ -74,8 +74,8 @@ class ToyStudyConfig:
     """gradient steps per run"""
     eval_interval: int = 1_000
     """steps between Q-error evaluations"""
-    seeds: int = 3
-    """seeds per point"""
+    seeds: int = 4
+    """seeds per point (the paper's count: the fewest a claim needs)"""
     lock_seed: int = 0
     """fixes the layout of every lock"""
     ablation_horizons: tuple[int, ...] = (320,)
@@ -807,8 +807,8 @@ def _n_step(summary: pd.DataFrame) -> int:
 
 
 def toy_horizon(summary: pd.DataFrame):
-    """Success, TD error and Q error against the horizon, per method (mean over seeds; a 95%
-    interval from 3 seeds)."""
+    """Success, TD error and Q error against the horizon, per method (mean over seeds and its
+    95% interval over them)."""
     df = summary[summary.study == "horizon"]
     order = sorted(set(df.variant), key=lambda v: (v != "1-step DQN", v))
     styles = _styles(_n_step(summary), order)
