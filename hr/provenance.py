@@ -73,9 +73,17 @@ def rewrite_json_paths(src: Path, dst: Path) -> bool:
 
 
 CODE = ("hr", "notebooks", "papermill_params", "pyproject.toml")  # what a result's code is
-# What a training run reads while it runs: its settings (presets, notebooks) are resolved
-# before it starts and are its identity, so a later change to them cannot reach it.
-RUN_CODE = ("hr", "pyproject.toml")
+# What a training run executes while it trains: its settings (presets, notebooks, and the study
+# modules that resolve them into a run) are resolved before it starts and are its identity, and
+# the modules that read results (statistics, tables, figures, readings, costs) never run in
+# training, so a later change to either cannot reach it. An OGBench run executes hr.train and
+# what it imports; a toy group its study's fused loop (hr/studies/toy_horizon.py, kept in).
+# tests/test_provenance.py traces a real run and a toy group and finds none of NOT_RUN_CODE.
+NOT_RUN_CODE = ("hr/stats.py", "hr/tables.py", "hr/readings.py", "hr/plotting.py", "hr/costs.py",
+                "hr/parameters.py", "hr/workbook.py", "hr/studies/__init__.py", "hr/studies/cli.py",
+                "hr/studies/registry.py", "hr/studies/data_scaling.py", "hr/studies/flat_ablations.py",
+                "hr/studies/model_size.py", "hr/studies/sharsa_ablations.py", "hr/studies/singletask.py")
+RUN_CODE = ("hr", "pyproject.toml", *(f"!{f}" for f in NOT_RUN_CODE))  # "!path": left out
 
 
 def _git(root: Path, *args) -> subprocess.CompletedProcess:
@@ -91,8 +99,17 @@ def git_commit(root: Path | None = None) -> dict:
 
 
 def _within(path: str, folders: tuple[str, ...]) -> bool:
-    """Whether a repository path is one of ``folders`` (or files) or lies under one."""
-    return any(path == f or path.startswith(f.rstrip("/") + "/") for f in folders)
+    """Whether a repository path is one of ``folders`` (or files) or lies under one, and under
+    none of those written ``!folder`` (left out)."""
+    def under(fs):
+        return any(path == f or path.startswith(f.rstrip("/") + "/") for f in fs)
+    return under([f for f in folders if not f.startswith("!")]) and not under(
+        [f[1:] for f in folders if f.startswith("!")])
+
+
+def _pathspec(code: tuple[str, ...]) -> list[str]:
+    """``code`` as git pathspecs: ``!path`` becomes ``:(exclude)path``."""
+    return [f":(exclude){f[1:]}" if f.startswith("!") else f for f in code]
 
 
 def code_changed(start: dict, end: dict, root: Path | None = None, code: tuple[str, ...] = CODE) -> bool:
@@ -110,7 +127,7 @@ def code_changed(start: dict, end: dict, root: Path | None = None, code: tuple[s
             return True
     if start.get("commit") == end.get("commit"):
         return False
-    diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *code)
+    diff = _git(root or repo_root(), "diff", "--quiet", start["commit"], end["commit"], "--", *_pathspec(code))
     return diff.returncode != 0
 
 

@@ -67,10 +67,15 @@ def test_results_come_from_a_clean_tree(path):
     assert prov.get("dirty") is False, f"{_id(path)}: made from a tree with uncommitted changes"
     # A new commit while it ran that touched no code (results, records) is no change.
     # A training run reads only the library while it runs (its settings are resolved first).
+    # A run resumed in a later session holds steps of each session's tree (earlier_sessions).
     code = provenance.RUN_CODE if "run" in prov else provenance.CODE
-    changed = prov.get("changed_during_run") and provenance.code_changed(
-        {k: prov[k] for k in ("commit", "dirty", "dirty_files")}, prov.get("at_finish", {}), code=code)
-    assert not changed, f"{_id(path)}: the code changed while it ran: {prov.get('at_finish')}"
+    tree = ("commit", "dirty", "dirty_files")
+    start = {k: prov[k] for k in tree}
+    finish = prov.get("at_finish") or start
+    changed = prov.get("changed_during_run") and [
+        s["commit"] for s in [*prov.get("earlier_sessions", []), start]
+        if provenance.code_changed({k: s.get(k) for k in tree}, finish, code=code)]
+    assert not changed, f"{_id(path)}: the code changed while it ran: {changed} -> {finish['commit']}"
 
 
 # An absolute path of a machine's file system: '/work/x', '/home/u/x', '/tmp/x', '/root/x', ...

@@ -97,3 +97,64 @@ def test_code_changed_only_when_the_code_differs_between_commits(tmp_path):
     assert provenance.code_changed(first, {**first, "dirty": True, "dirty_files": ["hr/a.py"]}, tmp_path,
                                    code=provenance.RUN_CODE)
     assert not provenance.code_changed(preset, second, tmp_path, code=provenance.RUN_CODE)
+    # a module that only reads results (statistics here) is no training code: a commit or an
+    # uncommitted change of it alone leaves a run's code as it was; it is a result's code
+    (tmp_path / "hr" / "stats.py").write_text("ALPHA = 0.05\n")
+    git("add", "-A"), git("commit", "-qm", "statistics")
+    fourth = provenance.git_commit(tmp_path)
+    assert not provenance.code_changed(third, fourth, tmp_path, code=provenance.RUN_CODE)
+    assert provenance.code_changed(third, fourth, tmp_path)
+    stats_dirty = {**fourth, "dirty": True, "dirty_files": ["hr/stats.py"]}
+    assert not provenance.code_changed(fourth, stats_dirty, tmp_path, code=provenance.RUN_CODE)
+    assert provenance.code_changed(fourth, {**stats_dirty, "dirty_files": ["hr/stats.py", "hr/a.py"]}, tmp_path,
+                                   code=provenance.RUN_CODE)
+
+
+def _executed_files(fn) -> set[str]:
+    """The source files of every Python function that runs while ``fn()`` does (any thread)."""
+    import sys
+    import threading
+
+    seen = set()
+
+    def profile(frame, event, arg):
+        if event == "call":
+            seen.add(frame.f_code.co_filename)
+
+    threading.setprofile(profile)
+    sys.setprofile(profile)
+    try:
+        fn()
+    finally:
+        sys.setprofile(None)
+        threading.setprofile(None)
+    return seen
+
+
+def test_a_training_run_and_a_toy_group_execute_none_of_what_run_code_leaves_out(tmp_path):
+    """RUN_CODE leaves out the modules that read results or resolve a run's settings before it
+    starts; a real (tiny) OGBench run, trained and finished by the sweep, and a toy group,
+    trained into its folder, call no function of theirs (a change to them cannot reach a run)."""
+    from hr import sweep
+    from hr.studies import toy_horizon as toy
+
+    runs = sweep.expand(["sacbc"], ["puzzle-3x3"], [1], [0],
+                        common_overrides={"actor_hidden": [16, 16], "value_hidden": [16, 16]},
+                        train=dict(steps=40, batch_size=8, log_interval=20, eval_interval=20, save_interval=20,
+                                   steps_per_call=20, eval_episodes=1, eval_max_steps=10),
+                        data=dict(episodes_per_shard=2, episode_length=40, seed=0),
+                        dataset_root=tmp_path / "datasets", execution={"progress": False})
+    assert sweep.ensure_datasets(runs, progress=False) == {}
+    cfg = toy.ToyStudyConfig(horizons=(20,), n_step=4, steps=60, eval_interval=20, seeds=1, ablation_horizons=(),
+                             dataset_horizons=(), checkpoint_every=20)
+    (member,) = [r for r in toy.expand_runs(cfg) if r.method == "n-step DQN"]
+
+    def train():
+        assert all(sweep.execute_run(r, tmp_path / "runs").status == "finished" for r in runs)
+        assert not toy.train_group(cfg, [member], cache_dir=tmp_path / "toy")["from_cache"]
+
+    root = provenance.repo_root().resolve()
+    ran = {Path(f).resolve().relative_to(root).as_posix() for f in _executed_files(train)
+           if Path(f).resolve().is_relative_to(root)}
+    assert "hr/train.py" in ran and "hr/studies/toy_horizon.py" in ran  # the trace sees the training
+    assert sorted(ran & set(provenance.NOT_RUN_CODE)) == []
