@@ -73,16 +73,18 @@ def rewrite_json_paths(src: Path, dst: Path) -> bool:
 
 
 CODE = ("hr", "notebooks", "papermill_params", "pyproject.toml")  # what a result's code is
-# What a training run executes while it trains: its settings (presets, notebooks, and the study
-# modules that resolve them into a run) are resolved before it starts and are its identity, and
-# the modules that read results (statistics, tables, figures, readings, costs) never run in
-# training, so a later change to either cannot reach it. An OGBench run executes hr.train and
-# what it imports; a toy group its study's fused loop (hr/studies/toy_horizon.py, kept in).
+# What a training run executes while it trains. Its settings are resolved before it starts
+# (presets, notebooks and the study modules that resolve them): those that decide what it
+# computes are its identity (execution settings such as threads and evaluation workers are
+# not, from a study module as from a preset). The modules that read results (statistics,
+# tables, figures, readings, costs) never run in training. So a later change to either cannot
+# reach a run. An OGBench run executes hr.train and what it imports; a toy group its study's
+# fused loop (hr/studies/toy_horizon.py, kept in, with the hr/studies package it imports).
 # tests/test_provenance.py traces a real run and a toy group and finds none of NOT_RUN_CODE.
 NOT_RUN_CODE = ("hr/stats.py", "hr/tables.py", "hr/readings.py", "hr/plotting.py", "hr/costs.py",
-                "hr/parameters.py", "hr/workbook.py", "hr/studies/__init__.py", "hr/studies/cli.py",
-                "hr/studies/registry.py", "hr/studies/data_scaling.py", "hr/studies/flat_ablations.py",
-                "hr/studies/model_size.py", "hr/studies/sharsa_ablations.py", "hr/studies/singletask.py")
+                "hr/parameters.py", "hr/workbook.py", "hr/studies/cli.py", "hr/studies/registry.py",
+                "hr/studies/data_scaling.py", "hr/studies/flat_ablations.py", "hr/studies/model_size.py",
+                "hr/studies/sharsa_ablations.py", "hr/studies/singletask.py")
 RUN_CODE = ("hr", "pyproject.toml", *(f"!{f}" for f in NOT_RUN_CODE))  # "!path": left out
 
 

@@ -1,6 +1,8 @@
 """Committed records name folders relative to the checkout, never one machine's layout."""
 
 import json
+import os
+import threading
 from pathlib import Path
 
 from hr import provenance, workbook
@@ -110,11 +112,66 @@ def test_code_changed_only_when_the_code_differs_between_commits(tmp_path):
                                    code=provenance.RUN_CODE)
 
 
-def _executed_files(fn) -> set[str]:
-    """The source files of every Python function that runs while ``fn()`` does (any thread)."""
-    import sys
-    import threading
+TRACE = """
+import json, sys, threading
+from pathlib import Path
+seen = set()
+def profile(frame, event, arg):
+    if event == "call":
+        seen.add(frame.f_code.co_filename)
+threading.setprofile(profile)
+sys.setprofile(profile)
+from hr import sweep  # traced from here: what a worker imports runs too
+tmp = Path(sys.argv[1])
+(run,) = sweep.expand(["sacbc"], ["puzzle-3x3"], [1], [0],
+                      common_overrides={"actor_hidden": [16, 16], "value_hidden": [16, 16]},
+                      train=dict(steps=40, batch_size=8, log_interval=20, eval_interval=20, save_interval=20,
+                                 steps_per_call=20, eval_episodes=1, eval_max_steps=10),
+                      data=dict(episodes_per_shard=2, episode_length=40, seed=0), dataset_root=tmp / "datasets",
+                      execution={"progress": False, "eval_workers": 1})
+assert sweep.ensure_datasets([run], progress=False) == {}
+d = sweep.run_dir(tmp / "runs", run)
+d.mkdir(parents=True)
+try:
+    sweep.train_run(run, d, stop_after=20)  # a session cut short: the run resumes from its checkpoint
+except RuntimeError as e:
+    assert "stopped at step 20" in str(e), e
+assert sweep.execute_run(run, tmp / "runs").status == "finished"
+sys.setprofile(None)
+threading.setprofile(None)
+print(json.dumps(sorted(seen)))
+"""
 
+
+def _repo_files(paths) -> set[str]:
+    root = provenance.repo_root().resolve()
+    return {Path(f).resolve().relative_to(root).as_posix() for f in paths
+            if Path(f).resolve().is_relative_to(root)}
+
+
+def test_a_training_run_and_a_toy_group_execute_none_of_what_run_code_leaves_out(tmp_path):
+    """RUN_CODE leaves out the modules that read results or resolve a run's settings before it
+    starts. A real (tiny) OGBench run in a fresh process, cut short, resumed and finished by the
+    sweep with an evaluation worker, imports and calls nothing of theirs (the evaluation
+    worker's own process, which the trace cannot see, imports only the evaluation's modules); a
+    toy group, trained into its folder, calls no function of theirs (its module imports
+    hr.stats and hr.plotting for the notebook's readings and figures). So a change to them
+    cannot reach a run."""
+    import subprocess
+    import sys
+
+    from hr.studies import toy_horizon as toy
+
+    out = subprocess.run([sys.executable, "-c", TRACE, str(tmp_path)], capture_output=True, text=True,
+                         env={**os.environ, "JAX_PLATFORMS": "cpu"}, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    ran = _repo_files(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert {"hr/train.py", "hr/evaluation.py", "hr/checkpoints.py"} <= ran  # the trace sees the training
+    assert sorted(ran & set(provenance.NOT_RUN_CODE)) == []
+
+    cfg = toy.ToyStudyConfig(horizons=(20,), n_step=4, steps=60, eval_interval=20, seeds=1, ablation_horizons=(),
+                             dataset_horizons=(), checkpoint_every=20)
+    (member,) = [r for r in toy.expand_runs(cfg) if r.method == "n-step DQN"]
     seen = set()
 
     def profile(frame, event, arg):
@@ -124,37 +181,10 @@ def _executed_files(fn) -> set[str]:
     threading.setprofile(profile)
     sys.setprofile(profile)
     try:
-        fn()
+        assert not toy.train_group(cfg, [member], cache_dir=tmp_path / "toy")["from_cache"]
     finally:
         sys.setprofile(None)
         threading.setprofile(None)
-    return seen
-
-
-def test_a_training_run_and_a_toy_group_execute_none_of_what_run_code_leaves_out(tmp_path):
-    """RUN_CODE leaves out the modules that read results or resolve a run's settings before it
-    starts; a real (tiny) OGBench run, trained and finished by the sweep, and a toy group,
-    trained into its folder, call no function of theirs (a change to them cannot reach a run)."""
-    from hr import sweep
-    from hr.studies import toy_horizon as toy
-
-    runs = sweep.expand(["sacbc"], ["puzzle-3x3"], [1], [0],
-                        common_overrides={"actor_hidden": [16, 16], "value_hidden": [16, 16]},
-                        train=dict(steps=40, batch_size=8, log_interval=20, eval_interval=20, save_interval=20,
-                                   steps_per_call=20, eval_episodes=1, eval_max_steps=10),
-                        data=dict(episodes_per_shard=2, episode_length=40, seed=0),
-                        dataset_root=tmp_path / "datasets", execution={"progress": False})
-    assert sweep.ensure_datasets(runs, progress=False) == {}
-    cfg = toy.ToyStudyConfig(horizons=(20,), n_step=4, steps=60, eval_interval=20, seeds=1, ablation_horizons=(),
-                             dataset_horizons=(), checkpoint_every=20)
-    (member,) = [r for r in toy.expand_runs(cfg) if r.method == "n-step DQN"]
-
-    def train():
-        assert all(sweep.execute_run(r, tmp_path / "runs").status == "finished" for r in runs)
-        assert not toy.train_group(cfg, [member], cache_dir=tmp_path / "toy")["from_cache"]
-
-    root = provenance.repo_root().resolve()
-    ran = {Path(f).resolve().relative_to(root).as_posix() for f in _executed_files(train)
-           if Path(f).resolve().is_relative_to(root)}
-    assert "hr/train.py" in ran and "hr/studies/toy_horizon.py" in ran  # the trace sees the training
+    ran = _repo_files(seen)
+    assert "hr/studies/toy_horizon.py" in ran
     assert sorted(ran & set(provenance.NOT_RUN_CODE)) == []
