@@ -481,6 +481,31 @@ def test_reading_gives_each_methods_slope_and_sets_it_beside_the_paper():
     assert "plateau: cannot tell at 3 seeds" in three and "SHARSA (predicted to improve) cannot tell (" in three
 
 
+def test_a_verdict_beside_the_paper_needs_the_runs_it_rests_on_to_level_off():
+    # the runs of the test above; a run stopped mid-climb reads low: at the largest size it hides
+    # a rise (SAC+BC's flat slope, 'agrees', is not shown) but cannot make one (SHARSA's rise stands)
+    pts = _points({**_lines("sharsa", [0.08, 0.10, 0.12, 0.10], 0.1), **_lines("sacbc", [0.01, -0.01, 0.0, 0.0], 0.3)})
+
+    def table(*short):
+        return pd.DataFrame([{"task": "puzzle-3x3", "method": m, "size": 100_100 * k, "seed": s,
+                              "levelled": (m, k, s) not in short,
+                              "verdict": "still climbing" if (m, k, s) in short else stats.LEVELLED[0]}
+                             for m in ("sharsa", "sacbc") for k in (1, 10, 100, 1000) for s in range(4)])
+
+    text = data_scaling.reading(DataScalingConfig(), pts, levelling=table(("sacbc", 1000, 2), ("sharsa", 1000, 0)))
+    assert ("This run: SAC+BC (predicted to stop improving) cannot tell (it is flat, but not every run at 100M "
+            "meets the levelling criterion: a larger size stopped mid-climb can hide a rise); SHARSA (predicted to "
+            "improve) agrees (it rises) (1 agree, 0 contradict, 1 cannot tell, of 2 methods).") in text
+    # at a smaller size it can make a rise; at the smallest it cannot hide one
+    text = data_scaling.reading(DataScalingConfig(), pts, levelling=table(("sharsa", 1, 3), ("sharsa", 10, 1),
+                                                                          ("sacbc", 1, 0)))
+    assert ("SAC+BC (predicted to stop improving) agrees (it is flat); SHARSA (predicted to improve) cannot tell "
+            "(it rises, but not every run at 0.1M and 1M meets the levelling criterion: a smaller size stopped "
+            "mid-climb can make a rise)") in text
+    assert "stopped mid-climb reads below where it levels off" in text  # the rule, in the reading's footer
+    assert data_scaling.levelling_caveat("cannot tell", stats.scaling(pts[pts.method == "sharsa"]), [100_100]) == ""
+
+
 def test_levelling_table_has_one_row_per_run_and_the_reading_counts_it():
     # two runs of 5 goals at 15 episodes each (75 episodes an evaluation), evaluated at 10K, 20K, 30K
     goals = {f"eval/task{i}_success": 0.0 for i in range(1, 6)}

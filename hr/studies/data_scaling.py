@@ -30,7 +30,7 @@ __all__ = ["DataScalingConfig", "StudyConfig", "study_runs", "variant_order", "s
            "preset_scope", "seeds_text", "scope", "points_what", "episodes_text",
            "hyp_table", "levelling_table", "levelling_markdown", "levelling_summary", "LEVELLED",
            "extension_twins", "extension_evals", "EXTENSION_COLUMNS", "extension_cells", "CELL_MEETS",
-           "paper_predicts", "against_paper", "PAPER_RULE"]
+           "paper_predicts", "against_paper", "levelling_caveat", "PAPER_RULE"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -445,7 +445,10 @@ PREDICTION = {RISES: "predicted to improve", STOPS: "predicted to stop improving
 PAPER_RULE = ("'predicted to improve' agrees when the slope rises and contradicts when it is flat or falls; "
               "'predicted to stop improving' agrees when it is flat or falls and contradicts when it rises "
               "with improvement shown up to the largest size (a rise that is not shown past a smaller size "
-              "cannot tell); otherwise cannot tell")
+              "cannot tell); otherwise cannot tell. A run stopped mid-climb reads below where it levels off, so "
+              "a verdict that rests on a rise needs every run below the largest size to meet the levelling "
+              "criterion, and one that rests on a flat or falling slope every run above the smallest; "
+              "otherwise cannot tell")
 
 
 def paper_predicts(method: str, easy: bool) -> str:
@@ -468,6 +471,24 @@ def against_paper(method: str, sc: stats.Scaling, easy: bool) -> tuple[str, str]
     else:
         v = "cannot tell"
     return p, v
+
+
+def levelling_caveat(verdict: str, sc: stats.Scaling, unlevelled) -> str:
+    """Why runs that do not meet the levelling criterion, at the sizes ``unlevelled``, leave
+    ``verdict`` (:func:`against_paper`'s 'agrees' or 'contradicts') unshown; '' when they do
+    not (:data:`PAPER_RULE`'s last sentence). A run stopped mid-climb reads below where it
+    levels off: at a size below the largest it can make a rise that is not there, at one above
+    the smallest it can hide one."""
+    if verdict not in ("agrees", "contradicts"):
+        return ""
+    rise, sizes = sc.verdict == "rises", sorted(sc.sizes)
+    bad = sorted(s for s in set(unlevelled) if (s < sizes[-1] if rise else s > sizes[0]))
+    if not bad:
+        return ""
+    return (f"it {'is ' * (sc.verdict == 'flat')}{sc.verdict}, but not every run at "
+            f"{_listed(tables.size_label(s) for s in bad)} meets the levelling criterion: "
+            + ("a smaller size stopped mid-climb can make a rise" if rise else
+               "a larger size stopped mid-climb can hide a rise"))
 
 
 def _why(verdict: str, sc: stats.Scaling) -> str:
@@ -528,6 +549,13 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
             lines += [f"    - {sc.says(label(m), tables.size_label)}." for m, sc in slopes.items()]
             easy = task in cfg.easy_tasks
             judged = {m: against_paper(m, sc, easy) for m, sc in slopes.items()}
+            caveat = {}
+            if levelling is not None and not levelling.empty:
+                short = levelling[(levelling.task == task) & ~levelling.levelled.astype(bool)]
+                for m, (p, v) in judged.items():
+                    caveat[m] = levelling_caveat(v, slopes[m], short.loc[short.method == m, "size"].astype(int))
+                    if caveat[m]:
+                        judged[m] = (p, "cannot tell")
             tally = {v: sum(j[1] == v for j in judged.values()) for v in ("agrees", "contradicts", "cannot tell")}
             lines.append(f"  - **beside the paper**: {task} is "
                          + ("an easy task here (figure flat_easy), on which the paper predicts that flat methods "
@@ -535,7 +563,8 @@ def reading(cfg: DataScalingConfig, points: pd.DataFrame, levelling: pd.DataFram
                             "a main-grid task here (the paper's long-horizon role), on which the paper predicts "
                             "that flat methods stop improving with data")
                          + " and horizon reduction keeps improving. This run: "
-                         + "; ".join(f"{label(m)} ({PREDICTION[p]}) {_why(v, slopes[m])}"
+                         + "; ".join(f"{label(m)} ({PREDICTION[p]}) "
+                                     + (f"cannot tell ({caveat[m]})" if caveat.get(m) else _why(v, slopes[m]))
                                      for m, (p, v) in judged.items())
                          + f" ({tally['agrees']} agree, {tally['contradicts']} contradict, "
                          f"{tally['cannot tell']} cannot tell, of {stats.count(len(judged), 'method')}).")
