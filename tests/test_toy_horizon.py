@@ -5,6 +5,7 @@ interrupted group resumes to the same numbers."""
 import dataclasses
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from hr import checkpoints, sweep
@@ -195,3 +196,26 @@ def test_redraw_reproduces_the_committed_tables(tmp_path):
     assert {"toy_horizon.png", "toy_abl.pdf", "horizons.csv", "convergence.csv"} <= set(written)
     for name in ("horizons.csv", "convergence.csv", "summary.csv", "curves.csv"):
         assert (folder / name).read_bytes() == (committed / name).read_bytes(), name
+
+
+def test_error_claims_and_the_ratio_trend_by_hand():
+    # 4 seeds at H = 20, 200, 2000 (a decade apart): n-step Q error 0.01 throughout; seed k's
+    # 1-step Q error 0.01 * 10 ** (b_k * decades) with b = 0.9, 1.0, 1.1, 1.0: the log10 ratio
+    # grows by b_k per decade, mean 1.0 (x10), sd 0.0816, t(3) 3.182: [0.870, 1.130]
+    b = [0.9, 1.0, 1.1, 1.0]
+    rows = [{"study": "horizon", "method": m, "horizon": h, "seed": k, "td_error": 1e-4,
+             "q_error": 0.01 * (10 ** (b[k] * i) if m == "1-step DQN" else 1.0)}
+            for i, h in enumerate((20, 200, 2000)) for k in range(4) for m in ("1-step DQN", "n-step DQN")]
+    summary = pd.DataFrame(rows)
+    verdict, iv, p = toy.ratio_trend(summary)
+    assert verdict == "above" and iv.n == 4 and p < 1e-3
+    assert (iv.mean, iv.low, iv.high) == pytest.approx((1.0, 0.870, 1.130), abs=1e-3)
+    # at H = 2000 the 1-step log10 Q errors are -0.2, 0, 0.2, 0 against -2 (no spread): x100
+    claims = toy.error_claims(summary, 2000)
+    assert claims["q"].verdict == "holds" and claims["q"].diff == pytest.approx(2.0)
+    assert claims["td"].verdict == "tie" and claims["td"].diff == 0  # equal values: exactly equal
+    assert toy._error_says(claims["q"], "Q error").startswith("1-step DQN's Q error is above n-step DQN's (100x")
+    # 3 seeds: reported, never claimed
+    three = summary[summary.seed < 3]
+    assert toy.error_claims(three, 2000)["q"].verdict == "cannot tell"
+    assert toy.ratio_trend(three)[0] == "cannot tell"

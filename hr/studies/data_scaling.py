@@ -161,7 +161,8 @@ class DataScalingConfig:
                     f"train_overrides.{k}", f"must be a step >= {1 if k == 'eval_from' else 0}, got {v!r}")
         require(self.last_k >= 1, "last_k", f"must be >= 1, got {self.last_k}")
         require(self.extension_steps is None or (self.steps is not None and self.extension_steps > self.steps),
-                "extension_steps", f"must be more than steps ({self.steps}), or None; got {self.extension_steps!r}")
+                "extension_steps", f"must be more than steps ({self.steps}), or None; got {self.extension_steps!r} "
+                "(to train the runs on to it, set both: steps=<extension_steps> extension_steps=null)")
         require(self.early_step >= 1, "early_step", f"must be >= 1, got {self.early_step}")
         if self.steps is not None:
             need = max(3, self.last_k)

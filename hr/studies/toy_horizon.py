@@ -694,6 +694,54 @@ def ablation_reading(summary: pd.DataFrame) -> list[str]:
     return lines
 
 
+# The claim tests on errors: hr.stats' claim rule (Welch's t, 4 seeds a side) on log10 of the
+# per-seed errors, since they span orders of magnitude and the paper reads them as ratios; equal
+# to within a factor 3 (the tie band), and for the trend of the Q-error ratio over horizons
+# flat to within a factor 2 per decade of H.
+ERROR_TIE = float(np.log10(3.0))
+RATIO_TREND_MARGIN = float(np.log10(2.0))
+ERROR_RULE = ("errors are compared on log10 of each seed's value by the claim rule (Welch's t at 5%, at least "
+              f"{stats.MIN_SEEDS} seeds a side; equal when the interval of the difference lies within a "
+              "factor 3); the Q-error ratio's trend is each seed's least-squares slope of log10(1-step Q error / "
+              "n-step Q error), seed k of each learner paired, on log10 H, by the one-sample t test (flat "
+              "within a factor 2 per decade)")
+
+
+def error_claims(summary: pd.DataFrame, horizon: int) -> dict[str, stats.Comparison]:
+    """At ``horizon`` of the main study: ``{"q": ..., "td": ...}``, the claim "1-step DQN's
+    error is above n-step DQN's" judged by :data:`ERROR_RULE` (:func:`hr.stats.compare` of
+    the per-seed log10 errors)."""
+    hz = summary[(summary.study == "horizon") & (summary.horizon == horizon)]
+    side = {m: hz[hz.method == m] for m in ("1-step DQN", "n-step DQN")}
+    return {k: stats.compare(np.log10(side["1-step DQN"][col].to_numpy(float)),
+                             np.log10(side["n-step DQN"][col].to_numpy(float)), tie_margin=ERROR_TIE)
+            for k, col in (("q", "q_error"), ("td", "td_error"))}
+
+
+def ratio_trend(summary: pd.DataFrame) -> tuple[str, stats.Interval | None, float]:
+    """Whether the Q-error ratio grows with the horizon (:data:`ERROR_RULE`): the verdict of
+    :func:`hr.stats.one_sample` ("above": it grows), the interval of the mean slope (log10 of
+    the ratio per decade of H) and p; ``("cannot tell", None, nan)`` when no seed has both
+    learners at 3 horizons or more."""
+    hz = summary[summary.study == "horizon"]
+    q = hz.pivot_table(index=["seed", "horizon"], columns="method", values="q_error")
+    ratio = np.log10(q["1-step DQN"] / q["n-step DQN"]).dropna().reset_index(name="r")
+    slopes = [stats.least_squares_slope(np.log10(g.horizon.to_numpy(float)), g.r.to_numpy(float))
+              for _, g in ratio.groupby("seed") if g.horizon.nunique() >= 3]
+    return stats.one_sample(slopes, RATIO_TREND_MARGIN) if slopes else ("cannot tell", None, float("nan"))
+
+
+def _error_says(c: stats.Comparison, what: str) -> str:
+    factor = f"{10 ** c.diff:.3g}x by geometric mean"
+    p = "" if np.isnan(c.p) else f", Welch p {c.p:.3g}"
+    detail = f"{factor}{p}, {c.n_a} vs {c.n_b} seeds"
+    return {"holds": f"1-step DQN's {what} is above n-step DQN's ({detail})",
+            "reversed": f"1-step DQN's {what} is below n-step DQN's ({detail})",
+            "tie": f"the two {what}s are equal to within a factor 3 ({detail})",
+            "cannot tell": f"cannot tell the two {what}s apart ({detail}"
+                           + (f"; a claim needs {stats.MIN_SEEDS} seeds a side)" if c.few else ")")}[c.verdict]
+
+
 def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) -> str:
     """What this run shows, in Markdown, computed from its numbers: per horizon both TD errors,
     the ratio of the Q errors and whether both learners converged; the paper's three claims
@@ -720,9 +768,9 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
         lines.append(f"\nLargest converged horizon: H = {h}. TD errors {'are' if td_alike else 'are not'} "
                      f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
                      f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
-        if cfg.seeds < stats.MIN_SEEDS:
-            lines.append(f"With {cfg.seeds} seeds a side these are descriptive: the workbook claims a "
-                         f"difference only from {stats.MIN_SEEDS} ({stats.CLAIM_RULE}), so it cannot tell.")
+        claims = error_claims(summary, h)
+        lines.append(f"Claim tests there: {_error_says(claims['q'], 'Q error')}; "
+                     f"{_error_says(claims['td'], 'TD error')}.")
         if not r.q_levelled:
             lines.append(f"There the seed-mean Q errors still move ({_signed(r.q_change_1step)} 1-step, "
                          f"{_signed(r.q_change_nstep)} {n}-step, from {qw} of training) while the TD losses "
@@ -744,16 +792,25 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
     ratios = t.q_ratio.to_numpy()
     grows = bool(np.all(np.diff(ratios) > 0))
     rho = pd.Series(ratios).corr(pd.Series(np.log(t.index.to_numpy(float))), method="spearman")
+    trend, iv, p = ratio_trend(summary)
+    says = {"above": "it grows with H", "below": "it shrinks with H", "within": "it is flat with H (within a factor 2 "
+            "per decade)", "cannot tell": "cannot tell whether it grows with H"}[trend]
+    n_seeds = 0 if iv is None else iv.n
+    per_decade = (f"x{10 ** iv.mean:.3g} per decade of H [x{10 ** iv.low:.3g}, x{10 ** iv.high:.3g}]"
+                  if n_seeds >= 2 else f"x{10 ** iv.mean:.3g} per decade of H" if n_seeds
+                  else "no seed at 3 horizons or more")
     lines.append(f"Q-error ratio across H = {', '.join(str(h) for h in t.index)}: "
                  f"{', '.join(f'{v:.2f}' for v in ratios)} ({'grows at every step' if grows else 'not monotone'}; "
-                 f"Spearman rank correlation with H {rho:+.2f}).")
+                 f"Spearman rank correlation with H {rho:+.2f}); claim test: {says} ({per_decade}"
+                 + ("" if np.isnan(p) else f", t test p {p:.3g}") + f", {stats.count(n_seeds, 'seed')}"
+                 + (f"; a claim needs {stats.MIN_SEEDS}" if n_seeds < stats.MIN_SEEDS else "") + ").")
     f1, fn = falloff(t, "1-step"), falloff(t, "n-step")
     say = lambda f: f"H = {f}" if f is not None else f"no horizon up to {int(t.index.max())}"  # noqa: E731
     lines.append(f"Success (averaged over training) first falls below 0.5 at {say(f1)} for 1-step DQN and at "
                  f"{say(fn)} for {n}-step DQN.")
     lines += ablation_reading(summary)
     lines.append(f"\n(preset `{cfg.preset}`: {cfg.steps:,} steps, [{cfg.width}] x {cfg.depth}, batch "
-                 f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds, {lr_label(cfg)}.)")
+                 f"{cfg.batch_size}, n = {n}, {cfg.seeds} seeds, {lr_label(cfg)}; {ERROR_RULE}.)")
     return "\n".join(lines)
 
 
