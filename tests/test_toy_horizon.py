@@ -215,6 +215,12 @@ def test_error_claims_and_the_ratio_trend_by_hand():
     assert claims["q"].verdict == "holds" and claims["q"].diff == pytest.approx(2.0)
     assert claims["td"].verdict == "tie" and claims["td"].diff == 0  # equal values: exactly equal
     assert toy._error_says(claims["q"], "Q error").startswith("1-step DQN's Q error is above n-step DQN's (100x")
+    # the same as the table claims.csv: at the largest converged horizon, and the trend
+    horizons = pd.DataFrame({"converged": [True, True, False]}, index=[20, 200, 2000])
+    table = toy.claims_table(summary, horizons)
+    assert list(table.horizon.fillna(0)) == [200, 200, 0] and list(table.verdict) == ["holds", "tie", "above"]
+    assert table.factor.tolist() == pytest.approx([10.0, 1.0, 10.0]) and table.seeds.tolist() == [4, 4, 4]
+    assert table.low[2] == pytest.approx(10 ** 0.870, rel=1e-2)
     # 3 seeds: reported, never claimed
     three = summary[summary.seed < 3]
     assert toy.error_claims(three, 2000)["q"].verdict == "cannot tell"

@@ -95,6 +95,8 @@ def test_ci_preset_runs_and_writes_everything(tmp_path):
     summary = pd.read_csv(out / "summary.csv")
     assert set(REQUIRED) <= set(summary.columns)
     assert set(summary.study) == {"horizon", "ablation", "dataset"}
+    claims = pd.read_csv(out / "claims.csv")  # the reading's claim tests, as a table
+    assert claims.claim.iloc[-1] == "Q-error ratio grows with H (per decade)" and claims.verdict.notna().all()
     cfg = build(ToyStudyConfig, workbook.load_preset("toy_horizon", "ci"))
     horizon_rows = summary[summary.study == "horizon"]
     assert len(horizon_rows) == 2 * len(cfg.horizons) * cfg.seeds

@@ -731,6 +731,29 @@ def ratio_trend(summary: pd.DataFrame) -> tuple[str, stats.Interval | None, floa
     return stats.one_sample(slopes, RATIO_TREND_MARGIN) if slopes else ("cannot tell", None, float("nan"))
 
 
+def claims_table(summary: pd.DataFrame, horizons: pd.DataFrame) -> pd.DataFrame:
+    """The reading's claim tests as a table (``claims.csv``), one row each: 1-step DQN's Q and
+    TD error against n-step DQN's at the largest converged horizon of ``horizons``
+    (:func:`horizon_table`; none converged: no such rows), and the Q-error ratio's trend over
+    the horizons; the verdict, the factor (1-step over n-step by geometric mean, or the ratio's
+    change per decade of H) with its 95% interval, p and the seeds (:data:`ERROR_RULE`)."""
+    cols = ["claim", "horizon", "verdict", "factor", "low", "high", "p", "seeds"]
+    rows = []
+    conv = horizons[horizons.converged]
+    if len(conv):
+        h = int(conv.index.max())
+        for key, what in (("q", "Q error"), ("td", "TD error")):
+            c = error_claims(summary, h)[key]
+            rows.append({"claim": f"1-step DQN's {what} above n-step DQN's", "horizon": h, "verdict": c.verdict,
+                         "factor": 10 ** c.diff, "low": 10 ** c.low, "high": 10 ** c.high, "p": c.p,
+                         "seeds": min(c.n_a, c.n_b)})
+    verdict, iv, p = ratio_trend(summary)
+    rows.append({"claim": "Q-error ratio grows with H (per decade)", "horizon": float("nan"), "verdict": verdict,
+                 "factor": 10 ** iv.mean if iv else float("nan"), "low": 10 ** iv.low if iv else float("nan"),
+                 "high": 10 ** iv.high if iv else float("nan"), "p": p, "seeds": iv.n if iv else 0})
+    return pd.DataFrame(rows, columns=cols)
+
+
 def _error_says(c: stats.Comparison, what: str) -> str:
     factor = f"{10 ** c.diff:.3g}x by geometric mean"
     p = "" if np.isnan(c.p) else f", Welch p {c.p:.3g}"
