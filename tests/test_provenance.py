@@ -112,15 +112,19 @@ def test_code_changed_only_when_the_code_differs_between_commits(tmp_path):
                                    code=provenance.RUN_CODE)
 
 
-TRACE = """
-import json, sys, threading
-from pathlib import Path
+# Starts recording the source file of every Python function called, in any thread, into `seen`.
+PROFILE = """
+import sys, threading
 seen = set()
 def profile(frame, event, arg):
     if event == "call":
         seen.add(frame.f_code.co_filename)
 threading.setprofile(profile)
 sys.setprofile(profile)
+"""
+TRACE = PROFILE + """
+import json
+from pathlib import Path
 from hr import sweep  # traced from here: what a worker imports runs too
 tmp = Path(sys.argv[1])
 (run,) = sweep.expand(["sacbc"], ["puzzle-3x3"], [1], [0],
@@ -172,19 +176,13 @@ def test_a_training_run_and_a_toy_group_execute_none_of_what_run_code_leaves_out
     cfg = toy.ToyStudyConfig(horizons=(20,), n_step=4, steps=60, eval_interval=20, seeds=1, ablation_horizons=(),
                              dataset_horizons=(), checkpoint_every=20)
     (member,) = [r for r in toy.expand_runs(cfg) if r.method == "n-step DQN"]
-    seen = set()
-
-    def profile(frame, event, arg):
-        if event == "call":
-            seen.add(frame.f_code.co_filename)
-
-    threading.setprofile(profile)
-    sys.setprofile(profile)
+    traced = {}
+    exec(PROFILE, traced)  # noqa: S102 - the same recorder as the subprocess's, in this process
     try:
         assert not toy.train_group(cfg, [member], cache_dir=tmp_path / "toy")["from_cache"]
     finally:
         sys.setprofile(None)
         threading.setprofile(None)
-    ran = _repo_files(seen)
+    ran = _repo_files(traced["seen"])
     assert "hr/studies/toy_horizon.py" in ran
     assert sorted(ran & set(provenance.NOT_RUN_CODE)) == []
