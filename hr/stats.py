@@ -41,7 +41,7 @@ __all__ = ["LEVEL", "ALPHA", "MIN_SEEDS", "TIE_MARGIN", "UNIT", "VERDICTS", "Int
            "Scaling", "scaling", "one_sample", "Z95", "LEVELLING", "levelling", "range_quantile", "PAST_RISE",
            "PAST_RISE_EVALS", "LEVELLED", "EXTENSION", "EXTENSION_VERDICTS", "NO_CHANGE",
            "extension_check",
-           "least_squares_slope"]
+           "least_squares_slope", "seed_slopes"]
 
 LEVEL = 0.95  # the interval's coverage
 ALPHA = 0.05  # the claim test's level
@@ -300,7 +300,7 @@ class Scaling:
         return f"{self.verdict} ({self.detail()})"
 
 
-def _seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple, tuple]:
+def seed_slopes(points: pd.DataFrame, value: str) -> tuple[np.ndarray, tuple, tuple]:
     """Each seed's least-squares slope of ``value`` on log10(size), rounded to 1e-12 (seeds with
     fewer than two sizes have none), the sizes of the points, and how many sizes each slope
     spans."""
@@ -380,7 +380,7 @@ def scaling(points, value: str = "success", margin: float = SLOPE_MARGIN) -> Sca
     points = points[points[value].notna()]
     if points.empty:
         raise ValueError("scaling: no points")
-    slopes, sizes, spans = _seed_slopes(points, value)
+    slopes, sizes, spans = seed_slopes(points, value)
     nan = float("nan")
     judged, iv, p = one_sample(slopes, margin) if len(slopes) else ("cannot tell", Interval(nan, nan, 0, nan, nan), nan)
     at = {s: values(points.loc[points["size"] == s, value]) for s in sizes}

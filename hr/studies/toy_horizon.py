@@ -726,8 +726,8 @@ def ratio_trend(summary: pd.DataFrame) -> tuple[str, stats.Interval | None, floa
     hz = summary[summary.study == "horizon"]
     q = hz.pivot_table(index=["seed", "horizon"], columns="method", values="q_error")
     ratio = np.log10(q["1-step DQN"] / q["n-step DQN"]).dropna().reset_index(name="r")
-    slopes = [stats.least_squares_slope(np.log10(g.horizon.to_numpy(float)), g.r.to_numpy(float))
-              for _, g in ratio.groupby("seed") if g.horizon.nunique() >= 3]
+    slopes, _, spans = stats.seed_slopes(ratio.rename(columns={"horizon": "size"}), "r")  # per decade of H
+    slopes = [b for b, k in zip(slopes, spans) if k >= stats.MIN_SIZES]
     return stats.one_sample(slopes, RATIO_TREND_MARGIN) if slopes else ("cannot tell", None, float("nan"))
 
 
