@@ -127,13 +127,17 @@ class Comparison:
     n_b: int
     reason: str
     margin: float = TIE_MARGIN
+    scale: str = "points"
 
     def says(self, a: str, b: str) -> str:
         """The verdict as a sentence about ``a`` and ``b``: ``'SHARSA is above SAC+BC (+12.0
         points, Welch p 0.003, 4 vs 4 seeds)'``, ``'cannot tell SHARSA from SAC+BC at 3 vs 3
-        seeds (+12.0 points; a claim needs 4 per side)'``."""
+        seeds (+12.0 points; a claim needs 4 per side)'``; on the ``"log10"`` scale the
+        difference reads as a factor (``'100x by geometric mean'``)."""
+        within = (f"{100 * self.margin:.0f} points" if self.scale == "points"
+                  else f"a factor {10 ** self.margin:.3g}")
         what = {"holds": f"{a} is above {b}", "reversed": f"{a} is below {b}",
-                "tie": f"{a} and {b} are equal to within {100 * self.margin:.0f} points",
+                "tie": f"{a} and {b} are equal to within {within}",
                 "cannot tell": f"cannot tell {a} from {b}"}[self.verdict]
         if self.verdict == "cannot tell" and self.few:
             what += f" at {self.n_a} vs {self.n_b} seeds"
@@ -144,10 +148,13 @@ class Comparison:
         return min(self.n_a, self.n_b) < MIN_SEEDS
 
     def detail(self) -> str:
-        diff = f"{100 * self.diff:+.1f} points"
+        if self.scale == "points":
+            diff, p_format = f"{100 * self.diff:+.1f} points", ".3f"
+        else:
+            diff, p_format = f"{10 ** self.diff:.3g}x by geometric mean", ".3g"
         if self.reason:
             return f"{diff}; {self.reason}"
-        p = "" if math.isnan(self.p) else f", Welch p {self.p:.3f}"
+        p = "" if math.isnan(self.p) else f", Welch p {self.p:{p_format}}"
         return f"{diff}{p}, {self.n_a} vs {self.n_b} seeds"
 
     def __str__(self) -> str:
@@ -169,17 +176,21 @@ def welch(mean_a: float, std_a: float, n_a: int, mean_b: float, std_b: float, n_
 
 
 def compare_stats(mean_a: float, std_a: float, n_a: int, mean_b: float, std_b: float, n_b: int,
-                  tie_margin: float = TIE_MARGIN) -> Comparison:
+                  tie_margin: float = TIE_MARGIN, scale: str = "points") -> Comparison:
     """Judge "``a`` is above ``b``" from each side's mean, standard deviation and seed count
-    (the claim rule of the module docstring; Welch's test from scipy.stats)."""
+    (the claim rule of the module docstring; Welch's test from scipy.stats). ``scale`` says
+    how the values read: ``"points"`` (success rates) or ``"log10"`` (log10 of a positive
+    quantity, whose difference is a factor)."""
     if tie_margin < 0:
         raise ValueError(f"tie_margin must be >= 0, got {tie_margin}")
+    if scale not in ("points", "log10"):
+        raise ValueError(f"scale must be 'points' or 'log10', got {scale!r}")
     if n_a < 1 or n_b < 1:
         raise ValueError(f"compare: a side has no values (a: {n_a}, b: {n_b})")
     diff, nan = float(mean_a - mean_b), float("nan")
 
     def out(verdict, low=nan, high=nan, p=nan, reason=""):
-        return Comparison(verdict, diff, float(low), float(high), float(p), n_a, n_b, reason, tie_margin)
+        return Comparison(verdict, diff, float(low), float(high), float(p), n_a, n_b, reason, tie_margin, scale)
 
     if mean_a == 0 and mean_b == 0:
         return out("cannot tell", reason="every value is 0")
@@ -196,13 +207,13 @@ def compare_stats(mean_a: float, std_a: float, n_a: int, mean_b: float, std_b: f
     return out("cannot tell", low, high, p)
 
 
-def compare(a, b, tie_margin: float = TIE_MARGIN) -> Comparison:
+def compare(a, b, tie_margin: float = TIE_MARGIN, scale: str = "points") -> Comparison:
     """Judge "``a`` is above ``b``" from their per-seed values (:func:`compare_stats`)."""
     a, b = values(a), values(b)
     if len(a) == 0 or len(b) == 0:
         raise ValueError(f"compare: a side has no values (a: {len(a)}, b: {len(b)})")
     sd = lambda v: float(v.std(ddof=1)) if len(v) > 1 and np.ptp(v) > 0 else 0.0  # noqa: E731
-    return compare_stats(float(a.mean()), sd(a), len(a), float(b.mean()), sd(b), len(b), tie_margin)
+    return compare_stats(float(a.mean()), sd(a), len(a), float(b.mean()), sd(b), len(b), tie_margin, scale)
 
 
 def count(n: int, noun: str) -> str:

@@ -50,6 +50,19 @@ def test_claims_need_four_seeds_per_side_whatever_the_gap():
     assert stats.compare([0.0, 0.05, 0.0, 0.1], [0.9, 0.95, 1.0, 0.9]).verdict == "reversed"
 
 
+def test_a_comparison_on_the_log10_scale_reads_as_a_factor():
+    # log10 errors about -1 and -3 (sd 0.0816 a side): a difference of 2, x100; standard error
+    # 0.0577, t 34.6 on 6 degrees of freedom: p 3.86e-08, written to 3 digits, not as 0.000
+    a, b = [-0.9, -1.0, -1.1, -1.0], [-2.9, -3.0, -3.1, -3.0]
+    c = stats.compare(a, b, tie_margin=np.log10(3.0), scale="log10")
+    assert c.verdict == "holds" and c.diff == pytest.approx(2.0)
+    assert c.says("A", "B") == "A is above B (100x by geometric mean, Welch p 3.86e-08, 4 vs 4 seeds)"
+    tie = stats.compare(a, [v + 0.05 for v in a], tie_margin=np.log10(3.0), scale="log10")
+    assert tie.verdict == "tie" and tie.says("A", "B").startswith("A and B are equal to within a factor 3 (0.891x")
+    with pytest.raises(ValueError, match="scale"):
+        stats.compare(a, b, scale="percent")
+
+
 def test_welch_decides_at_five_percent():
     # the README's singletask claim, with a fourth seed each: Welch p 0.055, not below 5%
     a, b = [0.333, 0.8, 0.933, 0.9], [0.333, 0.267, 0.4, 0.3]

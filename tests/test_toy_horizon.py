@@ -214,7 +214,10 @@ def test_error_claims_and_the_ratio_trend_by_hand():
     claims = toy.error_claims(summary, 2000)
     assert claims["q"].verdict == "holds" and claims["q"].diff == pytest.approx(2.0)
     assert claims["td"].verdict == "tie" and claims["td"].diff == 0  # equal values: exactly equal
-    assert toy._error_says(claims["q"], "Q error").startswith("1-step DQN's Q error is above n-step DQN's (100x")
+    assert claims["q"].says("1-step DQN's Q error", "n-step DQN's").startswith(
+        "1-step DQN's Q error is above n-step DQN's (100x")
+    assert claims["td"].says("1-step DQN's TD error", "n-step DQN's").startswith(
+        "1-step DQN's TD error and n-step DQN's are equal to within a factor 3 (1x by geometric mean")
     # the same as the table claims.csv: at the largest converged horizon, and the trend
     horizons = pd.DataFrame({"converged": [True, True, False]}, index=[20, 200, 2000])
     table = toy.claims_table(summary, horizons)

@@ -714,7 +714,8 @@ def error_claims(summary: pd.DataFrame, horizon: int) -> dict[str, stats.Compari
     hz = summary[(summary.study == "horizon") & (summary.horizon == horizon)]
     side = {m: hz[hz.method == m] for m in ("1-step DQN", "n-step DQN")}
     return {k: stats.compare(np.log10(side["1-step DQN"][col].to_numpy(float)),
-                             np.log10(side["n-step DQN"][col].to_numpy(float)), tie_margin=ERROR_TIE)
+                             np.log10(side["n-step DQN"][col].to_numpy(float)), tie_margin=ERROR_TIE,
+                             scale="log10")
             for k, col in (("q", "q_error"), ("td", "td_error"))}
 
 
@@ -754,17 +755,6 @@ def claims_table(summary: pd.DataFrame, horizons: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=cols)
 
 
-def _error_says(c: stats.Comparison, what: str) -> str:
-    factor = f"{10 ** c.diff:.3g}x by geometric mean"
-    p = "" if np.isnan(c.p) else f", Welch p {c.p:.3g}"
-    detail = f"{factor}{p}, {c.n_a} vs {c.n_b} seeds"
-    return {"holds": f"1-step DQN's {what} is above n-step DQN's ({detail})",
-            "reversed": f"1-step DQN's {what} is below n-step DQN's ({detail})",
-            "tie": f"the two {what}s are equal to within a factor 3 ({detail})",
-            "cannot tell": f"cannot tell the two {what}s apart ({detail}"
-                           + (f"; a claim needs {stats.MIN_SEEDS} seeds a side)" if c.few else ")")}[c.verdict]
-
-
 def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) -> str:
     """What this run shows, in Markdown, computed from its numbers: per horizon both TD errors,
     the ratio of the Q errors and whether both learners converged; the paper's three claims
@@ -792,8 +782,9 @@ def reading(cfg: ToyStudyConfig, summary: pd.DataFrame, curves: pd.DataFrame) ->
                      f"within a factor 3 of each other (ratio {r.td_ratio:.2f}); 1-step DQN's Q error is "
                      f"{r.q_ratio:.2f}x n-step DQN's ({'at least' if r.q_ratio >= 3 else 'less than'} 3x).")
         claims = error_claims(summary, h)
-        lines.append(f"Claim tests there: {_error_says(claims['q'], 'Q error')}; "
-                     f"{_error_says(claims['td'], 'TD error')}.")
+        q_says, td_says = (claims[k].says(f"1-step DQN's {what}", "n-step DQN's")
+                           for k, what in (("q", "Q error"), ("td", "TD error")))
+        lines.append(f"Claim tests there: {q_says}; {td_says}.")
         if not r.q_levelled:
             lines.append(f"There the seed-mean Q errors still move ({_signed(r.q_change_1step)} 1-step, "
                          f"{_signed(r.q_change_nstep)} {n}-step, from {qw} of training) while the TD losses "
