@@ -3,6 +3,7 @@ the layering it relies on: the run engine and the shared plotting import no stud
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -60,6 +61,31 @@ def test_command_line_advances_several_notebooks_runs_as_one_set(tmp_path, capsy
     assert not any(tmp_path.iterdir())
 
 
+def test_command_line_extend_kept_starts_no_run_without_a_checkpoint_to_extend(tmp_path, capsys):
+    # nothing is finished here, so no run extends one: nothing is trained or generated
+    args = ["--extend-kept", "--preset", "ci", f"runs_root={tmp_path / 'runs'}",
+            f"dataset_root={tmp_path / 'data'}", "steps=400"]
+    assert cli.main(args) == 0
+    out = capsys.readouterr().out
+    assert "--extend-kept: 0 of 4 unfinished run(s) extend a finished run" in out and "0 runs in" in out
+    assert not any(tmp_path.rglob("*.npz")) and not any(tmp_path.rglob("run.json"))
+
+
+@pytest.mark.slow  # two tiny training runs
+def test_command_line_extend_kept_trains_the_twin_of_the_run_finished_here(tmp_path, capsys):
+    # logs every 50 steps (ci's interval follows its steps), so that 200 steps are 400's first
+    root = [f"runs_root={tmp_path / 'runs'}", f"dataset_root={tmp_path / 'data'}",
+            "train_overrides={log_interval: 50}"]
+    assert cli.main(["--preset", "ci", *root, "methods=[fbc]", "easy_tasks=[]", "sizes=[1]"]) == 0
+    capsys.readouterr()
+    # of the 4 runs at 400 steps only fbc's on 1 shard has a finished 200-step run to extend
+    assert cli.main(["--extend-kept", "--preset", "ci", *root, "steps=400"]) == 0
+    out = capsys.readouterr()
+    assert "--extend-kept: 1 of 4 unfinished run(s)" in out.out
+    assert cli.main(["--status", "--preset", "ci", *root, "steps=400"]) == 0
+    (done,) = [line.split()[1] for line in capsys.readouterr().out.splitlines() if line.startswith("  finished")]
+    # it started from the 200-step run's checkpoint: steps 1-200 were not trained again
+    assert json.loads((tmp_path / "runs" / done / "extended.json").read_text())["step"] == 200
 
 
 def test_command_line_makes_only_the_datasets_and_resumes_them(tmp_path, capsys):

@@ -691,6 +691,32 @@ def test_no_extension_when_the_schedules_differ_or_the_checkpoint_is_gone(short_
     assert extend.extension_source(extend_runs(base), other, sweep.verify_run) is None
 
 
+def test_extendable_keeps_the_extensions_a_kept_checkpoint_seeds(short_run, tmp_path):
+    import shutil
+
+    base, _, short = short_run
+    runs = [short, extend_runs(base, eval_at=[5, 45]), extend_runs(base, eval_interval=20)]
+    long = runs[1]  # the 60-step twin; runs[2] (other settings) extends nothing
+
+    def kept(root):
+        return sweep.extendable(runs, root, {r.id: sweep.run_status(root, r) for r in runs})
+
+    here = tmp_path / "here"
+    copied_short_run(short_run, here)
+    assert kept(here) == [long]
+    # on another machine the copy has no checkpoint: the twin would train steps 1-30 again
+    gone = tmp_path / "gone"
+    src = copied_short_run(short_run, gone)
+    shutil.rmtree(src / "checkpoints")
+    assert kept(gone) == []
+    # a twin seeded and cut short (its own checkpoint at step 30) resumes from its own
+    (gone / long.id).mkdir()
+    shutil.copytree(sweep.run_dir(short_run[1], short) / "checkpoints", gone / long.id / "checkpoints")
+    assert kept(gone) == [long]
+    # finished runs are never started again
+    assert sweep.extendable(runs, here, {r.id: "finished" for r in runs}) == []
+
+
 def copied_short_run(short_run, root: Path, **provenance) -> Path:
     """A copy of the short run in ``root``, its provenance.json changed by ``provenance``."""
     import shutil

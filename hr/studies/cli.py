@@ -16,17 +16,20 @@ from collections.abc import Sequence
 from hr import costs, workbook
 from hr.config import ConfigError, catches_interrupts, exit_status, parse_override
 from hr.studies.registry import SWEEP_NOTEBOOKS, notebook_runs
-from hr.sweep import damage, ensure_datasets, run_status, run_sweep, runs_to_start
+from hr.sweep import damage, ensure_datasets, extendable, run_status, run_sweep, runs_to_start
 
 __all__ = ["main"]
 
 @catches_interrupts
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--status | --datasets]
-    [key=value ...]``: advance (or show) the runs of one or more notebooks' presets (default:
-    data_scaling) in one pool of workers, without drawing anything; runs that notebooks share
-    are run once. ``--datasets`` only makes the shards the unfinished runs (the same filters)
-    need, resuming shard by shard, so that a later session's runs start training at once.
+    """``python -m hr.sweep [--notebook NB ...] --preset cpu [--max-runs N] [--extend-kept]
+    [--status | --datasets] [key=value ...]``: advance (or show) the runs of one or more
+    notebooks' presets (default: data_scaling) in one pool of workers, without drawing
+    anything; runs that notebooks share are run once. ``--datasets`` only makes the shards the
+    unfinished runs (the same filters) need, resuming shard by shard, so that a later session's
+    runs start training at once. ``--extend-kept`` keeps only the unfinished runs that extend a
+    finished run from its checkpoint on this machine (:func:`hr.sweep.extendable`): a levelling
+    check trained before the cache that holds the checkpoint is gone.
     Each notebook run afterwards reuses every finished run. Execution settings
     (workers, backend, threads, archive) are the first notebook's."""
     ap = argparse.ArgumentParser(prog="python -m hr.sweep", description=main.__doc__.split("\n")[0])
@@ -41,6 +44,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--within", type=float, default=None, metavar="HOURS",
                     help="start only the unfinished runs projected (as --estimate) to finish within HOURS "
                          "of wall time, dataset generation not counted")
+    ap.add_argument("--extend-kept", action="store_true",
+                    help="start only the unfinished runs that extend a finished shorter run whose final "
+                         "checkpoint this machine still has (steps=<longer> extension_steps=null; "
+                         "hr.sweep.extend), so that none of them trains those steps again")
     ap.add_argument("--estimate", action="store_true",
                     help="only project the unfinished runs' cost from the archived runs' measured rates")
     ap.add_argument("--allow-slow", action="store_true",
@@ -68,6 +75,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as e:  # a damaged archived run too
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if args.extend_kept:
+        keep = {r.id for r in extendable(runs, root, status)}
+        print(f"--extend-kept: {len(keep)} of {sum(s != 'finished' for s in status.values())} unfinished "
+              f"run(s) extend a finished run whose checkpoint is kept in {root}")
+        runs = [r for r in runs if r.id in keep or status[r.id] == "finished"]
+        status = {r.id: status[r.id] for r in runs}
     counts = {s: sum(v == s for v in status.values()) for s in ("finished", "damaged", "partial", "new")}
     print(f"{len(runs)} runs in {root}: " + ", ".join(f"{n} {s}" for s, n in counts.items()
                                                       if n or s != "damaged"))

@@ -69,6 +69,7 @@ from hr.sweep.execute import (
     damage,
     ensure_datasets,
     execute_run,
+    extendable,
     files_record,
     finish_run,
     finished_dir,
@@ -99,7 +100,8 @@ from hr.sweep.runs import (
 __all__ = [
     "DONE", "SPEC", "ERROR", "ARCHIVED_FILES", "SWEEP_VERSION", "DataSpec", "Run", "RunResult",
     "SweepReport", "dataset_for_task", "expand",
-    "run_dir", "run_status", "runs_to_start", "finished_dir", "archive_run", "set_aside", "DamagedRunError",
+    "run_dir", "run_status", "runs_to_start", "extendable", "finished_dir", "archive_run", "set_aside",
+    "DamagedRunError",
     "digest", "files_record", "verify_run", "damage", "NEUTRAL_SETTINGS", "execute_run",
     "finish_run", "train_run", "default_train_config", "ensure_datasets", "run_sweep",
     "load_evals", "load_train", "hyperparameter_table",

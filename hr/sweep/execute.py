@@ -193,6 +193,28 @@ def runs_to_start(runs: Sequence[Run], status: Mapping[str, str], max_runs: int 
     return todo if max_runs is None else todo[: max(0, int(max_runs))]
 
 
+def extendable(runs: Sequence[Run], root: str | os.PathLike, status: Mapping[str, str]) -> list[Run]:
+    """The unfinished ``runs``, in the order given, that extend a finished run under ``root``
+    (:func:`hr.sweep.extend.extension_source`) without training its steps again: that run's
+    final checkpoint is kept and it can seed them, or their own newest checkpoint is already at
+    or past its last step (seeded, then cut short). A checkpoint lives only in the cache of
+    the machine that wrote it, so these are the extensions to train while it is there."""
+    from hr.checkpoints import latest_step  # JAX: lazily
+
+    out = []
+    for r in runs:
+        if status[r.id] == "finished":
+            continue
+        found = extend.extension_source(r, root, verify_run)
+        if found is None:
+            continue
+        short, _, why = found
+        own = latest_step(run_dir(root, r) / "checkpoints") if status[r.id] == "partial" else None
+        if why is None or (own is not None and own >= int(short.train["steps"])):
+            out.append(r)
+    return out
+
+
 def set_aside(root: str | os.PathLike, run: Run) -> Path | None:
     """Move a damaged cached run's folder to ``<root>/<id>.damaged-<UTC time>`` (nothing is
     deleted), so that it is trained again from the start; returns where it went (None: it

@@ -15,10 +15,11 @@
 # - 4 seeds a point (the paper's count), so that a difference can be claimed (Welch's t, 5%).
 # - Levelling check by extension (extension_steps 320K; data_scaling_extension.md): a run whose
 #   curve does not meet the levelling criterion at 240K, while its checkpoint is kept, is trained
-#   on to 320K (hr.sweep.extend; `python -m hr.sweep ... steps=320000 extension_steps=null`, the
-#   same filters) and the table `levelling` judges it by hr.stats.extension_check (its mean of the
-#   last three at 240K against that at 320K); its point stays the 240K run's. An extension costs a third of a run:
-#   the first five (SAC+BC at 0.3M) took 1.6 core-hours together, not in the cost below.
+#   on to 320K (hr.sweep.extend; `python -m hr.sweep ... steps=320000 extension_steps=null
+#   --extend-kept`, the same filters: only the runs whose 240K checkpoint this machine has) and
+#   the table `levelling` judges it by hr.stats.extension_check (its mean of the last three at
+#   240K against that at 320K); its point stays the 240K run's. An extension costs a third of a
+#   run: the first five (SAC+BC at 0.3M) took 1.6 core-hours together, not in the cost below.
 # Methods join as their settings are calibrated (their run ids do not change the others'): SHARSA
 # (nothing of it is tuned per task); n-SAC+BC with alpha 1 (data_scaling_alpha.md: the best of
 # 0.1, 0.3, 1, 3 on 0.1M, mean of the last three 9.8% against 4.9% or less); SAC+BC on puzzle-3x3
