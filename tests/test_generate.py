@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import platform
 import signal
 import subprocess
 import sys
@@ -147,6 +149,60 @@ def test_workers_give_the_same_shards(cube, tmp_path):
         for a, b in zip(gen.shard_paths(out, T("cube-double"), i),
                         gen.shard_paths(tmp_path / "w2", T("cube-double"), i)):
             assert _digest(a) == _digest(b)
+
+
+# puzzle-3x3's shard 0 of 2 episodes of 101 rows (+1 val), seed 0 (hr.data.content_digest of
+# its two files): what machines without AVX-512 make, and what an AVX-512 machine made before
+# generation turned NumPy's AVX-512 kernels off (566b3f893186c1fb...): the same seed, other data.
+CANONICAL_TINY_PUZZLE = "3a4277078c87bc51"
+
+_TINY_PUZZLE = ("import sys; from pathlib import Path; from hr.envs import generate as gen; "
+                "from hr.data import content_digest; "
+                "gen.generate('puzzle-3x3', sys.argv[1], num_shards=1, episodes_per_shard=2, val_episodes=1, "
+                "episode_length=101, seed=0, workers=1, progress=False); "
+                "print(content_digest(sorted(Path(sys.argv[1]).glob('*.npz'))))")
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64"), reason="x86-64's NumPy kernels")
+def test_a_shard_is_the_same_on_machines_with_and_without_avx512(tmp_path):
+    # a process as a user starts it, with NumPy's kernels as the machine has them (this
+    # session's conftest turns the AVX-512 ones off): its shard is the canonical one
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    out = subprocess.run([sys.executable, "-c", _TINY_PUZZLE, str(tmp_path / "d")], env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().startswith(CANONICAL_TINY_PUZZLE)
+
+
+def test_the_test_session_and_the_generator_turn_off_the_same_kernels():
+    import conftest
+
+    assert conftest.KERNELS_OFF == gen.NUMPY_KERNELS_OFF
+    assert gen.numpy_kernels_refusal() is None  # so the tests generate in their own process
+
+
+def test_a_process_with_numpys_avx512_kernels_on_makes_no_shard(monkeypatch, tmp_path):
+    features = {"X86_V3": True, "X86_V4": True, "AVX512_ICL": False}
+    monkeypatch.setattr(gen, "_numpy_cpu_features", lambda: (features, ["X86_V3", "X86_V4", "AVX512_ICL"]))
+    why = gen.numpy_kernels_refusal()
+    assert why.startswith("NumPy's X86_V4 kernels are on in this process") and "NPY_DISABLE_CPU_FEATURES=" in why
+    job = gen.ShardJob(T("puzzle-3x3"), 0, 0, str(tmp_path), EPISODES, VAL_EPISODES, LENGTH)
+    with pytest.raises(gen.GenerationError, match="shard 0: NumPy's X86_V4 kernels"):
+        gen._make_shard_in_worker(job)
+    assert not any(tmp_path.iterdir())
+    features["X86_V4"] = False  # an AVX2 machine's NumPy, or one started with them off
+    assert gen.numpy_kernels_refusal() is None
+
+
+def test_workers_get_the_kernels_off_and_the_callers_environment_back(monkeypatch):
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "AVX2")
+    with gen._workers_without_numpy_kernels() as off:
+        assert os.environ["NPY_DISABLE_CPU_FEATURES"] == off == " ".join(("AVX2", *gen.NUMPY_KERNELS_OFF))
+    assert os.environ["NPY_DISABLE_CPU_FEATURES"] == "AVX2"
+    monkeypatch.delenv("NPY_DISABLE_CPU_FEATURES")
+    with gen._workers_without_numpy_kernels():
+        pass
+    assert "NPY_DISABLE_CPU_FEATURES" not in os.environ
 
 
 def test_puzzle_stores_button_states(tmp_path):

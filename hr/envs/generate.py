@@ -15,10 +15,14 @@ The files are OGBench's own format (docs/data.md): each shard ``<dataset>-NNNN.n
 
 Shard ``i`` is seeded from ``SeedSequence([seed, i])`` (both the env's generator and NumPy's
 global one, which OGBench's oracles draw from), so a shard is the same array wherever and
-whenever it is made. Files appear atomically (temporary file, then ``os.replace``) and only
-after they are read back and checked (they load, their arrays agree in length, every key is
-there); a rerun skips shards whose two files pass the same check from their headers and redoes
-the rest.
+whenever it is made. "Wherever" needs one more thing: NumPy's AVX-512 kernels compute some
+functions to another last bit than its AVX2 ones, and an oracle's noisy rollout carries that
+bit into other episodes, so shards are made in worker processes with those kernels off
+(:data:`NUMPY_KERNELS_OFF`; in this process only when it already has them off): the same
+shards on any x86-64 machine with or without AVX-512. Files appear atomically (temporary file,
+then ``os.replace``) and only after they are read back and checked (they load, their arrays
+agree in length, every key is there); a rerun skips shards whose two files pass the same check
+from their headers and redoes the rest.
 
 Several processes may fill one folder at once (``--first-shard`` ranges on several machines, a
 notebook and a sweep preparing the same data): each shard is made by one process at a time
@@ -69,6 +73,8 @@ __all__ = [
     "generatable_task",
     "shard_paths",
     "make_shard",
+    "NUMPY_KERNELS_OFF",
+    "numpy_kernels_refusal",
     "generate",
     "main",
 ]
@@ -89,6 +95,15 @@ _P_STACK = {
 PLAN_NOISE = 0.1
 PLAN_NOISE_SMOOTHING = 0.5
 NAVIGATE_NOISE = 0.2
+
+
+# NumPy's AVX-512 dispatch targets (numpy 2: X86_V4, AVX512_ICL, AVX512_SPR; numpy 1: the
+# AVX512* names), off in generation workers (NPY_DISABLE_CPU_FEATURES; a name NumPy or the
+# machine lacks is ignored). With them on, an AVX-512 machine made other puzzle-3x3 shards
+# than the AVX2 machines before it, from the same seed (results/benchmarks/generation_cpu.md).
+NUMPY_KERNELS_OFF = ("X86_V4", "AVX512_ICL", "AVX512_SPR", "AVX512F", "AVX512CD", "AVX512_KNL",
+                     "AVX512_KNM", "AVX512_SKX", "AVX512_CLX", "AVX512_CNL")
+_NUMPY_ENV = "NPY_DISABLE_CPU_FEATURES"
 
 
 class GenerationError(ValueError):
@@ -427,6 +442,48 @@ def shard_complete(job: ShardJob) -> bool:
 _PROGRESS_QUEUE = None  # set in worker processes; receives transition counts per episode
 
 
+def _numpy_cpu_features() -> tuple[dict, list]:
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:  # numpy 1
+        from numpy.core import _multiarray_umath as umath
+    return dict(umath.__cpu_features__), list(umath.__cpu_dispatch__)
+
+
+def numpy_kernels_refusal() -> str | None:
+    """Why this process cannot make shards that are the same on every machine (None: it
+    can): the :data:`NUMPY_KERNELS_OFF` kernels NumPy dispatches to here."""
+    features, dispatch = _numpy_cpu_features()
+    on = [t for t in dispatch if t in NUMPY_KERNELS_OFF and features.get(t)]
+    if not on:
+        return None
+    return (f"NumPy's {', '.join(on)} kernels are on in this process, and they change the shards "
+            f"(set {_NUMPY_ENV}={' '.join(NUMPY_KERNELS_OFF)!r} before NumPy is imported)")
+
+
+@contextlib.contextmanager
+def _workers_without_numpy_kernels():
+    """Processes started inside get :data:`NUMPY_KERNELS_OFF` off (as well as what the caller's
+    ``NPY_DISABLE_CPU_FEATURES`` turns off); this process's environment is restored after."""
+    old = os.environ.get(_NUMPY_ENV)
+    os.environ[_NUMPY_ENV] = " ".join([*(old.split() if old else []), *NUMPY_KERNELS_OFF])
+    try:
+        yield os.environ[_NUMPY_ENV]
+    finally:
+        if old is None:
+            os.environ.pop(_NUMPY_ENV, None)
+        else:
+            os.environ[_NUMPY_ENV] = old
+
+
+def _make_shard_in_worker(job: ShardJob) -> ShardResult:
+    """:func:`make_shard` in a worker process, refused where NumPy's kernels would change it."""
+    why = numpy_kernels_refusal()
+    if why is not None:
+        raise GenerationError(f"shard {job.index}: {why}")
+    return make_shard(job)
+
+
 def _set_progress_queue(queue) -> None:
     global _PROGRESS_QUEUE
     _PROGRESS_QUEUE = queue
@@ -597,17 +654,18 @@ def _check_manifest(out_dir: Path, manifest: dict, write: bool = False) -> None:
 
 
 def _run_local(jobs: list[ShardJob], workers: int, bar) -> list[ShardResult]:
-    if workers <= 1:
+    if workers <= 1 and numpy_kernels_refusal() is None:
         return [make_shard(job, progress=bar.update) for job in jobs]
 
-    ctx = mp.get_context("spawn")  # MuJoCo / JAX state must not be forked
+    # Spawned (MuJoCo / JAX state must not be forked), with NumPy's AVX-512 kernels off.
+    ctx = mp.get_context("spawn")
     queue = ctx.Queue()
     results = []
-    with ProcessPoolExecutor(
+    with _workers_without_numpy_kernels(), ProcessPoolExecutor(
         max_workers=min(workers, len(jobs)), mp_context=ctx,
         initializer=_set_progress_queue, initargs=(queue,),
     ) as pool:
-        futures = [pool.submit(make_shard, job) for job in jobs]
+        futures = [pool.submit(_make_shard_in_worker, job) for job in jobs]
         pending = set(futures)
         while pending:
             while not queue.empty():
@@ -642,7 +700,9 @@ def _run_ray(jobs: list[ShardJob], address: str | None, bar) -> list[ShardResult
     if not ray.is_initialized():
         # address=None: connect to RAY_ADDRESS if set, else start a local cluster.
         ray.init(address=address)
-    task = ray.remote(num_cpus=1)(make_shard)
+    with _workers_without_numpy_kernels() as off:  # the value only: Ray's workers get it below
+        env = {_NUMPY_ENV: off}
+    task = ray.remote(num_cpus=1, runtime_env={"env_vars": env})(_make_shard_in_worker)
     refs = [task.remote(job) for job in jobs]
     results = []
     while refs:
