@@ -7,7 +7,10 @@ of 1001 rows, 1 val episode, seed 0) twice in fresh processes, with NumPy's AVX-
 the machine has them and with them off (hr.envs.generate.NUMPY_KERNELS_OFF; the generator's
 own workers), and sets their digests beside those the archived runs recorded.
 
-    python benchmarks/generation_cpu.py
+    python benchmarks/generation_cpu.py [cache/datasets/puzzle-3x3-play-v0-e10-l1001-s0]
+
+With a folder (made by the generator, as a sweep makes it), the digests of its first 3, 10, 30
+(...) shards too, against the archived runs of each size.
 """
 
 from __future__ import annotations
@@ -46,18 +49,18 @@ def cpu() -> dict:
             k = k.strip()
             if k in ("cpu family", "model", "model name") and k not in info:
                 info[k] = v.strip()
-            if k == "flags" and "avx512" not in info:
+            if k == "flags" and "avx512f" not in info:
                 info["avx512f"] = "avx512f" in v.split()
     except OSError:
         pass
     return info
 
 
-def archived() -> dict[str, list[str]]:
+def archived(shards: int = SHARDS) -> dict[str, list[str]]:
     seen: dict[str, list[str]] = {}
     for spec_path in sorted((ROOT / "results/runs").glob("*/run.json")):
         spec = json.loads(spec_path.read_text())
-        if not spec["data"]["folder"].endswith(FOLDER) or spec["num_shards"] != SHARDS:
+        if not spec["data"]["folder"].endswith(FOLDER) or spec["num_shards"] != shards:
             continue
         digest = json.loads((spec_path.parent / "provenance.json").read_text()).get("data_sha256")
         if digest:
@@ -94,8 +97,35 @@ def main() -> None:
     lines += ["", "Reading: " + (f"the archived runs' data is what this machine makes with NumPy's kernels "
                                  f"{' and '.join(same)}." if same else "no way of making it here matches the "
                                  "archived runs' data.")]
+    cached = cached_digests(Path(sys.argv[1])) if len(sys.argv) > 1 else {}
+    if cached:
+        lines += ["", f"The folder `{Path(sys.argv[1]).name}` (a sweep's cache), made by "
+                  "`hr.envs.generate.generate` (its workers), against the archived runs of each size:", "",
+                  "| shards | digest | archived runs with it | with another |", "|---|---|---|---|"]
+        for n, d in cached.items():
+            seen = archived(n)
+            lines.append(f"| {n} | `{d[:16]}` | {len(seen.get(d, []))} | "
+                         f"{sum(len(v) for k, v in seen.items() if k != d)} |")
     write("generation_cpu", {"folder": FOLDER, "shards": SHARDS, "made": made, "archived": runs,
-                             "cpu": cpu(), "kernels_off": list(NUMPY_KERNELS_OFF)}, "\n".join(lines))
+                             "cached": cached, "cpu": cpu(), "kernels_off": list(NUMPY_KERNELS_OFF)},
+          "\n".join(lines))
+
+
+def cached_digests(folder: Path) -> dict[int, str]:
+    """The digest of the first n shards of a generated ``folder``, for each size n that
+    archived runs trained on and the folder holds."""
+    from hr.data import content_digest
+    from hr.envs.generate import generatable_task, shard_paths
+
+    task = generatable_task("puzzle-3x3")
+    sizes = sorted({json.loads(p.read_text())["num_shards"] for p in (ROOT / "results/runs").glob("*/run.json")
+                    if json.loads(p.read_text())["data"]["folder"].endswith(FOLDER)})
+    out = {}
+    for n in sizes:
+        files = [shard_paths(folder, task, i)[k] for k in (0, 1) for i in range(n)]
+        if all(f.is_file() for f in files):
+            out[n] = content_digest(files)
+    return out
 
 
 if __name__ == "__main__":
