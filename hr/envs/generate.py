@@ -444,9 +444,9 @@ _PROGRESS_QUEUE = None  # set in worker processes; receives transition counts pe
 
 def _numpy_cpu_features() -> tuple[dict, list]:
     try:
-        from numpy._core import _multiarray_umath as umath
-    except ImportError:  # numpy 1
-        from numpy.core import _multiarray_umath as umath
+        from numpy._core import _multiarray_umath as umath  # numpy 2's CPU tables (private; no public API)
+    except ImportError:
+        from numpy.core import _multiarray_umath as umath  # numpy 1's
     return dict(umath.__cpu_features__), list(umath.__cpu_dispatch__)
 
 
