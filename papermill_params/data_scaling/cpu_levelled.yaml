@@ -29,11 +29,13 @@
 # and 39.6% at 10). Flow BC is left out for cost.
 # Cost, projected by `python -m hr.sweep --preset cpu_levelled --estimate` from the archived
 # runs' rates (mostly two at a time on the 2 cores, some beside CI or a third run, which raises
-# the projection; each run from step 0), with 42 of the 64 runs finished: SHARSA's 8 left ~12.9
-# core-hours, n-SAC+BC's 6 ~6.7, SAC+BC's on puzzle-3x3 (4) ~4.8 and on cube-single (4)
-# ~3.8: 28.3 core-hours left, about 14 hours of two runs at a time. With the 65.4 core-hours
-# the 42 finished runs took (their wall times, every session; some were held back behind test
-# suites) the study comes to ~94 core-hours, about 2.3x the ~40 the issue allows.
+# the projection; each run from step 0), with 43 of the 64 runs finished: SHARSA's 8 left ~12.9
+# core-hours, n-SAC+BC's 5 ~5.4, SAC+BC's on puzzle-3x3 (4) ~4.8 and on cube-single (4)
+# ~3.8: 27.0 core-hours left, about 14 hours of two runs at a time. With the 66.2 core-hours
+# the 43 finished runs took (their wall times, every session; some were held back behind test
+# suites; not counting 2.5 of two runs trained on data an AVX-512 machine generated differently,
+# results/benchmarks/generation_cpu.md, not archived) the study comes to ~93 core-hours, about
+# 2.3x the ~40 the issue allows.
 # Dataset generation is not in these: puzzle-3x3's shards 10-29 (220K transitions) took 468 s on
 # one worker (471 transitions/s), so a 100-shard dataset is about 40 min of one core; make them
 # ahead of the 1M runs, shard by shard (an interrupted call resumes), with
