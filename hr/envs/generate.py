@@ -461,12 +461,18 @@ def numpy_kernels_refusal() -> str | None:
             f"(set {_NUMPY_ENV}={' '.join(NUMPY_KERNELS_OFF)!r} before NumPy is imported)")
 
 
+def _kernels_off() -> str:
+    """``NPY_DISABLE_CPU_FEATURES`` for a worker: what the caller's turns off, and
+    :data:`NUMPY_KERNELS_OFF`."""
+    return " ".join([*os.environ.get(_NUMPY_ENV, "").split(), *NUMPY_KERNELS_OFF])
+
+
 @contextlib.contextmanager
 def _workers_without_numpy_kernels():
-    """Processes started inside get :data:`NUMPY_KERNELS_OFF` off (as well as what the caller's
-    ``NPY_DISABLE_CPU_FEATURES`` turns off); this process's environment is restored after."""
+    """Processes started inside get :func:`_kernels_off`; this process's environment is
+    restored after."""
     old = os.environ.get(_NUMPY_ENV)
-    os.environ[_NUMPY_ENV] = " ".join([*(old.split() if old else []), *NUMPY_KERNELS_OFF])
+    os.environ[_NUMPY_ENV] = _kernels_off()
     try:
         yield os.environ[_NUMPY_ENV]
     finally:
@@ -700,9 +706,7 @@ def _run_ray(jobs: list[ShardJob], address: str | None, bar) -> list[ShardResult
     if not ray.is_initialized():
         # address=None: connect to RAY_ADDRESS if set, else start a local cluster.
         ray.init(address=address)
-    with _workers_without_numpy_kernels() as off:  # the value only: Ray's workers get it below
-        env = {_NUMPY_ENV: off}
-    task = ray.remote(num_cpus=1, runtime_env={"env_vars": env})(_make_shard_in_worker)
+    task = ray.remote(num_cpus=1, runtime_env={"env_vars": {_NUMPY_ENV: _kernels_off()}})(_make_shard_in_worker)
     refs = [task.remote(job) for job in jobs]
     results = []
     while refs:
